@@ -1,0 +1,24 @@
+"""vd-env: cooperative multi-arm manipulation by virtual dynamics (Tsuji et al.), as a benchmark.
+
+The planner (:class:`Planner`) is exact, batched and planar; scenarios are YAML files
+(:func:`load_scenario`).
+"""
+
+from .config import ConfigError, load_scenario, scenario_from_dict, solve_initial_joints
+from .planner import Diagnostics, Planner, PlannerState
+from .scenario import ArmSpec, RelativeMotion, Scenario
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ArmSpec",
+    "ConfigError",
+    "Diagnostics",
+    "Planner",
+    "PlannerState",
+    "RelativeMotion",
+    "Scenario",
+    "load_scenario",
+    "scenario_from_dict",
+    "solve_initial_joints",
+]

@@ -1,0 +1,402 @@
+"""Load and validate scenario YAML files into :class:`~vd_env.scenario.Scenario`.
+
+Every error is a :class:`ConfigError` whose message names the file, the arm and the field,
+and says what would be accepted.  Unknown keys are refused (a typo must not be silently
+ignored).  Numbers may be written as plain numbers or as simple expressions of ``pi``
+(``"pi/6"``, ``"4*pi/3"``).
+
+Schema (angles in radians, lengths in metres)::
+
+    name: paper-fig5
+    duration: 10.0                 # s (default 10)
+    dt: 0.01                       # s (default 0.01)
+    task_point:
+      pose: [0.0, 0.0, 0.0]        # initial task-point pose (default 0)
+      target: [0.2, 0.25, 0.5236]  # required
+      inertia: [50, 50, 50]        # M_c diagonal (default 50 each)
+    object: {size: [0.2, 0.2]}     # box centred on the task point
+    stabilisation: {kp: 400, kd: 40}             # Baumgarte gains (optional)
+    singularity: {threshold: 0.02, damping: 0.02} # damped inverse (optional)
+    arms:
+      - name: arm_0                # default arm_<index>
+        base: [-0.8, -0.4, 0.0]
+        links: [0.4, 0.4, 0.4, 0.4]
+        contact: rigid             # rigid | point | relative (default rigid)
+        grasp: [-0.1, 0.0, 0.0]    # end-point pose in the task frame, solved by IK ...
+        q_guess: [1.2, -0.6, -0.6, 0.0]   # ... nearest to this guess (default zeros)
+        # q0: [...]                # or exact initial joints; the grasp is read off them
+        fixed_joints: []
+        K: [100, 100, 100]         # default 100 each
+        B: [10, 10, 10, 10]        # default 10 each
+        relative_motion:           # contact: relative only
+          start: [-0.1, 0.1, 4.18879]
+          end: [0.1, 0.1, 4.18879]
+          t0: 0.0
+          duration: 2.0
+          profile: bang-bang       # bang-bang (eq. 38) | quintic
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .kinematics import IKError, forward_kinematics, grasp_from_posture, grasp_to_world, solve_ik
+from .scenario import (
+    CONTACT_DOF,
+    CONTACT_TYPES,
+    PROFILES,
+    ArmSpec,
+    RelativeMotion,
+    Scenario,
+    Singularity,
+    Stabilisation,
+    wrap_angle,
+)
+
+#: Tolerance for "the relative arm starts at relative_motion.start" (m and rad).
+START_TOLERANCE = 1e-6
+
+_TOP_KEYS = {"name", "duration", "dt", "task_point", "object", "arms", "stabilisation", "singularity", "description"}
+_TASK_KEYS = {"pose", "target", "inertia"}
+_OBJECT_KEYS = {"size"}
+_ARM_KEYS = {"name", "base", "links", "contact", "grasp", "q_guess", "q0", "fixed_joints", "K", "B", "relative_motion"}
+_MOTION_KEYS = {"start", "end", "t0", "duration", "profile"}
+
+
+class ConfigError(ValueError):
+    """A scenario file or dictionary is invalid; the message says where and why."""
+
+
+class _Ctx:
+    """Builds error messages that name the source and the field."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field: str, message: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {field}: {message}")
+
+
+# ----------------------------------------------------------------------------- numbers
+_BIN_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+
+
+def _eval_expr(node: ast.AST) -> float:
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id == "pi":
+        return math.pi
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        value = _eval_expr(node.operand)
+        return -value if isinstance(node.op, ast.USub) else value
+    if isinstance(node, ast.BinOp) and type(node.op) in _BIN_OPS:
+        return _BIN_OPS[type(node.op)](_eval_expr(node.left), _eval_expr(node.right))
+    raise ValueError("not a number")
+
+
+def _number(ctx: _Ctx, field: str, value: Any) -> float:
+    if isinstance(value, bool) or value is None:
+        raise ctx.fail(field, f"must be a number, got {value!r}")
+    if isinstance(value, (int, float)):
+        result = float(value)
+    elif isinstance(value, str):
+        try:
+            result = _eval_expr(ast.parse(value.strip(), mode="eval").body)
+        except (SyntaxError, ValueError, ZeroDivisionError):
+            raise ctx.fail(field, f"must be a number or an expression of pi such as 'pi/6', got {value!r}") from None
+    else:
+        raise ctx.fail(field, f"must be a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(result):
+        raise ctx.fail(field, f"must be finite, got {value!r}")
+    return result
+
+
+def _positive(ctx: _Ctx, field: str, value: Any) -> float:
+    x = _number(ctx, field, value)
+    if x <= 0:
+        raise ctx.fail(field, f"must be positive, got {x:g}")
+    return x
+
+
+def _vector(ctx: _Ctx, field: str, value: Any, length: int | None = None, *, positive: bool = False) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)):
+        raise ctx.fail(field, f"must be a list of numbers, got {value!r}")
+    if length is not None and len(value) != length:
+        raise ctx.fail(field, f"must have {length} entries, got {len(value)}")
+    conv = _positive if positive else _number
+    return tuple(conv(ctx, f"{field}[{k}]", v) for k, v in enumerate(value))
+
+
+def _mapping(ctx: _Ctx, field: str, value: Any, allowed: set[str]) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ctx.fail(field, f"must be a mapping, got {value!r}")
+    unknown = sorted(set(map(str, value)) - allowed)
+    if unknown:
+        raise ctx.fail(field, f"unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+    return value
+
+
+# ----------------------------------------------------------------------------- arms
+def _relative_motion(ctx: _Ctx, field: str, raw: Any) -> RelativeMotion:
+    raw = _mapping(ctx, field, raw, _MOTION_KEYS)
+    for key in ("start", "end"):
+        if key not in raw:
+            raise ctx.fail(f"{field}.{key}", "is required (a pose [x, y, phi] in the task frame)")
+    profile = raw.get("profile", "bang-bang")
+    if profile not in PROFILES:
+        raise ctx.fail(f"{field}.profile", f"must be one of {', '.join(PROFILES)}, got {profile!r}")
+    t0 = _number(ctx, f"{field}.t0", raw.get("t0", 0.0))
+    if t0 < 0:
+        raise ctx.fail(f"{field}.t0", f"must be >= 0, got {t0:g}")
+    return RelativeMotion(
+        start=_vector(ctx, f"{field}.start", raw["start"], 3),
+        end=_vector(ctx, f"{field}.end", raw["end"], 3),
+        t0=t0,
+        duration=_positive(ctx, f"{field}.duration", raw.get("duration", 2.0)),
+        profile=profile,
+    )
+
+
+def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float]) -> ArmSpec:
+    name = raw.get("name", f"arm_{index}") if isinstance(raw, dict) else f"arm_{index}"
+    where = f"arms[{index}] ({name})"
+    raw = _mapping(ctx, where, raw, _ARM_KEYS)
+    if not isinstance(name, str) or not name:
+        raise ctx.fail(f"{where}.name", f"must be a non-empty string, got {name!r}")
+    for key in ("base", "links"):
+        if key not in raw:
+            raise ctx.fail(f"{where}.{key}", "is required")
+    base = _vector(ctx, f"{where}.base", raw["base"], 3)
+    links = _vector(ctx, f"{where}.links", raw["links"], positive=True)
+    m = len(links)
+    if m == 0:
+        raise ctx.fail(f"{where}.links", "must list at least one link length")
+    contact = raw.get("contact", "rigid")
+    if contact not in CONTACT_TYPES:
+        raise ctx.fail(f"{where}.contact", f"must be one of {', '.join(CONTACT_TYPES)}, got {contact!r}")
+    K = _vector(ctx, f"{where}.K", raw.get("K", [100.0] * 3), 3, positive=True)
+    B = _vector(ctx, f"{where}.B", raw.get("B", [10.0] * m), m, positive=True)
+
+    fixed_raw = raw.get("fixed_joints", []) or []
+    if not isinstance(fixed_raw, (list, tuple)):
+        raise ctx.fail(f"{where}.fixed_joints", f"must be a list of joint indices, got {fixed_raw!r}")
+    fixed: list[int] = []
+    for k, j in enumerate(fixed_raw):
+        if isinstance(j, bool) or not isinstance(j, int):
+            raise ctx.fail(f"{where}.fixed_joints[{k}]", f"must be an integer joint index, got {j!r}")
+        if not 0 <= j < m:
+            raise ctx.fail(f"{where}.fixed_joints[{k}]", f"joint index {j} is out of range for an arm with {m} joints (0..{m - 1})")
+        if j in fixed:
+            raise ctx.fail(f"{where}.fixed_joints", f"joint {j} is listed twice")
+        fixed.append(j)
+    n_active = m - len(fixed)
+    need = CONTACT_DOF[contact]
+    if n_active < need:
+        raise ctx.fail(
+            f"{where}.fixed_joints",
+            f"a {contact} contact constrains {need} directions and needs at least {need} free joints; "
+            f"this arm has {n_active} ({m} joints, {len(fixed)} fixed)",
+        )
+
+    motion = None
+    if contact == "relative":
+        if "relative_motion" not in raw:
+            raise ctx.fail(f"{where}.relative_motion", "is required for contact: relative")
+        motion = _relative_motion(ctx, f"{where}.relative_motion", raw["relative_motion"])
+    elif "relative_motion" in raw:
+        raise ctx.fail(f"{where}.relative_motion", f"is only allowed with contact: relative (this arm is {contact})")
+
+    has_grasp, has_q0 = "grasp" in raw, "q0" in raw
+    if has_grasp and has_q0:
+        raise ctx.fail(where, "give either grasp (with q_guess) or q0, not both")
+    if has_q0 and "q_guess" in raw:
+        raise ctx.fail(f"{where}.q_guess", "is only used with grasp; with q0 the initial posture is exact")
+    if has_q0:
+        q0 = np.array(_vector(ctx, f"{where}.q0", raw["q0"], m))
+        grasp = tuple(float(v) for v in grasp_from_posture(base, links, q0, task_pose))
+    else:
+        if has_grasp:
+            grasp = _vector(ctx, f"{where}.grasp", raw["grasp"], 3)
+        elif motion is not None:
+            grasp = motion.start
+        else:
+            raise ctx.fail(where, "needs grasp (the end-point pose in the task frame) or q0 (initial joints)")
+        q_guess = np.array(_vector(ctx, f"{where}.q_guess", raw.get("q_guess", [0.0] * m), m))
+        try:
+            q0 = solve_ik(base, links, grasp_to_world(grasp, task_pose), q_guess, position_only=m < 3)
+        except IKError as exc:
+            raise ctx.fail(f"{where}.grasp", f"unreachable: {exc}; move the base, lengthen the links or change q_guess") from None
+        if m < 3:  # position-only IK: the orientation is whatever the posture gives
+            grasp = tuple(float(v) for v in grasp_from_posture(base, links, q0, task_pose))
+
+    if motion is not None:
+        dpos = math.hypot(grasp[0] - motion.start[0], grasp[1] - motion.start[1])
+        dphi = abs(float(wrap_angle(grasp[2] - motion.start[2])))
+        if dpos > START_TOLERANCE or dphi > START_TOLERANCE:
+            raise ctx.fail(
+                f"{where}.relative_motion.start",
+                f"the arm's initial end point is at {_fmt(grasp)} in the task frame, not at start {_fmt(motion.start)} "
+                f"(off by {dpos:.3g} m, {dphi:.3g} rad); set start to the initial grasp",
+            )
+    return ArmSpec(
+        name=name,
+        base=base,
+        links=links,
+        contact=contact,
+        grasp=tuple(float(v) for v in grasp),
+        q0=tuple(float(v) for v in q0),
+        fixed_joints=tuple(fixed),
+        K=K,
+        B=B,
+        relative_motion=motion,
+    )
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
+
+# ----------------------------------------------------------------------------- scenario
+def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
+    """Validate a scenario mapping (as read from YAML) and resolve every arm's grasp and q0."""
+    ctx = _Ctx(source)
+    raw = _mapping(ctx, "top level", raw, _TOP_KEYS)
+    if not raw:
+        raise ctx.fail("top level", "is empty; a scenario needs at least task_point.target and arms")
+    name = raw.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise ctx.fail("name", f"must be a string, got {name!r}")
+    task = _mapping(ctx, "task_point", raw.get("task_point"), _TASK_KEYS)
+    if "target" not in task:
+        raise ctx.fail("task_point.target", "is required (the target pose [x, y, phi])")
+    pose = _vector(ctx, "task_point.pose", task.get("pose", [0.0, 0.0, 0.0]), 3)
+    target = _vector(ctx, "task_point.target", task["target"], 3)
+    inertia = _vector(ctx, "task_point.inertia", task.get("inertia", [50.0] * 3), 3, positive=True)
+    obj = _mapping(ctx, "object", raw.get("object"), _OBJECT_KEYS)
+    size = _vector(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
+    stab_raw = _mapping(ctx, "stabilisation", raw.get("stabilisation"), {"kp", "kd"})
+    stab = Stabilisation(
+        kp=_number(ctx, "stabilisation.kp", stab_raw.get("kp", Stabilisation.kp)),
+        kd=_number(ctx, "stabilisation.kd", stab_raw.get("kd", Stabilisation.kd)),
+    )
+    if stab.kp < 0 or stab.kd < 0:
+        raise ctx.fail("stabilisation", "kp and kd must be >= 0")
+    sing_raw = _mapping(ctx, "singularity", raw.get("singularity"), {"threshold", "damping"})
+    sing = Singularity(
+        threshold=_positive(ctx, "singularity.threshold", sing_raw.get("threshold", Singularity.threshold)),
+        damping=_positive(ctx, "singularity.damping", sing_raw.get("damping", Singularity.damping)),
+    )
+    arms_raw = raw.get("arms")
+    if not isinstance(arms_raw, list) or not arms_raw:
+        raise ctx.fail("arms", "must be a non-empty list of arms")
+    arms = tuple(_arm(ctx, i, a, pose) for i, a in enumerate(arms_raw))
+    names = [a.name for a in arms]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ctx.fail("arms", f"arm names must be unique; repeated: {', '.join(dupes)}")
+    if not any(a.holds_object for a in arms):
+        raise ctx.fail("arms", "at least one arm must hold the object (contact rigid or point)")
+    return Scenario(
+        name=name,
+        arms=arms,
+        task_pose=pose,
+        target=target,
+        inertia=inertia,
+        object_size=size,
+        duration=_positive(ctx, "duration", raw.get("duration", 10.0)),
+        dt=_positive(ctx, "dt", raw.get("dt", 0.01)),
+        stabilisation=stab,
+        singularity=sing,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, validate and resolve a scenario YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the file ({exc.strerror})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    return scenario_from_dict(raw, source=str(path))
+
+
+def solve_initial_joints(scenario: Scenario, task_pose, *, q_guess=None) -> np.ndarray:
+    """Joints (n, M) that put every arm at its grasp when the task point is at ``task_pose``.
+
+    Each arm's IK starts from, and stays closest to, its ``q0`` (or ``q_guess[i]``).
+    Raises :class:`~vd_env.kinematics.IKError` naming the arm when one cannot reach.
+    """
+    q = np.zeros((scenario.n_arms, scenario.max_joints))
+    for i, arm in enumerate(scenario.arms):
+        guess = np.asarray(arm.q0 if q_guess is None else q_guess[i][: arm.n_joints], dtype=float)
+        try:
+            q[i, : arm.n_joints] = solve_ik(
+                arm.base, arm.links, grasp_to_world(arm.grasp, task_pose), guess, position_only=arm.n_joints < 3
+            )
+        except IKError as exc:
+            raise IKError(f"{arm.name}: {exc}") from None
+    return q
+
+
+def target_shortfall(scenario: Scenario, target=None) -> dict[str, float]:
+    """Whether each holding arm can take its grasp when the task point is at the target.
+
+    Locked joints stay at their initial angles.  0.0 means reachable; a positive value is
+    the norm of the smallest pose residual ``[dx, dy, dphi]`` (m and rad; position only
+    for point contacts) that the arm can achieve.  A run cannot reach a target for which
+    any arm falls short (Fig. 6a with this project's geometry is such a case).
+    """
+    target = scenario.target if target is None else target
+    out: dict[str, float] = {}
+    for arm in scenario.arms:
+        if not arm.holds_object:
+            continue
+        free = np.ones(arm.n_joints, dtype=bool)
+        free[list(arm.fixed_joints)] = False
+        want = grasp_to_world(arm.grasp, target)
+        try:
+            solve_ik(arm.base, arm.links, want, np.asarray(arm.q0), free=free, position_only=arm.contact == "point")
+            out[arm.name] = 0.0
+        except IKError:
+            out[arm.name] = _closest_approach(arm, want, free, position_only=arm.contact == "point")
+    return out
+
+
+def _closest_approach(arm: ArmSpec, want, free, *, position_only: bool) -> float:
+    """Norm of the least-squares pose residual to ``want`` (locked joints held), by damped
+    least squares from the initial posture; used only to report a shortfall."""
+    from .kinematics import jacobian
+
+    q = np.asarray(arm.q0, dtype=float).copy()
+    rows = slice(0, 2) if position_only else slice(0, 3)
+    for _ in range(500):
+        err = want - forward_kinematics(arm.base, arm.links, q)
+        err[2] = wrap_angle(err[2])
+        J = jacobian(arm.base, arm.links, q)[rows] * free[None, :]
+        q = q + J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(J.shape[0]), err[rows])
+    err = want - forward_kinematics(arm.base, arm.links, q)
+    err[2] = wrap_angle(err[2])
+    return float(np.linalg.norm(err[rows]))
+
+
+def check_posture(scenario: Scenario, q, task_pose) -> float:
+    """Largest end-point position error of ``q`` against the grasps at ``task_pose``."""
+    worst = 0.0
+    for i, arm in enumerate(scenario.arms):
+        end = forward_kinematics(arm.base, arm.links, np.asarray(q)[i, : arm.n_joints])
+        want = grasp_to_world(arm.grasp, task_pose)
+        worst = max(worst, float(np.hypot(*(end[:2] - want[:2]))))
+    return worst

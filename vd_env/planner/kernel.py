@@ -1,0 +1,616 @@
+"""Compiled core of the virtual-dynamics planner (numba).
+
+Why hand-written and compiled: the method's per-arm algebra is a handful of 3x3 operations
+per joint chain, far too small for numpy to amortise its per-call overhead (a batched numpy
+RK4 step reaches ~1,800 steps/s for one scenario).  Here every per-arm quantity is a scalar
+expression, the workspace is preallocated by the caller, a whole run of RK4 steps happens
+inside one call, and the batch of independent copies is spread over cores with ``prange``.
+
+Conventions (see ``vd_env.planner.planner`` for the packing):
+
+* ``n`` arms padded to ``M`` joints; ``n_joints[i]`` is the true count.  Loops run to
+  ``n_joints[i]`` so padding is never read.
+* A locked (fixed) joint has ``active == 0``: its Jacobian column is zeroed, which is
+  exactly the paper's "column removed from J" (design note, "Fixed joints"); its torque is
+  zeroed too, so its acceleration ``tau + A^T lambda`` is identically 0.
+* Point contacts are handled in the rigid-grasp 3-D form with the third row and column of
+  ``W = (A A^T)^-1`` zero, which is ``H^T (H J J^T H^T)^-1 H`` exactly; their third
+  ``lambda`` component is therefore 0.
+* Contact codes: 0 rigid, 1 point, 2 relative.  Law codes: 0 paper (eq. 22), 1 contact-spring.
+* Profile codes: 0 bang-bang (eq. 38), 1 quintic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+RIGID, POINT, RELATIVE = 0, 1, 2
+LAW_PAPER, LAW_CONTACT_SPRING = 0, 1
+PROFILE_BANG_BANG, PROFILE_QUINTIC = 0, 1
+
+TWO_PI = 2.0 * math.pi
+
+# Layout of the per-copy float workspace, as multiples of (n, M) blocks and small vectors.
+# Each entry: name -> (rows per arm, columns); see `workspace_size`.
+_NM_BLOCKS = 9  # qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, spare
+_N3_BLOCKS = 5  # lam, cvec, wsym(6 -> stored as two n x 3 blocks), lever+pad
+_VEC3 = 6  # Xs, Vs, acc_X, acc_V, task_acc, spare
+
+
+def workspace_size(n_arms: int, max_joints: int) -> int:
+    """Number of float64 scratch entries one copy needs."""
+    return _NM_BLOCKS * n_arms * max_joints + _N3_BLOCKS * n_arms * 3 + 3 * _VEC3
+
+
+@njit(cache=True, inline="always")
+def _wrap(angle):
+    """Wrap to [-pi, pi)."""
+    return angle - TWO_PI * math.floor((angle + math.pi) / TWO_PI)
+
+
+@njit(cache=True)
+def profile_scalar(t, t_branch, t0, duration, profile):
+    """Normalised progress ``s``, ``ds/dt`` and ``d2s/dt2`` of a relative motion at time t.
+
+    Bang-bang (eq. 38): constant acceleration for the first half, constant deceleration
+    for the second.  Quintic: minimum jerk, s = 10 u^3 - 15 u^4 + 6 u^5.
+
+    The piece of the profile (rest, accelerate, decelerate, rest) is chosen at
+    ``t_branch`` and evaluated at ``t``.  RK4 passes the middle of its step, so that
+    stages landing exactly on a switch (t = 1 s in eq. 38) use the piece that covers
+    the step: RK4 then integrates the piecewise profile exactly.
+    """
+    u = (t - t0) / duration
+    ub = (t_branch - t0) / duration
+    if ub < 0.0:
+        return 0.0, 0.0, 0.0
+    if ub > 1.0:
+        return 1.0, 0.0, 0.0
+    if profile == PROFILE_BANG_BANG:
+        if ub < 0.5:
+            s, sd, sdd = 2.0 * u * u, 4.0 * u, 4.0
+        else:
+            v = 1.0 - u
+            s, sd, sdd = 1.0 - 2.0 * v * v, 4.0 * v, -4.0
+    else:
+        u2 = u * u
+        u3 = u2 * u
+        s = u3 * (10.0 - 15.0 * u + 6.0 * u2)
+        sd = 30.0 * u2 * (1.0 - 2.0 * u + u2)
+        sdd = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u2)
+    return s, sd / duration, sdd / (duration * duration)
+
+
+@njit(cache=True)
+def sym3_eig_min_max(a00, a01, a02, a11, a12, a22):
+    """Smallest and largest eigenvalue of a symmetric 3x3 matrix (trigonometric method)."""
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if p2 <= 1e-300:
+        return q, q
+    p = math.sqrt(p2 / 6.0)
+    det_b = (
+        b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
+    )
+    r = det_b / (2.0 * p * p * p)
+    r = min(1.0, max(-1.0, r))
+    phi = math.acos(r) / 3.0
+    lam_max = q + 2.0 * p * math.cos(phi)
+    lam_min = q + 2.0 * p * math.cos(phi + TWO_PI / 3.0)
+    return max(lam_min, 0.0), lam_max
+
+
+@njit(cache=True)
+def sym2_eig_min_max(a00, a01, a11):
+    """Smallest and largest eigenvalue of a symmetric 2x2 matrix."""
+    mean = 0.5 * (a00 + a11)
+    half = math.sqrt(0.25 * (a00 - a11) * (a00 - a11) + a01 * a01)
+    return max(mean - half, 0.0), mean + half
+
+
+@njit(cache=True)
+def _damped_mu2(lam_min, threshold, damping):
+    """Adaptive damping: zero for sigma_min >= threshold, rising smoothly to damping^2."""
+    sigma = math.sqrt(lam_min)
+    if sigma >= threshold:
+        return 0.0
+    ratio = sigma / threshold
+    return damping * damping * (1.0 - ratio * ratio)
+
+
+@njit(cache=True, inline="always")
+def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
+    """Forward kinematics of one arm, its Jacobian rows and ``Jdot qdot`` (design note).
+
+    Writes the first two Jacobian rows into ``Jx``, ``Jy`` (locked joints' columns zeroed;
+    the third row is ``active`` itself) and returns ``(x, y, theta_m, (Jdot qdot)_x,
+    (Jdot qdot)_y)``; the third component of ``Jdot qdot`` is 0 in the plane.
+    """
+    th = base[2]
+    wsum = 0.0
+    px = base[0]
+    py = base[1]
+    jdx = 0.0
+    jdy = 0.0
+    for k in range(m):
+        th += q[k]
+        wsum += qd[k]
+        lc = links[k] * math.cos(th)
+        ls = links[k] * math.sin(th)
+        px += lc
+        py += ls
+        jdx -= lc * wsum * wsum
+        jdy -= ls * wsum * wsum
+        Jx[k] = ls
+        Jy[k] = lc
+    # column j sums the links from j outwards: -sum_{k>=j} L_k sin, sum_{k>=j} L_k cos
+    sum_s = 0.0
+    sum_c = 0.0
+    for k in range(m - 1, -1, -1):
+        sum_s += Jx[k]
+        sum_c += Jy[k]
+        Jx[k] = -sum_s * active[k]
+        Jy[k] = sum_c * active[k]
+    return px, py, th, jdx, jdy
+
+
+@njit(cache=True)
+def derivatives(
+    t,
+    t_branch,
+    X,
+    V,
+    q,
+    qd,
+    target,
+    active,
+    tau_extra,
+    planner_weight,
+    n_joints,
+    links,
+    base,
+    gain_k,
+    gain_b,
+    contact,
+    grasp,
+    rel_start,
+    rel_end,
+    rel_t0,
+    rel_duration,
+    rel_profile,
+    inertia,
+    law,
+    kp,
+    kd,
+    sing_threshold,
+    sing_damping,
+    lagged,
+    task_acc_lagged,
+    # scratch and outputs
+    Jx,
+    Jy,
+    wsym,
+    cvec,
+    lever,
+    tau,
+    lam,
+    qdd,
+    task_acc,
+    want_diag,
+    diag_arm,
+):
+    """Accelerations of one copy: the task point's ``Xddot_c`` and every arm's ``qddot``.
+
+    Implements eqs. (15)-(23) as corrected in the design note, coupled exactly through the
+    task point (one reduce over arms, a 3x3 solve, one broadcast back), or with the lagged
+    task acceleration ``task_acc_lagged`` when ``lagged`` is true.
+
+    Writes ``task_acc`` (3), ``qdd`` (n, M), ``lam`` (n, 3), ``tau`` (n, M).  With
+    ``want_diag`` it also writes, per arm, into ``diag_arm`` (n, 12): end point (3),
+    desired end point on the object (3), spring error ``X*^i - X^i`` (3), sigma_min of
+    ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used.
+    """
+    n = n_joints.shape[0]
+    c = math.cos(X[2])
+    s = math.sin(X[2])
+    w = V[2]
+    e0 = target[0] - X[0]
+    e1 = target[1] - X[1]
+    e2 = _wrap(target[2] - X[2])
+    ct = math.cos(target[2])
+    st = math.sin(target[2])
+
+    # Reduce: M_c + sum_i S W S^T and -sum_i S W c over the holding arms.
+    m00 = inertia[0]
+    m11 = inertia[1]
+    m22 = inertia[2]
+    m01 = 0.0
+    m02 = 0.0
+    m12 = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+
+    for i in range(n):
+        mi = n_joints[i]
+        kind = contact[i]
+        px, py, th, jdx, jdy = arm_kinematics(base[i], links[i], mi, active[i], q[i], qd[i], Jx[i], Jy[i])
+        # end-point velocity J qdot and A A^T entries
+        vx = 0.0
+        vy = 0.0
+        vphi = 0.0
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a22 = 0.0
+        for k in range(mi):
+            jx = Jx[i, k]
+            jy = Jy[i, k]
+            a = active[i, k]
+            vx += jx * qd[i, k]
+            vy += jy * qd[i, k]
+            vphi += a * qd[i, k]
+            a00 += jx * jx
+            a01 += jx * jy
+            a02 += jx * a
+            a11 += jy * jy
+            a12 += jy * a
+            a22 += a
+        # --- where the object says the end point should be ----------------------------
+        if kind == RELATIVE:
+            sp, spd, spdd = profile_scalar(t, t_branch, rel_t0[i], rel_duration[i], rel_profile[i])
+            d0 = rel_end[i, 0] - rel_start[i, 0]
+            d1 = rel_end[i, 1] - rel_start[i, 1]
+            d2 = rel_end[i, 2] - rel_start[i, 2]
+            cpx = rel_start[i, 0] + d0 * sp
+            cpy = rel_start[i, 1] + d1 * sp
+            cphi = rel_start[i, 2] + d2 * sp
+            cpdx, cpdy, cphid = d0 * spd, d1 * spd, d2 * spd
+            cpddx, cpddy, cphidd = d0 * spdd, d1 * spdd, d2 * spdd
+        else:
+            cpx = grasp[i, 0]
+            cpy = grasp[i, 1]
+            cphi = grasp[i, 2]
+            cpdx = cpdy = cphid = 0.0
+            cpddx = cpddy = cphidd = 0.0
+        rx = c * cpx - s * cpy  # lever r = R cp (world frame)
+        ry = s * cpx + c * cpy
+        lever[i, 0] = rx
+        lever[i, 1] = ry
+        rcpdx = c * cpdx - s * cpdy  # R cpdot
+        rcpdy = s * cpdx + c * cpdy
+        rcpddx = c * cpddx - s * cpddy  # R cpddot
+        rcpddy = s * cpddx + c * cpddy
+        # desired pose and velocity of the end point (attached point of the object)
+        xd0 = X[0] + rx
+        xd1 = X[1] + ry
+        xd2 = X[2] + cphi
+        vd0 = V[0] - w * ry + rcpdx
+        vd1 = V[1] + w * rx + rcpdy
+        vd2 = w + cphid
+        # --- virtual joint torque (eq. 22 / 23, or the contact-point spring) ------------
+        u0 = 0.0
+        u1 = 0.0
+        u2 = 0.0
+        sd0 = 0.0
+        sd1 = 0.0
+        sd2 = 0.0
+        if kind != RELATIVE:
+            if law == LAW_PAPER:
+                v0 = gain_k[i, 0] * e0
+                v1 = gain_k[i, 1] * e1
+                v2 = gain_k[i, 2] * e2
+                if kind == RIGID:  # G^+ = S^-1
+                    u0 = v0
+                    u1 = v1
+                    u2 = v2 + ry * v0 - rx * v1
+                else:  # G^+ = (G^T G)^-1 G^T with G = S H^T (2 columns)
+                    g0 = v0 - ry * v2
+                    g1 = v1 + rx * v2
+                    det = 1.0 + rx * rx + ry * ry
+                    u0 = ((1.0 + rx * rx) * g0 + rx * ry * g1) / det
+                    u1 = (rx * ry * g0 + (1.0 + ry * ry) * g1) / det
+            else:
+                # X*^i: the attached point when the task point is at its target
+                sd0 = target[0] + ct * cpx - st * cpy - px
+                sd1 = target[1] + st * cpx + ct * cpy - py
+                u0 = gain_k[i, 0] * sd0
+                u1 = gain_k[i, 1] * sd1
+                if kind == RIGID:  # a point contact has no orientation spring
+                    sd2 = _wrap(target[2] + cphi - th)
+                    u2 = gain_k[i, 2] * sd2
+        at0 = 0.0
+        at1 = 0.0
+        at2 = 0.0
+        for k in range(mi):
+            a = active[i, k]
+            tk = planner_weight * (Jx[i, k] * u0 + Jy[i, k] * u1 + a * u2 - gain_b[i, k] * qd[i, k])
+            tk = (tk + tau_extra[i, k]) * a
+            tau[i, k] = tk
+            at0 += Jx[i, k] * tk
+            at1 += Jy[i, k] * tk
+            at2 += a * tk
+        # --- W = (A A^T + mu^2 I)^-1, damped only near singular postures -----------------
+        mu2 = 0.0
+        if kind == POINT:
+            det = a00 * a11 - a01 * a01
+            tr = a00 + a11
+            if want_diag or det < sing_threshold * sing_threshold * tr:
+                lmin, lmax = sym2_eig_min_max(a00, a01, a11)
+                mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
+                if want_diag:
+                    diag_arm[i, 9] = math.sqrt(lmin)
+                    diag_arm[i, 10] = lmax / lmin if lmin > 0.0 else np.inf
+                if mu2 > 0.0:
+                    a00 += mu2
+                    a11 += mu2
+                    det = a00 * a11 - a01 * a01
+            w00 = a11 / det
+            w01 = -a01 / det
+            w11 = a00 / det
+            w02 = 0.0
+            w12 = 0.0
+            w22 = 0.0
+        else:
+            c00 = a11 * a22 - a12 * a12
+            c01 = a02 * a12 - a01 * a22
+            c02 = a01 * a12 - a02 * a11
+            det = a00 * c00 + a01 * c01 + a02 * c02
+            tr = a00 + a11 + a22
+            # lambda_min >= det / (tr/2)^2, so the eigen-solve runs only near singularities
+            if want_diag or det < sing_threshold * sing_threshold * 0.25 * tr * tr:
+                lmin, lmax = sym3_eig_min_max(a00, a01, a02, a11, a12, a22)
+                mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
+                if want_diag:
+                    diag_arm[i, 9] = math.sqrt(lmin)
+                    diag_arm[i, 10] = lmax / lmin if lmin > 0.0 else np.inf
+                if mu2 > 0.0:
+                    a00 += mu2
+                    a11 += mu2
+                    a22 += mu2
+                    c00 = a11 * a22 - a12 * a12
+                    c01 = a02 * a12 - a01 * a22
+                    c02 = a01 * a12 - a02 * a11
+                    det = a00 * c00 + a01 * c01 + a02 * c02
+            w00 = c00 / det
+            w01 = c01 / det
+            w02 = c02 / det
+            w11 = (a00 * a22 - a02 * a02) / det
+            w12 = (a01 * a02 - a00 * a12) / det
+            w22 = (a00 * a11 - a01 * a01) / det
+        wsym[i, 0] = w00
+        wsym[i, 1] = w01
+        wsym[i, 2] = w02
+        wsym[i, 3] = w11
+        wsym[i, 4] = w12
+        wsym[i, 5] = w22
+        # --- c^i: everything in lambda^i = W (S^T Xddot_c + c^i) except the S^T Xddot_c --
+        # Gdot^T Xdot_c and the relative-motion terms of eq. 19, Baumgarte, -H Jdot qdot, -A tau
+        ep2 = _wrap(xd2 - th)
+        ci0 = -w * w * rx - 2.0 * w * rcpdy + rcpddx + kp * (xd0 - px) + kd * (vd0 - vx) - jdx - at0
+        ci1 = -w * w * ry + 2.0 * w * rcpdx + rcpddy + kp * (xd1 - py) + kd * (vd1 - vy) - jdy - at1
+        ci2 = cphidd + kp * ep2 + kd * (vd2 - vphi) - at2
+        cvec[i, 0] = ci0
+        cvec[i, 1] = ci1
+        cvec[i, 2] = ci2
+        if want_diag:
+            diag_arm[i, 0] = px
+            diag_arm[i, 1] = py
+            diag_arm[i, 2] = th
+            diag_arm[i, 3] = xd0
+            diag_arm[i, 4] = xd1
+            diag_arm[i, 5] = xd2
+            diag_arm[i, 6] = sd0
+            diag_arm[i, 7] = sd1
+            diag_arm[i, 8] = sd2
+            diag_arm[i, 11] = mu2
+        if kind != RELATIVE and not lagged:
+            # P = S W;  S W S^T and S W c, with S = [[1,0,0],[0,1,0],[-ry,rx,1]]
+            p20 = -ry * w00 + rx * w01 + w02
+            p21 = -ry * w01 + rx * w11 + w12
+            p22 = -ry * w02 + rx * w12 + w22
+            m00 += w00
+            m01 += w01
+            m11 += w11
+            m02 += -ry * w00 + rx * w01 + w02
+            m12 += -ry * w01 + rx * w11 + w12
+            m22 += -ry * p20 + rx * p21 + p22
+            wc0 = w00 * ci0 + w01 * ci1 + w02 * ci2
+            wc1 = w01 * ci0 + w11 * ci1 + w12 * ci2
+            wc2 = w02 * ci0 + w12 * ci1 + w22 * ci2
+            r0 -= wc0
+            r1 -= wc1
+            r2 -= -ry * wc0 + rx * wc1 + wc2
+
+    # Task-point acceleration: the 3x3 solve (exact) or the previous step's value (lagged).
+    if lagged:
+        ax = task_acc_lagged[0]
+        ay = task_acc_lagged[1]
+        aphi = task_acc_lagged[2]
+    else:
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        ax = (c00 * r0 + c01 * r1 + c02 * r2) / det
+        ay = (c01 * r0 + (m00 * m22 - m02 * m02) * r1 + (m01 * m02 - m00 * m12) * r2) / det
+        aphi = (c02 * r0 + (m01 * m02 - m00 * m12) * r1 + (m00 * m11 - m01 * m01) * r2) / det
+
+    # Broadcast: lambda^i = W (S^T Xddot_c + c^i), qddot = tau + A^T lambda (eq. 15).
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    for i in range(n):
+        rx = lever[i, 0]
+        ry = lever[i, 1]
+        b0 = ax - ry * aphi + cvec[i, 0]
+        b1 = ay + rx * aphi + cvec[i, 1]
+        b2 = aphi + cvec[i, 2]
+        l0 = wsym[i, 0] * b0 + wsym[i, 1] * b1 + wsym[i, 2] * b2
+        l1 = wsym[i, 1] * b0 + wsym[i, 3] * b1 + wsym[i, 4] * b2
+        l2 = wsym[i, 2] * b0 + wsym[i, 4] * b1 + wsym[i, 5] * b2
+        lam[i, 0] = l0
+        lam[i, 1] = l1
+        lam[i, 2] = l2
+        for k in range(n_joints[i]):
+            qdd[i, k] = tau[i, k] + Jx[i, k] * l0 + Jy[i, k] * l1 + active[i, k] * l2
+        if contact[i] != RELATIVE:  # F^c = -sum S lambda (eq. 16)
+            f0 -= l0
+            f1 -= l1
+            f2 -= -ry * l0 + rx * l1 + l2
+    if lagged:
+        task_acc[0] = f0 / inertia[0]
+        task_acc[1] = f1 / inertia[1]
+        task_acc[2] = f2 / inertia[2]
+    else:
+        task_acc[0] = ax
+        task_acc[1] = ay
+        task_acc[2] = aphi
+
+
+@njit(cache=True, parallel=False)
+def _rk4_copy(
+    b, n_steps, dt, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws, diag_dummy
+):
+    (
+        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
+        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
+    ) = P
+    n = n_joints.shape[0]
+    M = links.shape[1]
+    nm = n * M
+    w = ws[b]
+    o = 0
+    qs = w[o:o + nm].reshape((n, M)); o += nm
+    qds = w[o:o + nm].reshape((n, M)); o += nm
+    acc_q = w[o:o + nm].reshape((n, M)); o += nm
+    acc_qd = w[o:o + nm].reshape((n, M)); o += nm
+    qdd = w[o:o + nm].reshape((n, M)); o += nm
+    tau = w[o:o + nm].reshape((n, M)); o += nm
+    Jx = w[o:o + nm].reshape((n, M)); o += nm
+    Jy = w[o:o + nm].reshape((n, M)); o += nm
+    o += nm
+    lam = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
+    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    Xs = w[o:o + 3]; o += 3
+    Vs = w[o:o + 3]; o += 3
+    acc_X = w[o:o + 3]; o += 3
+    acc_V = w[o:o + 3]; o += 3
+    ta = w[o:o + 3]; o += 3
+
+    Xb = X[b]
+    Vb = V[b]
+    qb = q[b]
+    qdb = qd[b]
+    tb = target[b]
+    actb = active[b]
+    extb = tau_extra[b]
+    alag = a_lag[b]
+    for _ in range(n_steps):
+        t0 = t[b]
+        for j in range(3):
+            acc_X[j] = 0.0
+            acc_V[j] = 0.0
+            Xs[j] = Xb[j]
+            Vs[j] = Vb[j]
+        for i in range(n):
+            for k in range(n_joints[i]):
+                acc_q[i, k] = 0.0
+                acc_qd[i, k] = 0.0
+                qs[i, k] = qb[i, k]
+                qds[i, k] = qdb[i, k]
+        for stage in range(4):
+            h = 0.0 if stage == 0 else (0.5 * dt if stage < 3 else dt)
+            weight = 1.0 if (stage == 0 or stage == 3) else 2.0
+            derivatives(
+                t0 + h, t0 + 0.5 * dt, Xs, Vs, qs, qds, tb, actb, extb, planner_weight,
+                n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end,
+                rel_t0, rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold,
+                sing_damping, lagged, alag, Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta,
+                False, diag_dummy,
+            )
+            # accumulate k_stage and form the next stage's state
+            hn = 0.5 * dt if stage < 2 else dt
+            for j in range(3):
+                acc_X[j] += weight * Vs[j]
+                acc_V[j] += weight * ta[j]
+            for i in range(n):
+                for k in range(n_joints[i]):
+                    acc_q[i, k] += weight * qds[i, k]
+                    acc_qd[i, k] += weight * qdd[i, k]
+            if stage < 3:
+                for j in range(3):
+                    Xs[j] = Xb[j] + hn * Vs[j]
+                    Vs[j] = Vb[j] + hn * ta[j]
+                for i in range(n):
+                    for k in range(n_joints[i]):
+                        qs[i, k] = qb[i, k] + hn * qds[i, k]
+                        qds[i, k] = qdb[i, k] + hn * qdd[i, k]
+        sixth = dt / 6.0
+        for j in range(3):
+            Xb[j] += sixth * acc_X[j]
+            Vb[j] += sixth * acc_V[j]
+            if lagged:
+                alag[j] = acc_V[j] / 6.0
+        for i in range(n):
+            for k in range(n_joints[i]):
+                qb[i, k] += sixth * acc_q[i, k]
+                qdb[i, k] += sixth * acc_qd[i, k]
+        t[b] = t0 + dt
+
+
+# Two entry points over the same per-copy integrator.  They must be distinct top-level
+# functions: numba's on-disk cache keys on the qualified name and source line, so two
+# closures from one factory would share (and overwrite) one cache entry.
+@njit(cache=True)
+def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws):
+    """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core)."""
+    diag_dummy = np.zeros((1, 1))
+    for b in range(X.shape[0]):
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws, diag_dummy)
+
+
+@njit(cache=True, parallel=True)
+def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws):
+    """As :func:`rk4_steps_serial`, with the copies spread over all cores."""
+    diag_dummy = np.zeros((1, 1))
+    for b in prange(X.shape[0]):
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws, diag_dummy)
+
+
+@njit(cache=True)
+def evaluate_batch(t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+                   out_task_acc, out_qdd, out_lam, out_tau, out_diag):
+    """Evaluate the dynamics of every copy at its current state, with diagnostics."""
+    (
+        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
+        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
+    ) = P
+    n = n_joints.shape[0]
+    M = links.shape[1]
+    nm = n * M
+    for b in range(X.shape[0]):
+        w = ws[b]
+        o = 6 * nm
+        Jx = w[o:o + nm].reshape((n, M)); o += nm
+        Jy = w[o:o + nm].reshape((n, M)); o += nm
+        o += nm + 3 * n
+        cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+        wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
+        lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+        derivatives(
+            t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], tau_extra[b], planner_weight,
+            n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
+            rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
+            lagged, a_lag[b], Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b],
+            out_task_acc[b], True, out_diag[b],
+        )

@@ -1,0 +1,392 @@
+"""The batched virtual-dynamics planner.
+
+A :class:`Planner` advances a batch of independent copies of one :class:`Scenario`
+(different initial states, targets or locked joints) with classical RK4, all copies in
+one compiled call.  One scenario is a batch of one.
+
+Example::
+
+    from vd_env import load_scenario, Planner
+    planner = Planner(load_scenario("configs/paper_fig5.yaml"))
+    state = planner.initial_state()
+    planner.step(state, n_steps=1000)          # 10 s at dt = 0.01
+    diag = planner.diagnostics(state)
+    print(state.task_pose[0], diag.energy[0])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Literal
+
+import numpy as np
+
+from ..scenario import PROFILES, Scenario, wrap_angle
+from . import kernel
+
+Law = Literal["paper", "contact-spring"]
+Coupling = Literal["exact", "lagged"]
+LAWS: tuple[str, ...] = ("paper", "contact-spring")
+COUPLINGS: tuple[str, ...] = ("exact", "lagged")
+_CONTACT_CODE = {"rigid": kernel.RIGID, "point": kernel.POINT, "relative": kernel.RELATIVE}
+
+#: Batches at least this large are spread over all cores; smaller ones run serially,
+#: where thread start-up would cost more than it saves.
+PARALLEL_MIN_BATCH = 16
+
+
+@dataclass
+class PlannerState:
+    """State of a batch of ``B`` copies, batch dimension first (arrays are modified in place).
+
+    Attributes:
+        t: time of each copy (B,); relative motions are functions of it.
+        task_pose: task-point pose ``oX^c`` (B, 3); the angle is not wrapped.
+        task_vel: ``oXdot^c`` (B, 3).
+        q, qd: joint angles and velocities (B, n_arms, max_joints), zero beyond an arm's joints.
+        target: target pose ``oX^c*`` of each copy (B, 3).
+        active: 1.0 for a free joint, 0.0 for a locked one or padding (B, n_arms, max_joints).
+        task_acc_lagged: the previous step's mean task acceleration (lagged coupling only).
+    """
+
+    t: np.ndarray
+    task_pose: np.ndarray
+    task_vel: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    target: np.ndarray
+    active: np.ndarray
+    task_acc_lagged: np.ndarray
+
+    @property
+    def batch_size(self) -> int:
+        return self.task_pose.shape[0]
+
+    def copy(self) -> "PlannerState":
+        return PlannerState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def select(self, index) -> "PlannerState":
+        """The copies at ``index`` (an int, slice or index array) as a new state."""
+        idx = np.atleast_1d(np.arange(self.batch_size)[index])
+        return PlannerState(**{f.name: getattr(self, f.name)[idx].copy() for f in fields(self)})
+
+    def assign(self, index, other: "PlannerState") -> None:
+        """Overwrite the copies at ``index`` with those of ``other`` (e.g. on reset)."""
+        for f in fields(self):
+            getattr(self, f.name)[index] = getattr(other, f.name)
+
+
+@dataclass
+class Diagnostics:
+    """What the planner reports at a state, batch dimension first.
+
+    Attributes:
+        task_acc: ``oXddot^c`` (B, 3).
+        qdd: joint accelerations (B, n, M).
+        lam: ``lambda^i`` (B, n, 3), the force/moment on arm i's end point from the object;
+            zero third entry for point contacts.
+        tau: virtual joint torques ``tau^i`` (B, n, M) (eq. 22/23, plus any extra torque).
+        energy: the active law's energy function (B,): the paper's ``H`` (eqs. 24-28) for the
+            paper law, the contact-spring potential plus the same kinetic terms otherwise.
+        paper_energy: the paper's ``H`` whatever the law (B,).
+        constraint_error: largest distance (m) between an arm's end point and where the
+            object says it should be (B,); position only.
+        orientation_error: the same for the orientations of rigid and relative arms (rad) (B,).
+        internal_force: the part of the holding arms' ``lambda`` in the null space of the
+            grasp map (squeeze forces, which the method leaves uncontrolled) (B, n, 3).
+        internal_force_norm: its Euclidean norm over the arms (B,).
+        sigma_min: smallest singular value of ``H J`` per arm (B, n).
+        condition: condition number of ``A A^T`` per arm (B, n); inf when singular.
+        damping: the ``mu^2`` added to ``A A^T`` per arm (B, n); 0 in regular postures.
+        end_pose: each end point's world pose (B, n, 3).
+        pose_error: ``X_c* - X_c`` with the angle wrapped (B, 3).
+    """
+
+    task_acc: np.ndarray
+    qdd: np.ndarray
+    lam: np.ndarray
+    tau: np.ndarray
+    energy: np.ndarray
+    paper_energy: np.ndarray
+    constraint_error: np.ndarray
+    orientation_error: np.ndarray
+    internal_force: np.ndarray
+    internal_force_norm: np.ndarray
+    sigma_min: np.ndarray
+    condition: np.ndarray
+    damping: np.ndarray
+    end_pose: np.ndarray
+    pose_error: np.ndarray
+
+
+def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(repr(c) for c in choices)}, got {value!r}")
+    return value
+
+
+class Planner:
+    """Batched virtual-dynamics planner for one scenario.
+
+    Args:
+        scenario: the scenario (geometry, contacts, gains).
+        law: ``"paper"`` (eq. 22) or ``"contact-spring"`` (design note: the exact gradient
+            ``tau = A^T K (p*^i - p^i) - B qdot``, monotone energy for every contact type).
+        coupling: ``"exact"`` (the reduce/solve/broadcast of the design note) or
+            ``"lagged"`` (each arm uses the previous step's task acceleration).
+        dt: integration step; defaults to ``scenario.dt``.
+    """
+
+    def __init__(self, scenario: Scenario, *, law: Law = "paper", coupling: Coupling = "exact", dt: float | None = None):
+        self.scenario = scenario
+        self.law = _check_choice("law", law, LAWS)
+        self.coupling = _check_choice("coupling", coupling, COUPLINGS)
+        self.dt = float(scenario.dt if dt is None else dt)
+        if not np.isfinite(self.dt) or self.dt <= 0:
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.n_arms = scenario.n_arms
+        self.max_joints = scenario.max_joints
+        self._params = self._pack(scenario)
+        self._workspaces: dict[int, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ packing
+    def _pack(self, sc: Scenario) -> tuple:
+        n, M = sc.n_arms, sc.max_joints
+        n_joints = np.array([a.n_joints for a in sc.arms], dtype=np.int64)
+        links = np.zeros((n, M))
+        gain_b = np.zeros((n, M))
+        for i, arm in enumerate(sc.arms):
+            links[i, : arm.n_joints] = arm.links
+            gain_b[i, : arm.n_joints] = arm.B
+        rel_start = np.zeros((n, 3))
+        rel_end = np.zeros((n, 3))
+        rel_t0 = np.zeros(n)
+        rel_duration = np.ones(n)
+        rel_profile = np.zeros(n, dtype=np.int64)
+        for i, arm in enumerate(sc.arms):
+            if arm.relative_motion is not None:
+                rm = arm.relative_motion
+                rel_start[i] = rm.start
+                rel_end[i] = rm.end
+                rel_t0[i] = rm.t0
+                rel_duration[i] = rm.duration
+                rel_profile[i] = PROFILES.index(rm.profile)
+        law_code = kernel.LAW_PAPER if self.law == "paper" else kernel.LAW_CONTACT_SPRING
+        return (
+            n_joints,
+            links,
+            np.array([a.base for a in sc.arms], dtype=float),
+            np.array([a.K for a in sc.arms], dtype=float),
+            gain_b,
+            np.array([_CONTACT_CODE[a.contact] for a in sc.arms], dtype=np.int64),
+            np.array([a.grasp for a in sc.arms], dtype=float),
+            rel_start,
+            rel_end,
+            rel_t0,
+            rel_duration,
+            rel_profile,
+            np.array(sc.inertia, dtype=float),
+            law_code,
+            float(sc.stabilisation.kp),
+            float(sc.stabilisation.kd),
+            float(sc.singularity.threshold),
+            float(sc.singularity.damping),
+        )
+
+    def _workspace(self, batch: int) -> np.ndarray:
+        ws = self._workspaces.get(batch)
+        if ws is None:
+            ws = np.zeros((batch, kernel.workspace_size(self.n_arms, self.max_joints)))
+            self._workspaces = {batch: ws}  # keep only the latest size
+        return ws
+
+    # ------------------------------------------------------------------ state
+    def initial_state(
+        self,
+        batch_size: int = 1,
+        *,
+        task_pose=None,
+        target=None,
+        q=None,
+    ) -> PlannerState:
+        """A batch of copies at rest.
+
+        Args:
+            batch_size: number of copies ``B``.
+            task_pose: initial task-point pose, (3,) or (B, 3); default the scenario's.
+            target: target pose, (3,) or (B, 3); default the scenario's.
+            q: initial joints (n, M) or (B, n, M); default each arm's ``q0``.  When you
+               move ``task_pose`` you must pass matching joints (see
+               :func:`vd_env.config.solve_initial_joints`).
+        """
+        sc = self.scenario
+        B, n, M = int(batch_size), self.n_arms, self.max_joints
+        if B < 1:
+            raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+        pose = np.broadcast_to(np.asarray(sc.task_pose if task_pose is None else task_pose, dtype=float), (B, 3)).copy()
+        tgt = np.broadcast_to(np.asarray(sc.target if target is None else target, dtype=float), (B, 3)).copy()
+        if q is None:
+            q0 = np.zeros((n, M))
+            for i, arm in enumerate(sc.arms):
+                q0[i, : arm.n_joints] = arm.q0
+            q = q0
+        q = np.broadcast_to(np.asarray(q, dtype=float), (B, n, M)).copy()
+        active = np.zeros((B, n, M))
+        for i, arm in enumerate(sc.arms):
+            active[:, i, : arm.n_joints] = 1.0
+            active[:, i, list(arm.fixed_joints)] = 0.0
+        q = q * (np.arange(M)[None, None, :] < np.array([a.n_joints for a in sc.arms])[None, :, None])
+        return PlannerState(
+            t=np.zeros(B),
+            task_pose=pose,
+            task_vel=np.zeros((B, 3)),
+            q=q,
+            qd=np.zeros((B, n, M)),
+            target=tgt,
+            active=active,
+            task_acc_lagged=np.zeros((B, 3)),
+        )
+
+    def lock_joints(self, state: PlannerState, mask) -> None:
+        """Lock joints (``mask`` True, shape (B, n, M) or (n, M)) from now on: their
+        velocity is set to zero and they never move again (a joint failure)."""
+        mask = np.broadcast_to(np.asarray(mask, dtype=bool), state.active.shape)
+        state.active[mask] = 0.0
+        state.qd[mask] = 0.0
+
+    # ------------------------------------------------------------------ stepping
+    def _extra(self, state: PlannerState, torque_extra) -> np.ndarray:
+        shape = state.q.shape
+        if torque_extra is None:
+            return np.zeros(shape)
+        extra = np.asarray(torque_extra, dtype=float)
+        if extra.shape != shape:
+            extra = np.broadcast_to(extra, shape)
+        if not np.all(np.isfinite(extra)):
+            raise ValueError("torque_extra contains NaN or inf")
+        return np.ascontiguousarray(extra)
+
+    def step(self, state: PlannerState, n_steps: int = 1, *, torque_extra=None, planner_torque: bool = True) -> None:
+        """Advance every copy by ``n_steps`` RK4 steps of ``dt``, in place.
+
+        Args:
+            torque_extra: torque added to ``tau^i`` at every joint, (B, n, M) or broadcastable;
+                held constant over the steps (zero-order hold).  Ignored at locked joints.
+            planner_torque: if False the planner's ``tau^i`` is dropped and the joint torque
+                is ``torque_extra`` alone.
+        """
+        B = state.batch_size
+        fn = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
+        fn(
+            int(n_steps),
+            self.dt,
+            state.t,
+            state.task_pose,
+            state.task_vel,
+            state.q,
+            state.qd,
+            state.target,
+            state.active,
+            self._extra(state, torque_extra),
+            1.0 if planner_torque else 0.0,
+            self._params,
+            self.coupling == "lagged",
+            state.task_acc_lagged,
+            self._workspace(B),
+        )
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> Diagnostics:
+        """Evaluate the dynamics at the current state and report what the method computes."""
+        B, n, M = state.batch_size, self.n_arms, self.max_joints
+        task_acc = np.zeros((B, 3))
+        qdd = np.zeros((B, n, M))
+        lam = np.zeros((B, n, 3))
+        tau = np.zeros((B, n, M))
+        diag = np.zeros((B, n, 12))
+        kernel.evaluate_batch(
+            state.t,
+            state.task_pose,
+            state.task_vel,
+            state.q,
+            state.qd,
+            state.target,
+            state.active,
+            self._extra(state, torque_extra),
+            1.0 if planner_torque else 0.0,
+            self._params,
+            self.coupling == "lagged",
+            state.task_acc_lagged,
+            self._workspace(B),
+            task_acc,
+            qdd,
+            lam,
+            tau,
+            diag,
+        )
+        sc = self.scenario
+        holding = np.array([a.holds_object for a in sc.arms])
+        rigid_or_rel = np.array([a.contact != "point" for a in sc.arms])
+        K = np.array([a.K for a in sc.arms])  # (n, 3)
+        pose_error = state.target - state.task_pose
+        pose_error[:, 2] = wrap_angle(pose_error[:, 2])
+        kinetic = 0.5 * np.sum(np.asarray(sc.inertia) * state.task_vel**2, axis=1) + 0.5 * np.sum(state.qd**2, axis=(1, 2))
+        paper_potential = 0.5 * np.sum(K[holding][None] * pose_error[:, None, :] ** 2, axis=(1, 2))
+        spring = diag[..., 6:9]
+        spring_potential = 0.5 * np.sum((K * spring**2)[:, holding], axis=(1, 2))
+        paper_energy = paper_potential + kinetic
+        energy = paper_energy if self.law == "paper" else spring_potential + kinetic
+        end_pose = diag[..., 0:3]
+        offset = diag[..., 3:5] - diag[..., 0:2]
+        constraint_error = np.max(np.hypot(offset[..., 0], offset[..., 1]), axis=1)
+        orient = np.abs(wrap_angle(diag[..., 5] - diag[..., 2]))
+        orientation_error = np.max(np.where(rigid_or_rel[None], orient, 0.0), axis=1)
+        internal = _internal_forces(lam, diag[..., 3:5] - state.task_pose[:, None, :2], sc)
+        return Diagnostics(
+            task_acc=task_acc,
+            qdd=qdd,
+            lam=lam,
+            tau=tau,
+            energy=energy,
+            paper_energy=paper_energy,
+            constraint_error=constraint_error,
+            orientation_error=orientation_error,
+            internal_force=internal,
+            internal_force_norm=np.sqrt(np.sum(internal**2, axis=(1, 2))),
+            sigma_min=diag[..., 9].copy(),
+            condition=diag[..., 10].copy(),
+            damping=diag[..., 11].copy(),
+            end_pose=end_pose.copy(),
+            pose_error=pose_error,
+        )
+
+
+def _internal_forces(lam: np.ndarray, lever: np.ndarray, sc: Scenario) -> np.ndarray:
+    """Null-space (squeeze) part of the stacked contact forces of the holding arms.
+
+    With the grasp map ``G = [G^1 ... G^n']`` (3 x sum l_i) and the stacked ``Lambda``,
+    the internal part is ``Lambda - G^+ G Lambda``: the forces that cancel at the task point.
+    """
+    B, n, _ = lam.shape
+    out = np.zeros_like(lam)
+    rows = []
+    for i, arm in enumerate(sc.arms):
+        if not arm.holds_object:
+            continue
+        dof = 3 if arm.contact == "rigid" else 2
+        rows.extend((i, j) for j in range(dof))
+    if not rows:
+        return out
+    arm_idx = np.array([r[0] for r in rows])
+    comp = np.array([r[1] for r in rows])
+    # G columns: S(r) e_j  ->  [1,0,-ry], [0,1,rx], [0,0,1]
+    G = np.zeros((B, 3, len(rows)))
+    rx = lever[:, arm_idx, 0]
+    ry = lever[:, arm_idx, 1]
+    G[:, 0, :] = comp == 0
+    G[:, 1, :] = comp == 1
+    G[:, 2, :] = np.where(comp == 0, -ry, np.where(comp == 1, rx, 1.0))
+    stacked = lam[:, arm_idx, comp]  # (B, L)
+    projected = np.einsum("blk,bk->bl", np.linalg.pinv(G), np.einsum("bkl,bl->bk", G, stacked))
+    out[:, arm_idx, comp] = stacked - projected
+    return out

@@ -1,0 +1,161 @@
+"""Scenario description: the arms, the task point and the planner settings.
+
+A :class:`Scenario` is a fully resolved, validated description of one cooperative task
+(built by :func:`vd_env.config.load_scenario` from YAML, or by code).  "Resolved" means
+every arm has both its initial joint vector ``q0`` and its grasp offset ``grasp``
+(``cX^i`` in the paper, the end-point pose in the task frame): whichever one the user gave,
+the other was computed (inverse kinematics, or forward kinematics of ``q0``).
+
+All angles are in radians, lengths in metres, poses are ``[x, y, phi]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+ContactType = Literal["rigid", "point", "relative"]
+CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative")
+#: Number of force/moment components an arm transmits (``l_i``): rigid 3, point 2.
+CONTACT_DOF = {"rigid": 3, "point": 2, "relative": 3}
+
+ProfileType = Literal["bang-bang", "quintic"]
+PROFILES: tuple[str, ...] = ("bang-bang", "quintic")
+
+
+@dataclass(frozen=True)
+class RelativeMotion:
+    """A motion of the end point in the task frame, ``cX^i(t)`` (eqs. 19, 23, 38).
+
+    The end point moves from ``start`` to ``end`` (poses in the task frame) during
+    ``[t0, t0 + duration]`` and rests at ``start`` before and at ``end`` after.
+
+    ``profile``:
+      * ``"bang-bang"``: constant acceleration for the first half, constant deceleration for
+        the second (the paper's eq. 38: 0.2 m/s^2 for 1 s, then -0.2 m/s^2 for 1 s, over 0.2 m);
+      * ``"quintic"``: minimum-jerk polynomial (zero velocity and acceleration at both ends).
+    """
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    t0: float = 0.0
+    duration: float = 2.0
+    profile: ProfileType = "bang-bang"
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """One arm: a planar serial chain of revolute joints (one subsystem of the method).
+
+    Attributes:
+        name: agent name, e.g. ``"arm_0"``.
+        base: pose ``[x, y, angle]`` of the first joint's frame in the world.
+        links: link lengths ``L_1 .. L_m`` (m_i = ``len(links)`` joints).
+        contact: ``"rigid"`` (eq. 12, l_i = 3), ``"point"`` (force only, l_i = 2) or
+            ``"relative"`` (follows ``relative_motion`` in the task frame, eq. 19).
+        grasp: end-point pose in the task frame at the start, ``cX^i(0)``.
+        q0: initial joint angles (m_i).
+        fixed_joints: indices of joints locked at their initial angle (Fig. 6a).
+        K: position gain ``K^i`` (diagonal, 3 values), eq. 22.
+        B: joint velocity gain ``B^i`` (diagonal, m_i values), eqs. 22-23.
+        relative_motion: the prescribed motion, only for ``contact == "relative"``.
+    """
+
+    name: str
+    base: tuple[float, float, float]
+    links: tuple[float, ...]
+    contact: ContactType
+    grasp: tuple[float, float, float]
+    q0: tuple[float, ...]
+    fixed_joints: tuple[int, ...] = ()
+    K: tuple[float, float, float] = (100.0, 100.0, 100.0)
+    B: tuple[float, ...] = ()
+    relative_motion: RelativeMotion | None = None
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.links)
+
+    @property
+    def holds_object(self) -> bool:
+        """True for arms that transmit force to the task point (rigid and point contacts)."""
+        return self.contact != "relative"
+
+
+@dataclass(frozen=True)
+class Stabilisation:
+    """Baumgarte terms added to the transmitted acceleration so closed chains stay shut.
+
+    ``Xddot_tr += kp * H (X_des - X^i) + kd * (Xdot_des - A qdot)`` (design note,
+    "Constraint drift").  Stiff values keep the end points on the object to ~1e-10 m with
+    RK4 at dt = 0.01 s and leave the trajectory itself unchanged.
+    """
+
+    kp: float = 400.0
+    kd: float = 40.0
+
+
+@dataclass(frozen=True)
+class Singularity:
+    """Damped inverse of ``A A^T`` near singular postures.
+
+    With ``s`` the smallest singular value of ``A = H J``, the planner inverts
+    ``A A^T + mu^2 I`` with ``mu^2 = damping^2 * (1 - (s / threshold)^2)`` when
+    ``s < threshold`` and ``mu = 0`` otherwise, so regular postures are solved exactly.
+    """
+
+    threshold: float = 0.02
+    damping: float = 0.02
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A cooperative-manipulation scenario: the task point, its target, and the arms.
+
+    Attributes:
+        name: scenario name.
+        arms: the arms (subsystems), in agent order.
+        task_pose: initial task-point pose ``oX^c(0)`` in the world.
+        target: target pose ``oX^c*``.
+        inertia: diagonal of the task point's virtual inertia ``M_c`` (eq. 17).
+        object_size: width and height of the box centred on the task point.
+        duration: default simulated time (s).
+        dt: integration step (s).
+        stabilisation: Baumgarte gains for closed-chain drift.
+        singularity: damped-inverse settings.
+    """
+
+    name: str
+    arms: tuple[ArmSpec, ...]
+    task_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float] = (50.0, 50.0, 50.0)
+    object_size: tuple[float, float] = (0.2, 0.2)
+    duration: float = 10.0
+    dt: float = 0.01
+    stabilisation: Stabilisation = field(default_factory=Stabilisation)
+    singularity: Singularity = field(default_factory=Singularity)
+
+    @property
+    def n_arms(self) -> int:
+        return len(self.arms)
+
+    @property
+    def max_joints(self) -> int:
+        return max(arm.n_joints for arm in self.arms)
+
+    @property
+    def arm_names(self) -> tuple[str, ...]:
+        return tuple(arm.name for arm in self.arms)
+
+    def with_arms(self, arms: tuple[ArmSpec, ...]) -> "Scenario":
+        return replace(self, arms=tuple(arms))
+
+
+def wrap_angle(angle):
+    """Wrap angles to ``(-pi, pi]`` (works on scalars and arrays)."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    wrapped = np.where(wrapped == -np.pi, np.pi, wrapped)
+    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped

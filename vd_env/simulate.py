@@ -1,0 +1,116 @@
+"""Run one scenario and record every step: the arrays behind ``vd-env plan`` and the figures."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .planner import Planner
+from .scenario import Scenario
+
+
+@dataclass
+class Trajectory:
+    """A run sampled at every integration step, t = 0 included (N samples).
+
+    Joint arrays are padded to the longest arm: ``q``/``qd`` with NaN, ``lam``/``tau`` with 0.
+    """
+
+    t: np.ndarray  # (N,)
+    task_pose: np.ndarray  # (N, 3)
+    task_vel: np.ndarray  # (N, 3)
+    q: np.ndarray  # (N, arms, max joints), NaN-padded
+    qd: np.ndarray  # (N, arms, max joints), NaN-padded
+    lam: np.ndarray  # (N, arms, 3), zero-padded for point contacts
+    tau: np.ndarray  # (N, arms, max joints), zero-padded
+    energy: np.ndarray  # (N,) the law's energy function
+    paper_energy: np.ndarray  # (N,) the paper's H (eqs. 24-28)
+    constraint_error: np.ndarray  # (N,) m, largest end-point-to-object distance
+    orientation_error: np.ndarray  # (N,) rad, rigid and relative arms
+    internal_force: np.ndarray  # (N, arms, 3) squeeze part of lambda
+    sigma_min: np.ndarray  # (N, arms) smallest singular value of H J
+    condition: np.ndarray  # (N, arms) condition number of A A^T
+    damping: np.ndarray  # (N, arms) mu^2 of the damped inverse
+    end_pose: np.ndarray  # (N, arms, 3)
+    pose_error: np.ndarray  # (N, 3) target - task pose, angle wrapped
+    target: np.ndarray  # (3,)
+
+    def save(self, path: str | Path, **metadata: str) -> None:
+        """Write every array to a compressed ``.npz``; string metadata is stored too."""
+        arrays = {f.name: getattr(self, f.name) for f in fields(self)}
+        arrays.update({k: np.array(v) for k, v in metadata.items()})
+        np.savez_compressed(path, **arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Trajectory":
+        with np.load(path) as data:
+            return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    law: str = "paper",
+    coupling: str = "exact",
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
+    """Integrate ``scenario`` for ``duration`` seconds and record diagnostics at every step.
+
+    Args:
+        duration: simulated time (default ``scenario.duration``).
+        dt: integration step (default ``scenario.dt``).
+        law, coupling: see :class:`~vd_env.planner.Planner`.
+        progress: called as ``progress(done, total)`` every few hundred steps.
+    """
+    planner = Planner(scenario, law=law, coupling=coupling, dt=dt)
+    duration = float(scenario.duration if duration is None else duration)
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    n_steps = int(round(duration / planner.dt))
+    if n_steps < 1:
+        raise ValueError(f"duration {duration:g} s is shorter than one step of dt = {planner.dt:g} s")
+    state = planner.initial_state()
+    N, M = n_steps + 1, scenario.max_joints
+    pad = np.arange(M)[None, :] >= np.array([a.n_joints for a in scenario.arms])[:, None]
+
+    rec: dict[str, np.ndarray] = {}
+
+    def record(k: int) -> None:
+        d = planner.diagnostics(state)
+        values = {
+            "t": state.t[0],
+            "task_pose": state.task_pose[0],
+            "task_vel": state.task_vel[0],
+            "q": np.where(pad, np.nan, state.q[0]),
+            "qd": np.where(pad, np.nan, state.qd[0]),
+            "lam": d.lam[0],
+            "tau": d.tau[0],
+            "energy": d.energy[0],
+            "paper_energy": d.paper_energy[0],
+            "constraint_error": d.constraint_error[0],
+            "orientation_error": d.orientation_error[0],
+            "internal_force": d.internal_force[0],
+            "sigma_min": d.sigma_min[0],
+            "condition": d.condition[0],
+            "damping": d.damping[0],
+            "end_pose": d.end_pose[0],
+            "pose_error": d.pose_error[0],
+        }
+        for key, value in values.items():
+            if key not in rec:
+                rec[key] = np.empty((N,) + np.shape(value))
+            rec[key][k] = value
+
+    record(0)
+    every = max(1, n_steps // 50)
+    for k in range(1, N):
+        planner.step(state)
+        record(k)
+        if progress is not None and (k % every == 0 or k == n_steps):
+            progress(k, n_steps)
+    return Trajectory(target=np.array(scenario.target, dtype=float), **rec)
