@@ -77,6 +77,18 @@ class PlannerState:
 
 
 @dataclass
+class Sensing:
+    """The per-step subset of :class:`Diagnostics` (see :meth:`Planner.sense`)."""
+
+    lam: np.ndarray
+    tau: np.ndarray
+    end_pose: np.ndarray
+    pose_error: np.ndarray
+    constraint_error: np.ndarray
+    energy: np.ndarray
+
+
+@dataclass
 class Diagnostics:
     """What the planner reports at a state, batch dimension first.
 
@@ -148,6 +160,14 @@ class Planner:
         self.max_joints = scenario.max_joints
         self._params = self._pack(scenario)
         self._workspaces: dict[int, np.ndarray] = {}
+        self._sense_buffers: dict[int, tuple] = {}
+        holding = np.array([a.holds_object for a in scenario.arms])
+        gains = np.array([a.K for a in scenario.arms], dtype=float)
+        self._inertia = np.asarray(scenario.inertia, dtype=float)
+        #: sum of K^i over the holding arms (the paper's H potential, eq. 24)
+        self._holding_gain = gains[holding].sum(axis=0)
+        #: K^i of holding arms, zero for relative arms (contact-spring potential)
+        self._holding_gain_per_arm = gains * holding[:, None]
 
     # ------------------------------------------------------------------ packing
     def _pack(self, sc: Scenario) -> tuple:
@@ -293,6 +313,43 @@ class Planner:
             self.coupling == "lagged",
             state.task_acc_lagged,
             self._workspace(B),
+        )
+
+    # ------------------------------------------------------------------ sensing (fast path)
+    def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":
+        """The light subset of :meth:`diagnostics` an environment needs at every step:
+        ``lambda^i``, ``tau^i``, end poses, closed-chain error and the energy function.
+
+        One compiled evaluation plus a few array operations (no pseudo-inverses), so it
+        costs about as much as one RK4 stage.
+        """
+        B, n, M = state.batch_size, self.n_arms, self.max_joints
+        buf = self._sense_buffers.get(B)
+        if buf is None:
+            buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
+            self._sense_buffers = {B: buf}
+        task_acc, qdd, lam, tau, diag = buf
+        kernel.evaluate_batch(
+            state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active,
+            self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, self._params,
+            self.coupling == "lagged", state.task_acc_lagged, self._workspace(B),
+            task_acc, qdd, lam, tau, diag,
+        )
+        pose_error = state.target - state.task_pose
+        pose_error[:, 2] = wrap_angle(pose_error[:, 2])
+        kinetic = 0.5 * (self._inertia * state.task_vel**2).sum(axis=1) + 0.5 * (state.qd**2).sum(axis=(1, 2))
+        if self.law == "paper":
+            potential = 0.5 * (self._holding_gain * pose_error**2).sum(axis=1)
+        else:
+            potential = 0.5 * (self._holding_gain_per_arm * diag[..., 6:9] ** 2).sum(axis=(1, 2))
+        offset = diag[..., 3:5] - diag[..., 0:2]
+        return Sensing(
+            lam=lam.copy(),
+            tau=tau.copy(),
+            end_pose=diag[..., 0:3].copy(),
+            pose_error=pose_error,
+            constraint_error=np.sqrt((offset**2).sum(axis=2)).max(axis=1),
+            energy=potential + kinetic,
         )
 
     # ------------------------------------------------------------------ diagnostics

@@ -1,0 +1,114 @@
+"""The command line: `vd-env plan` writes what the issue specifies; bad input never tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from vd_env.cli import main
+
+MIXED = textwrap.dedent(
+    """
+    name: mixed
+    duration: 0.5
+    dt: 0.01
+    task_point: {target: [0.05, 0.02, 0.1]}
+    arms:
+      - base: [-0.7, 0.0, 0.0]
+        links: [0.4, 0.3, 0.3]
+        grasp: [-0.1, 0.0, 0.0]
+        q_guess: [0.6, -0.6, -0.6]
+      - base: [0.7, 0.0, 0.0]
+        links: [0.3, 0.3, 0.3, 0.3, 0.2]
+        contact: point
+        grasp: [0.1, 0.0, 3.141592653589793]
+        q_guess: [2.2, 0.5, 0.5, 0.5, 0.3]
+    """
+)
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vd_env.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_plan_writes_every_step_with_padding(tmp_path):
+    config = tmp_path / "mixed.yaml"
+    config.write_text(MIXED)
+    out = tmp_path / "run.npz"
+    assert main(["plan", str(config), "--out", str(out)]) == 0
+    with np.load(out) as data:
+        N = 51  # 0.5 s at 0.01, t = 0 included
+        assert data["t"].shape == (N,) and data["t"][0] == 0.0 and data["t"][-1] == pytest.approx(0.5)
+        assert data["task_pose"].shape == (N, 3) and data["task_vel"].shape == (N, 3)
+        for key in ("q", "qd", "tau"):
+            assert data[key].shape == (N, 2, 5)
+        assert data["lam"].shape == (N, 2, 3)
+        assert data["energy"].shape == (N,) and data["constraint_error"].shape == (N,)
+        # arm 0 has 3 joints: q, qd NaN-padded, tau zero-padded; point contact: lam[..., 2] == 0
+        assert np.all(np.isnan(data["q"][:, 0, 3:])) and np.all(np.isnan(data["qd"][:, 0, 3:]))
+        assert np.all(np.isfinite(data["q"][:, 0, :3])) and np.all(np.isfinite(data["q"][:, 1, :]))
+        assert np.all(data["tau"][:, 0, 3:] == 0.0)
+        assert np.all(data["lam"][:, 1, 2] == 0.0)
+        assert np.max(data["constraint_error"]) < 1e-6
+        assert str(data["law"]) == "paper" and str(data["arms"]) == "arm_0,arm_1"
+
+
+def test_plan_options_change_the_run(tmp_path):
+    out_a, out_b = tmp_path / "a.npz", tmp_path / "b.npz"
+    assert main(["plan", "paper_fig5", "--out", str(out_a), "--duration", "1", "--dt", "0.02"]) == 0
+    assert main(["plan", "paper_fig5", "--out", str(out_b), "--duration", "1", "--dt", "0.02", "--law", "contact-spring", "--coupling", "lagged"]) == 0
+    with np.load(out_a) as a, np.load(out_b) as b:
+        assert a["t"].shape == (51,) and b["t"].shape == (51,)
+        assert not np.allclose(a["task_pose"], b["task_pose"])
+        assert str(b["coupling"]) == "lagged"
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["plan", "no_such_config", "--out", "x.npz"], "no scenario file 'no_such_config'"),
+        (["plan", "paper_fig5", "--out", "x.txt"], "--out must name a .npz file"),
+        (["plan", "paper_fig5", "--out", "missing_dir/x.npz"], "does not exist"),
+        (["plan", "paper_fig5", "--out", "x.npz", "--dt", "-0.1"], "--dt must be a positive number"),
+        (["plan", "paper_fig5", "--out", "x.npz", "--duration", "abc"], "--duration must be a number"),
+        (["plan", "paper_fig5", "--out", "x.npz", "--law", "magic"], "invalid choice: 'magic'"),
+    ],
+)
+def test_bad_input_exits_nonzero_without_traceback(tmp_path, args, message):
+    result = subprocess.run([sys.executable, "-m", "vd_env.cli", *args], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_bad_config_names_the_field(tmp_path):
+    config = tmp_path / "bad.yaml"
+    config.write_text(MIXED.replace("links: [0.4, 0.3, 0.3]", "links: [0.4, 0.3, -0.3]"))
+    result = run("plan", str(config), "--out", str(tmp_path / "x.npz"))
+    assert result.returncode == 2
+    assert "arms[0] (arm_0).links[2]: must be positive" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_check_reports_reachability(capsys):
+    assert main(["check", "paper_fig6a"]) == 0
+    out = capsys.readouterr().out
+    assert "arm_0: rigid, 4 joints, fixed [0]" in out and "CANNOT reach" in out
+    assert out.count("target reachable") == 2
+
+
+def test_bench_quick_writes_json_and_table(tmp_path):
+    out = tmp_path / "bench.json"
+    result = run("bench", "--quick", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert {r["batch"] for r in data["paper_3x4"]} == {1, 64, 1024}
+    assert {r["arms"] for r in data["arms"]} == {2, 3, 6, 12}
+    assert all(r["steps_per_s_1_per_call"] > 0 for r in data["paper_3x4"])
+    assert {r["coupling"] for r in data["coupling_accuracy"]} == {"exact", "lagged"}
+    assert (tmp_path / "bench.md").read_text().startswith("| coupling |")

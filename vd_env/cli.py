@@ -1,0 +1,151 @@
+"""The ``vd-env`` command line: plan, check, reproduce, bench.
+
+Bad input exits with status 2 and a one-line message naming the problem, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+
+
+class UserError(Exception):
+    """An error in what the user asked for (shown without a traceback)."""
+
+
+def _scenario(name: str):
+    from .config import load_scenario
+    from .paths import config_path
+
+    try:
+        return load_scenario(config_path(name))
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number of seconds, got {text!r}") from None
+        if not value > 0 or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"{kind} must be a positive number of seconds, got {text!r}")
+        return value
+
+    return parse
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from .metrics import summarize
+    from .simulate import simulate
+
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        raise UserError(f"--out must name a .npz file, got {args.out!r}")
+    if not out.parent.exists():
+        raise UserError(f"--out: folder {str(out.parent)!r} does not exist")
+    sc = _scenario(args.config)
+    traj = simulate(sc, duration=args.duration, dt=args.dt, law=args.law, coupling=args.coupling)
+    traj.save(out, scenario=sc.name, law=args.law, coupling=args.coupling, arms=",".join(sc.arm_names))
+    s = summarize(traj)
+    print(
+        f"{sc.name}: {len(traj.t) - 1} steps of {traj.t[1] - traj.t[0]:g} s -> {out}\n"
+        f"  final error {s.final_position_error:.2e} m, {s.final_orientation_error:.2e} rad; "
+        f"worst closed-chain error {s.worst_constraint_error:.1e} m; "
+        f"energy {'rose' if s.energy_rose else 'never rose'}"
+    )
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .config import target_shortfall
+
+    sc = _scenario(args.config)
+    print(f"{sc.name}: {sc.n_arms} arms, target {list(np.round(sc.target, 4))}, M_c {list(sc.inertia)}")
+    shortfall = target_shortfall(sc)
+    for arm in sc.arms:
+        reach = "" if not arm.holds_object else ("target reachable" if shortfall[arm.name] == 0 else f"CANNOT reach its grasp at the target (residual {shortfall[arm.name]:.3g})")
+        print(
+            f"  {arm.name}: {arm.contact}, {arm.n_joints} joints, fixed {list(arm.fixed_joints)}, "
+            f"grasp {list(np.round(arm.grasp, 4))}, q0 {list(np.round(arm.q0, 4))}; {reach}"
+        )
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    start = time.perf_counter()
+    rows = reproduce(Path(args.out), law=args.law, coupling=args.coupling, animate_runs=not args.no_animation)
+    print(f"wrote {len(rows)} cases to {args.out}/ (summary.md) in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import markdown, run_bench, write_results
+
+    results = run_bench(seconds=args.seconds, quick=args.quick)
+    write_results(results, args.out)
+    print()
+    print(markdown(results))
+    print(f"wrote {args.out} and {Path(args.out).with_suffix('.md')}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vd-env", description="Virtual-dynamics planner for cooperative multi-arm robots.")
+    parser.add_argument("--version", action="version", version=f"vd-env {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    plan = sub.add_parser("plan", help="run one scenario and write every step to a .npz file")
+    plan.add_argument("config", help="scenario YAML file, or a name in configs/ such as paper_fig5")
+    plan.add_argument("--out", required=True, help="output .npz file")
+    plan.add_argument("--duration", type=_positive("--duration"), help="simulated time in s (default: the config's)")
+    plan.add_argument("--dt", type=_positive("--dt"), help="integration step in s (default: the config's)")
+    plan.add_argument("--law", choices=("paper", "contact-spring"), default="paper", help="virtual torque law (default: paper, eq. 22)")
+    plan.add_argument("--coupling", choices=("exact", "lagged"), default="exact", help="how the arms see the task acceleration")
+    plan.set_defaults(func=cmd_plan)
+
+    check = sub.add_parser("check", help="validate a scenario and show the resolved arms and reachability")
+    check.add_argument("config")
+    check.set_defaults(func=cmd_check)
+
+    rep = sub.add_parser("reproduce", help="run the paper's four cases and write figures, animations and a summary")
+    rep.add_argument("--out", default="reproduce", help="output folder (default: reproduce/)")
+    rep.add_argument("--law", choices=("paper", "contact-spring"), default="paper")
+    rep.add_argument("--coupling", choices=("exact", "lagged"), default="exact")
+    rep.add_argument("--no-animation", action="store_true", help="skip the GIF animations")
+    rep.set_defaults(func=cmd_reproduce)
+
+    bench = sub.add_parser("bench", help="time the planner and compare exact against lagged coupling")
+    bench.add_argument("--out", default="bench-results/bench.json", help="JSON output (a .md table is written beside it)")
+    bench.add_argument("--seconds", type=_positive("--seconds"), default=1.0, help="timing budget per figure")
+    bench.add_argument("--quick", action="store_true", help="short timings and one dt (a smoke run)")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .config import ConfigError
+    from .kinematics import IKError
+
+    try:
+        return args.func(args)
+    except (UserError, ConfigError, IKError, ValueError, OSError) as exc:
+        print(f"vd-env: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vd-env: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
