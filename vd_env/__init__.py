@@ -22,3 +22,7 @@ __all__ = [
     "scenario_from_dict",
     "solve_initial_joints",
 ]
+
+from .registration import register_all as _register_all  # noqa: E402
+
+_register_all()

@@ -63,18 +63,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from .config import target_shortfall
 
     sc = _scenario(args.config)
-    print(f"{sc.name}: {sc.n_arms} arms, target {list(np.round(sc.target, 4))}, M_c {list(sc.inertia)}")
+    def vec(values) -> str:
+        return "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
+
+    print(f"{sc.name}: {sc.n_arms} arms, target {vec(sc.target)}, M_c {vec(sc.inertia)}")
     shortfall = target_shortfall(sc)
     for arm in sc.arms:
         reach = "" if not arm.holds_object else ("target reachable" if shortfall[arm.name] == 0 else f"CANNOT reach its grasp at the target (residual {shortfall[arm.name]:.3g})")
         print(
             f"  {arm.name}: {arm.contact}, {arm.n_joints} joints, fixed {list(arm.fixed_joints)}, "
-            f"grasp {list(np.round(arm.grasp, 4))}, q0 {list(np.round(arm.q0, 4))}; {reach}"
+            f"grasp {vec(arm.grasp)}, q0 {vec(arm.q0)}; {reach}"
         )
     return 0
 

@@ -1,0 +1,10 @@
+# Fig. 6(a) generalised: one random joint of a random arm is locked for the whole episode.
+name: CarryLockedJoint
+description: a random joint of a random arm is locked; the others must make up for it
+scenario: ../paper_fig5.yaml
+timing: {control_period: 0.05, planner_dt: 0.05, max_cycles: 300}
+randomise:
+  target: {x: [0.05, 0.3], y: [0.05, 0.35], phi: [-0.3, 0.7]}
+  initial_pose: {x: [-0.05, 0.05], y: [-0.05, 0.05], phi: [-0.15, 0.15]}
+  locked_joint: true
+success: {position_tolerance: 0.01, orientation_tolerance: 0.03, hold_time: 0.5}

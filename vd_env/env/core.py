@@ -1,0 +1,333 @@
+"""The batched heart of the environment: ``B`` copies of a task, stepped together.
+
+:class:`MultiArmCore` holds a world (:mod:`vd_env.worlds`) and everything an RL interface
+needs on top: episode sampling, actions to torques, observations, reward, success,
+termination and truncation, all as arrays with the batch dimension first.  The PettingZoo
+env (:mod:`vd_env.multi_arm_v0`) is a core of one copy; the Gymnasium vector env
+(:mod:`vd_env.gym_env`) a core of ``N``.  Keeping one implementation makes "the vector env
+equals N separate envs" true by construction, and is tested anyway.
+
+Formulas (the env docstrings table them for users):
+
+* torque ``u = residual_scale * clip(a, -1, 1)`` added to the planner's ``tau^i`` (residual
+  mode), or ``u = absolute_scale * clip(a, -1, 1)`` alone (absolute mode); locked joints and
+  padding ignore ``a``.
+* error ``e = |p* - p| / position_scale + |wrap(phi* - phi)| / orientation_scale``;
+* reward ``r = progress * (e_prev - e) - effort * mean_active(a^2)
+  + success_bonus * [success] - failure_penalty * [failed]``, shared by all agents;
+* success: position error < ``position_tolerance`` and orientation error <
+  ``orientation_tolerance`` for ``hold_time`` seconds in a row; terminated on success or
+  failure; truncated after ``max_cycles`` steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import joint_positions
+from ..scenario import wrap_angle
+from ..tasks import Episode, TaskSpec, failure_feasible, pose_errors, sample_episode
+from ..worlds import VirtualWorld, WorldSnapshot
+
+#: Contact types in the one-hot of the observation, in this order.
+CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative", "friction")
+#: Normalisation of the observation (divide by these).
+QD_SCALE = 2.0  # rad/s
+OFFSET_SCALE = 0.5  # m, end point relative to the task point
+ERROR_SCALE = 0.2  # m, task-point position error
+VELOCITY_SCALE = 0.2  # m/s, task-point linear velocity
+ANGULAR_VELOCITY_SCALE = 0.5  # rad/s
+FORCE_SCALE = 50.0  # N, lambda
+BASE_SCALE = 1.0  # m, the arm's base relative to the task point
+ACTION_MODES = ("residual", "absolute")
+WORLDS = ("virtual", "pymunk")
+
+
+def observation_layout(max_joints: int) -> list[tuple[str, int, str]]:
+    """``(name, size, meaning)`` of each block of an agent's observation, in order."""
+    M = max_joints
+    return [
+        ("sin_q", M, "sin of joint angles (0 at padding)"),
+        ("cos_q", M, "cos of joint angles (0 at padding)"),
+        ("qd", M, f"joint velocities / {QD_SCALE} rad/s"),
+        ("active", M, "1 for a free joint, 0 for a locked joint or padding"),
+        ("tau", M, "planner torque tau^i (eq. 22) / absolute_scale"),
+        ("end_offset", 3, f"end point minus task point: x, y / {OFFSET_SCALE} m, angle (wrapped) / pi"),
+        ("pose_error", 3, f"target minus task point: x, y / {ERROR_SCALE} m, angle (wrapped) / pi"),
+        ("task_velocity", 3, f"task point velocity: x, y / {VELOCITY_SCALE} m/s, angle / {ANGULAR_VELOCITY_SCALE} rad/s"),
+        ("lambda", 3, f"lambda^i: force x, y and moment / {FORCE_SCALE}"),
+        ("base_offset", 2, f"arm base minus task point / {BASE_SCALE} m"),
+        ("contact", len(CONTACT_TYPES), "one-hot contact type: " + ", ".join(CONTACT_TYPES)),
+    ]
+
+
+def observation_size(max_joints: int) -> int:
+    return sum(size for _, size, _ in observation_layout(max_joints))
+
+
+@dataclass
+class StepResult:
+    """Per-copy outcome of :meth:`MultiArmCore.step` (B,) unless noted."""
+
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    success: np.ndarray
+    failed: np.ndarray
+    clipped: np.ndarray  # (B, n): action entries clipped this step per agent
+
+
+class MultiArmCore:
+    """``batch_size`` copies of ``task`` in one world.
+
+    Args:
+        task: the task.
+        batch_size: number of copies.
+        world: ``"virtual"`` or ``"pymunk"``.
+        action_mode: ``"residual"`` (default) or ``"absolute"``.
+        world_options: extra keyword arguments of the world class.
+    """
+
+    def __init__(self, task: TaskSpec, batch_size: int = 1, *, world: str = "virtual", action_mode: str = "residual",
+                 world_options: dict | None = None):
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+        if world not in WORLDS:
+            raise ValueError(f"world must be one of {WORLDS}, got {world!r}")
+        self.task = task
+        self.scenario = sc = task.scenario
+        self.batch_size = B = int(batch_size)
+        self.action_mode = action_mode
+        self.world_name = world
+        self.n_agents = n = sc.n_arms
+        self.max_joints = M = sc.max_joints
+        self.agents = list(sc.arm_names)
+        self.obs_size = observation_size(M)
+        tm = task.timing
+        options = dict(world_options or {})
+        if world == "virtual":
+            self.world = VirtualWorld(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
+        else:
+            try:
+                from ..physics.world import PymunkWorld
+            except ImportError as exc:  # pragma: no cover - depends on the install
+                raise ImportError(f'world="pymunk" needs pymunk ({exc}); install: pip install -e ".[physics]"') from exc
+            self.world = PymunkWorld(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
+        self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale
+        self._hold_steps = max(1, int(round(task.success.hold_time / tm.control_period)))
+        # static per-arm parts of the observation
+        contact = np.zeros((n, len(CONTACT_TYPES)))
+        for i, arm in enumerate(sc.arms):
+            contact[i, CONTACT_TYPES.index(arm.contact)] = 1.0
+        self._contact = contact
+        self._base = np.array([a.base[:2] for a in sc.arms])
+        self._joint_exists = np.zeros((n, M), dtype=bool)
+        for i, arm in enumerate(sc.arms):
+            self._joint_exists[i, : arm.n_joints] = True
+        # per-copy episode bookkeeping
+        self.steps = np.zeros(B, dtype=np.int64)
+        self.prev_error = np.zeros(B)
+        self.within = np.zeros(B, dtype=np.int64)
+        self.success = np.zeros(B, dtype=bool)
+        self.failure_step = np.full(B, -1, dtype=np.int64)
+        self.failure_joint = np.full((B, 2), -1, dtype=np.int64)
+        self.time_to_target = np.full(B, np.nan)
+        self.clipped_total = np.zeros((B, n), dtype=np.int64)
+        self.episodes: list[Episode | None] = [None] * B
+        self.snap: WorldSnapshot | None = None
+        self._diverged = np.zeros(B, dtype=bool)
+        self._failure_check: VirtualWorld | None = None
+
+    # ------------------------------------------------------------------ episodes
+    def _draw(self, rng: np.random.Generator) -> Episode:
+        """A feasible episode; for joint-failure tasks, feasible for the expert's path."""
+        spec = self.task
+        for _ in range(50):
+            ep = sample_episode(spec, rng)
+            if ep.failure_step < 0 or spec.randomise.locked_joint:
+                return ep
+            # Where will the failing joint be when it locks?  Roll the expert out in the
+            # virtual world to that step and check the target is still reachable.
+            if self._failure_check is None:
+                tm = spec.timing
+                self._failure_check = VirtualWorld(self.scenario, 1, tm.control_period, planner_dt=tm.planner_dt, law=spec.law)
+            w = self._failure_check
+            w.reset(np.array([0]), task_pose=ep.task_pose[None], q=ep.q[None], target=ep.target[None],
+                    active=ep.active[None])
+            zero = np.zeros_like(w.state.q)
+            for _ in range(ep.failure_step):
+                w.step(zero, planner_torque=True)
+            if failure_feasible(spec, ep, w.state.q[0]):
+                return ep
+        raise RuntimeError(f"task {spec.name}: no feasible joint failure found in 50 episodes")
+
+    def reset(self, index, rngs: list[np.random.Generator]) -> None:
+        """Start new episodes in the copies ``index``, drawing copy ``index[k]``'s episode
+        from ``rngs[k]``."""
+        index = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        eps = [self._draw(rng) for rng in rngs]
+        for k, b in enumerate(index):
+            self.episodes[b] = eps[k]
+        stack = lambda name: np.stack([getattr(e, name) for e in eps])  # noqa: E731
+        self.world.reset(index, task_pose=stack("task_pose"), q=stack("q"), target=stack("target"),
+                         active=stack("active"), rng=rngs[0] if len(rngs) == 1 else None)
+        self.steps[index] = 0
+        self.within[index] = 0
+        self.success[index] = False
+        self.time_to_target[index] = np.nan
+        self.clipped_total[index] = 0
+        self._diverged[index] = False
+        self.failure_step[index] = [e.failure_step for e in eps]
+        self.failure_joint[index] = [e.failure_joint if e.failure_step >= 0 else (-1, -1) for e in eps]
+        self.snap = self.world.snapshot()
+        self.prev_error[index] = self._error(self.snap)[index]
+
+    def _error(self, snap: WorldSnapshot) -> np.ndarray:
+        pos, ori = pose_errors(snap.target, snap.task_pose)
+        r = self.task.reward
+        return pos / r.position_scale + ori / r.orientation_scale
+
+    # ------------------------------------------------------------------ stepping
+    def check_actions(self, actions) -> np.ndarray:
+        """Actions as a (B, n, M) float array; NaN or inf raises naming the agent."""
+        a = np.asarray(actions, dtype=float)
+        shape = (self.batch_size, self.n_agents, self.max_joints)
+        if a.shape != shape:
+            raise ValueError(f"actions must have shape {shape} (copies, agents, joints), got {a.shape}")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            b, i, j = np.argwhere(bad)[0]
+            where = f" in copy {b}" if self.batch_size > 1 else ""
+            raise ValueError(f"action of agent {self.agents[i]!r}{where} is not finite (joint {j}: {a[b, i, j]})")
+        return a
+
+    def step(self, actions) -> StepResult:
+        a = self.check_actions(actions)
+        active = self.snap.active > 0
+        a = np.where(active, a, 0.0)
+        over = (a > 1.0) | (a < -1.0)
+        clipped = over.sum(axis=2)
+        self.clipped_total += clipped
+        a = np.clip(a, -1.0, 1.0)
+        self.world.step(self.scale * a, planner_torque=self.action_mode == "residual")
+        self.steps += 1
+        fail_now = self.steps == self.failure_step
+        if fail_now.any():
+            mask = np.zeros((self.batch_size, self.n_agents, self.max_joints), dtype=bool)
+            for b in np.flatnonzero(fail_now):
+                mask[b, self.failure_joint[b, 0], self.failure_joint[b, 1]] = True
+            self.world.lock_joints(mask)
+        snap = self.world.snapshot()
+        diverged = ~(np.isfinite(snap.task_pose).all(axis=1) & np.isfinite(snap.q).all(axis=(1, 2))
+                     & np.isfinite(snap.lam).all(axis=(1, 2)))
+        if diverged.any():  # never let NaN out: report the copy as failed, observe zeros
+            self._diverged |= diverged
+            for name in ("task_pose", "task_vel", "q", "qd", "lam", "tau", "end_pose", "pose_error", "constraint_error", "energy"):
+                arr = getattr(snap, name)
+                arr[diverged] = np.nan_to_num(arr[diverged], nan=0.0, posinf=0.0, neginf=0.0)
+        self.snap = snap
+        error = self._error(snap)
+        pos, ori = pose_errors(snap.target, snap.task_pose)
+        s = self.task.success
+        inside = (pos < s.position_tolerance) & (ori < s.orientation_tolerance)
+        self.within = np.where(inside, self.within + 1, 0)
+        success = self.within >= self._hold_steps
+        newly = success & ~self.success
+        self.time_to_target[newly] = (self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period
+        self.success |= success
+        failed = snap.failed | self._diverged
+        r = self.task.reward
+        n_active = np.maximum(active.sum(axis=(1, 2)), 1)
+        effort = (a**2).sum(axis=(1, 2)) / n_active
+        reward = r.progress * (self.prev_error - error) - r.effort * effort
+        reward = reward + r.success_bonus * success - r.failure_penalty * failed
+        self.prev_error = error
+        terminated = success | failed
+        truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
+        return StepResult(reward, terminated, truncated, success, failed, clipped)
+
+    # ------------------------------------------------------------------ observing
+    def observations(self) -> np.ndarray:
+        """Every agent's observation, (B, n, obs_size) float32 (see :func:`observation_layout`)."""
+        s = self.snap
+        B, n = self.batch_size, self.n_agents
+        exists = self._joint_exists[None]
+        sin_q = np.where(exists, np.sin(s.q), 0.0)
+        cos_q = np.where(exists, np.cos(s.q), 0.0)
+        offset = s.end_pose - s.task_pose[:, None, :]
+        offset[..., :2] /= OFFSET_SCALE
+        offset[..., 2] = wrap_angle(offset[..., 2]) / np.pi
+        err = s.pose_error.copy()
+        err[:, :2] /= ERROR_SCALE
+        err[:, 2] /= np.pi
+        vel = s.task_vel.copy()
+        vel[:, :2] /= VELOCITY_SCALE
+        vel[:, 2] /= ANGULAR_VELOCITY_SCALE
+        base = (self._base[None] - s.task_pose[:, None, :2]) / BASE_SCALE
+        per_arm_shared = lambda x: np.broadcast_to(x[:, None, :], (B, n, x.shape[1]))  # noqa: E731
+        obs = np.concatenate(
+            [
+                sin_q, cos_q, s.qd / QD_SCALE, s.active, s.tau / self.task.action.absolute_scale,
+                offset, per_arm_shared(err), per_arm_shared(vel), s.lam / FORCE_SCALE, base,
+                np.broadcast_to(self._contact[None], (B, n, self._contact.shape[1])),
+            ],
+            axis=2,
+        )
+        return obs.astype(np.float32)
+
+    def infos(self, b: int) -> dict:
+        """The per-copy diagnostics of copy ``b`` (shared by every agent)."""
+        s = self.snap
+        pos, ori = pose_errors(s.target[b], s.task_pose[b])
+        return {
+            "position_error": float(pos),
+            "orientation_error": float(ori),
+            "constraint_error": float(s.constraint_error[b]),
+            "energy": float(s.energy[b]),
+            "success": bool(self.success[b]),
+            "failed": bool(s.failed[b] or self._diverged[b]),
+            "time_to_target": None if np.isnan(self.time_to_target[b]) else float(self.time_to_target[b]),
+            "steps": int(self.steps[b]),
+            "joint_failed": bool(self.failure_step[b] >= 0 and self.steps[b] >= self.failure_step[b]),
+            "grasp_ok": s.grasp_ok[b].tolist(),
+        }
+
+    # ------------------------------------------------------------------ drawing
+    def scene(self, b: int, trail: np.ndarray):
+        """A :class:`vd_env.render.SceneDrawing` of copy ``b``."""
+        from ..render import ArmDrawing, SceneDrawing
+
+        s = self.snap
+        arms = []
+        for i, arm in enumerate(self.scenario.arms):
+            m = arm.n_joints
+            arms.append(ArmDrawing(
+                joints=joint_positions(arm.base, np.asarray(arm.links), s.q[b, i, :m]),
+                contact=arm.contact,
+                locked=s.active[b, i, :m] == 0,
+                lam=s.lam[b, i],
+                grasp_ok=bool(s.grasp_ok[b, i]),
+                grip_load=float(s.grip_load[b, i]),
+                name=arm.name,
+            ))
+        pos, ori = pose_errors(s.target[b], s.task_pose[b])
+        text = [f"{self.task.name} ({self.world_name})  t = {s.t[b]:.2f} s",
+                f"error {pos * 100:.1f} cm, {np.degrees(ori):.1f} deg" + ("  SUCCESS" if self.success[b] else "")]
+        return SceneDrawing(arms=arms, object_pose=s.task_pose[b], object_size=self.scenario.object_size,
+                            target_pose=s.target[b], trail=trail, text=text,
+                            obstacles=list(getattr(self.world, "obstacles", [])))
+
+    def view(self) -> tuple[float, float, float, float]:
+        """A square view enclosing every arm's current posture, the object and the target,
+        with room for the motion (fixed for the episode by the caller)."""
+        from ..render import auto_view
+
+        s = self.snap
+        pts = [np.asarray(arm.base[:2])[None] for arm in self.scenario.arms]
+        for i, arm in enumerate(self.scenario.arms):
+            pts.append(joint_positions(arm.base, np.asarray(arm.links), s.q[0, i, : arm.n_joints]))
+        pts.append(s.task_pose[:1, :2] + np.array([[0.3, 0.3], [-0.3, -0.3]]))
+        pts.append(s.target[:1, :2] + np.array([[0.3, 0.3], [-0.3, -0.3]]))
+        return auto_view(np.concatenate(pts), margin=0.1)

@@ -1,0 +1,212 @@
+"""Gymnasium views of the multi-arm task: one agent controlling the whole team.
+
+``gymnasium.make("vd_env/Carry-v0")`` gives :class:`MultiArmGymEnv`: the observation is every
+arm's observation concatenated (agent order), ``(n (5 M + 18),)``; the action every arm's
+action concatenated, ``Box(-1, 1, (n M,))``; the reward the team's shared reward.  Spaces,
+reward, termination and truncation are those of :mod:`vd_env.multi_arm_v0` (see its table).
+
+``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` gives
+:class:`MultiArmVectorEnv`: all ``N`` copies advance in one batched planner call.  It
+autoresets in Gymnasium's default ``NEXT_STEP`` mode (declared in ``metadata``): the step
+after an episode ends resets that copy, ignores its action, and returns its first
+observation with reward 0.  ``reset(seed=s)`` seeds copy ``i`` with ``s + i``, exactly like
+``SyncVectorEnv`` over ``N`` separate envs, which it matches step for step.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .env.core import MultiArmCore
+from .multi_arm_v0 import RENDER_FPS, TRAIL_LENGTH
+from .tasks import TaskSpec, load_task
+
+_INFO_KEYS = ("position_error", "orientation_error", "constraint_error", "energy", "success", "failed",
+              "time_to_target", "steps", "joint_failed")
+
+
+def _spec(task: str | TaskSpec, max_cycles: int | None, overrides: dict) -> TaskSpec:
+    spec = task if isinstance(task, TaskSpec) else load_task(task)
+    if max_cycles is not None:
+        overrides["max_cycles"] = max_cycles
+    return spec.with_overrides(**overrides) if overrides else spec
+
+
+def _spaces(core: MultiArmCore) -> tuple[gymnasium.spaces.Box, gymnasium.spaces.Box]:
+    n, M, D = core.n_agents, core.max_joints, core.obs_size
+    return (gymnasium.spaces.Box(-np.inf, np.inf, (n * D,), np.float32),
+            gymnasium.spaces.Box(-1.0, 1.0, (n * M,), np.float32))
+
+
+class MultiArmGymEnv(gymnasium.Env):
+    """The whole team as one Gymnasium agent (see the module docstring)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": RENDER_FPS}
+
+    def __init__(self, task: str | TaskSpec = "Carry", world: str = "virtual", render_mode: str | None = None,
+                 max_cycles: int | None = None, action_mode: str = "residual", world_options: dict | None = None,
+                 **overrides):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.task = _spec(task, max_cycles, overrides)
+        self.render_mode = render_mode
+        self.core = MultiArmCore(self.task, 1, world=world, action_mode=action_mode, world_options=world_options)
+        self.observation_space, self.action_space = _spaces(self.core)
+        self.agents = list(self.core.agents)
+        self._renderer = None
+        self._trail: deque = deque(maxlen=TRAIL_LENGTH)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.core.reset(np.array([0]), [self.np_random])
+        self._trail.clear()
+        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        if self.render_mode == "human":
+            self.render()
+        return self.core.observations()[0].reshape(-1), self._info(np.zeros(self.core.n_agents, dtype=np.int64))
+
+    def step(self, action):
+        a = np.asarray(action, dtype=float)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        result = self.core.step(a.reshape(1, self.core.n_agents, self.core.max_joints))
+        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        if self.render_mode == "human":
+            self.render()
+        return (self.core.observations()[0].reshape(-1), float(result.reward[0]), bool(result.terminated[0]),
+                bool(result.truncated[0]), self._info(result.clipped[0]))
+
+    def _info(self, clipped) -> dict:
+        info = self.core.infos(0)
+        info["clipped"] = int(np.sum(clipped))
+        return info
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer(self.render_mode, view=self.core.view(), fps=RENDER_FPS)
+        return self._renderer.render(self.core.scene(0, np.array(self._trail)))
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.core.world.close()
+
+
+class MultiArmVectorEnv(VectorEnv):
+    """``num_envs`` copies stepped in one batched call (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, task: str | TaskSpec = "Carry", world: str = "virtual",
+                 render_mode: str | None = None, max_cycles: int | None = None, action_mode: str = "residual",
+                 world_options: dict | None = None, max_episode_steps: int | None = None, **overrides):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if max_episode_steps is not None and max_cycles is None:
+            max_cycles = max_episode_steps  # gymnasium.make_vec passes the spec's limit this way
+        self.task = _spec(task, max_cycles, overrides)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.core = MultiArmCore(self.task, self.num_envs, world=world, action_mode=action_mode, world_options=world_options)
+        self.single_observation_space, self.single_action_space = _spaces(self.core)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._renderer = None
+        self._started = False
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed list must have {self.num_envs} entries, got {len(seeds)}")
+        for i, s in enumerate(seeds):
+            if s is not None or not self._started:
+                self._rngs[i] = seeding.np_random(s)[0]
+        self._started = True
+        self.core.reset(np.arange(self.num_envs), self._rngs)
+        self._needs_reset[:] = False
+        clipped = np.zeros((self.num_envs, self.core.n_agents), dtype=np.int64)
+        return self._obs(), self._infos(clipped)
+
+    def step(self, actions):
+        B, n, M = self.num_envs, self.core.n_agents, self.core.max_joints
+        a = np.asarray(actions, dtype=float)
+        if a.shape != (B, n * M):
+            raise ValueError(f"actions must have shape {(B, n * M)}, got {a.shape}")
+        a = a.reshape(B, n, M).copy()
+        resetting = np.flatnonzero(self._needs_reset)
+        a[resetting] = 0.0  # ignored: those copies restart instead of stepping
+        result = self.core.step(a)
+        reward, terminated, truncated = result.reward.copy(), result.terminated.copy(), result.truncated.copy()
+        if resetting.size:
+            self.core.reset(resetting, [self._rngs[i] for i in resetting])
+            reward[resetting] = 0.0
+            terminated[resetting] = False
+            truncated[resetting] = False
+            result.clipped[resetting] = 0
+        self._needs_reset = terminated | truncated
+        return self._obs(), reward, terminated, truncated, self._infos(result.clipped)
+
+    def _obs(self) -> np.ndarray:
+        return self.core.observations().reshape(self.num_envs, -1)
+
+    def _infos(self, clipped) -> dict:
+        s, core = self.core.snap, self.core
+        from .tasks import pose_errors
+
+        pos, ori = pose_errors(s.target, s.task_pose)
+        values = {
+            "position_error": pos,
+            "orientation_error": ori,
+            "constraint_error": s.constraint_error.copy(),
+            "energy": s.energy.copy(),
+            "success": core.success.copy(),
+            "failed": s.failed | core._diverged,
+            "time_to_target": core.time_to_target.copy(),
+            "steps": core.steps.copy(),
+            "joint_failed": (core.failure_step >= 0) & (core.steps >= core.failure_step),
+            "clipped": np.asarray(clipped).sum(axis=1),
+        }
+        infos = {}
+        mask = np.ones(self.num_envs, dtype=bool)
+        for key, value in values.items():
+            infos[key] = value
+            infos["_" + key] = mask
+        return infos
+
+    def render(self):
+        """An ``rgb_array`` frame of copy 0."""
+        if self.render_mode != "rgb_array":
+            gymnasium.logger.warn("render() needs render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer("rgb_array", view=self.core.view(), fps=RENDER_FPS)
+        return self._renderer.render(self.core.scene(0, self.core.snap.task_pose[:1, :2]))
+
+    def close_extras(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.core.world.close()

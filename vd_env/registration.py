@@ -1,0 +1,55 @@
+"""Register every task with Gymnasium and PettingZoo.
+
+Ids are ``vd_env/<Task>-v0`` in both registries (see :data:`vd_env.tasks.TASK_NAMES`)::
+
+    import gymnasium, vd_env
+    env = gymnasium.make("vd_env/Carry-v0")                       # one agent, the whole team
+    vec = gymnasium.make_vec("vd_env/Carry-v0", num_envs=1024, vectorization_mode="vector_entry_point")
+    import pettingzoo
+    par = pettingzoo.make("parallel", "vd_env/Carry-v0")          # every arm an agent
+
+Any keyword (``world="pymunk"``, ``action_mode="absolute"``, task overrides such as
+``max_cycles=100``) passes through to the env.  Importing :mod:`vd_env` registers them
+when Gymnasium / PettingZoo are installed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+from .tasks import TASK_NAMES
+
+NAMESPACE = "vd_env"
+
+
+def env_id(task: str) -> str:
+    return f"{NAMESPACE}/{task}-v0"
+
+
+def register_all() -> None:
+    """Register every task (idempotent; silently skips a registry that is not installed)."""
+    try:
+        import gymnasium
+    except ImportError:  # pragma: no cover - the env extra is missing
+        gymnasium = None
+    if gymnasium is not None:
+        for task in TASK_NAMES:
+            if env_id(task) not in gymnasium.registry:
+                gymnasium.register(
+                    id=env_id(task),
+                    entry_point="vd_env.gym_env:MultiArmGymEnv",
+                    vector_entry_point="vd_env.gym_env:MultiArmVectorEnv",
+                    kwargs={"task": task},
+                    disable_env_checker=False,
+                )
+    try:
+        import pettingzoo
+    except ImportError:  # pragma: no cover
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for task in TASK_NAMES:
+            if env_id(task) not in pettingzoo.parallel_registry:
+                pettingzoo.register("parallel", env_id(task), "vd_env.multi_arm_v0:parallel_env", kwargs={"task": task})
+            if env_id(task) not in pettingzoo.aec_registry:
+                pettingzoo.register("aec", env_id(task), "vd_env.multi_arm_v0:env", kwargs={"task": task})

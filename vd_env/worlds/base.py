@@ -1,0 +1,98 @@
+"""The interface every world of the environment implements (batched, batch dimension first).
+
+A *world* owns ``B`` independent copies of one scenario and advances them by one control
+period at a time.  The environment (:mod:`vd_env.env`) only talks to this interface, so the
+planner's own virtual dynamics (:class:`~vd_env.worlds.virtual.VirtualWorld`) and pymunk
+contact physics (:class:`~vd_env.physics.world.PymunkWorld`) are interchangeable.
+
+Torque convention (both worlds): the environment passes a joint torque ``u`` per copy, arm
+and joint, and a flag ``planner_torque``.  With ``planner_torque=True`` (residual mode) the
+virtual joint torque is ``tau^i + u`` (``tau^i`` of eq. 22, re-evaluated by the world as it
+integrates); with ``False`` (absolute mode) it is ``u`` alone.  ``u`` is held constant over
+the control period.  Locked joints and padding ignore it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scenario import Scenario
+
+
+@dataclass
+class WorldSnapshot:
+    """What the environment may observe of every copy, batch dimension first (float64).
+
+    Attributes:
+        t: time since the episode began (B,).
+        task_pose, task_vel: the task point's pose ``oX^c`` and velocity (B, 3); in a physics
+            world, the measured object pose.
+        target: the target pose of each copy (B, 3).
+        q, qd: joint angles and velocities (B, n, M), zero at padding.
+        active: 1 for a free joint, 0 for a locked joint or padding (B, n, M).
+        lam: each arm's ``lambda^i`` (B, n, 3) at the current state.
+        tau: each arm's planner torque ``tau^i`` (eq. 22) at the current state (B, n, M).
+        end_pose: each end point's world pose (B, n, 3).
+        pose_error: ``target - task_pose``, angle wrapped (B, 3).
+        constraint_error: closed-chain error (m) (B,).
+        energy: the planner's energy function (B,).
+        grasp_ok: False once an arm's grasp has broken or slipped off (B, n).
+        grip_load: load on each grasp as a fraction of its strength (B, n); 0 in the virtual world.
+        failed: the copy has failed (a grasp broke, the object was dropped) (B,).
+    """
+
+    t: np.ndarray
+    task_pose: np.ndarray
+    task_vel: np.ndarray
+    target: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    active: np.ndarray
+    lam: np.ndarray
+    tau: np.ndarray
+    end_pose: np.ndarray
+    pose_error: np.ndarray
+    constraint_error: np.ndarray
+    energy: np.ndarray
+    grasp_ok: np.ndarray
+    grip_load: np.ndarray
+    failed: np.ndarray
+
+
+class World(ABC):
+    """``B`` copies of one scenario, advanced one control period per :meth:`step`."""
+
+    #: short name used in ``world=`` arguments and task ids
+    name: str = ""
+
+    def __init__(self, scenario: Scenario, batch_size: int, control_period: float):
+        self.scenario = scenario
+        self.batch_size = int(batch_size)
+        self.control_period = float(control_period)
+        self.n_arms = scenario.n_arms
+        self.max_joints = scenario.max_joints
+
+    @abstractmethod
+    def reset(self, index: np.ndarray, *, task_pose: np.ndarray, q: np.ndarray, target: np.ndarray,
+              active: np.ndarray, rng: np.random.Generator) -> None:
+        """Restart the copies ``index`` (int array, k entries) at rest with the given task
+        pose (k, 3), joints (k, n, M), target (k, 3) and active mask (k, n, M).  ``rng`` is
+        the only source of randomness the world may use for these copies."""
+
+    @abstractmethod
+    def step(self, torque: np.ndarray, *, planner_torque: bool) -> None:
+        """Advance every copy by one control period with joint torque ``torque`` (B, n, M)."""
+
+    @abstractmethod
+    def lock_joints(self, mask: np.ndarray) -> None:
+        """Lock the joints where ``mask`` (B, n, M) is True from now on (joint failure)."""
+
+    @abstractmethod
+    def snapshot(self) -> WorldSnapshot:
+        """The observable state of every copy (fresh arrays the caller may keep)."""
+
+    def close(self) -> None:
+        """Release resources (windows, spaces)."""

@@ -1,0 +1,95 @@
+"""The planner's own virtual dynamics as a world: exact, batched, no physics.
+
+Each control period is ``substeps`` RK4 steps of the planner (:class:`~vd_env.planner.Planner`)
+over all copies in one compiled call.  Nothing slips, nothing breaks: ``grasp_ok`` is always
+True and ``grip_load`` zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..planner import Planner, PlannerState
+from ..scenario import Scenario
+from .base import World, WorldSnapshot
+
+
+def substeps_for(control_period: float, planner_dt: float) -> int:
+    """Number of planner steps per control period; they must divide it exactly."""
+    n = round(control_period / planner_dt)
+    if n < 1 or not math.isclose(n * planner_dt, control_period, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(
+            f"control_period ({control_period} s) must be a whole multiple of planner_dt ({planner_dt} s)"
+        )
+    return n
+
+
+class VirtualWorld(World):
+    """``B`` copies integrated by the planner.
+
+    Args:
+        scenario: the scenario.
+        batch_size: number of copies.
+        control_period: seconds per :meth:`step`.
+        planner_dt: RK4 step; ``control_period`` must be a whole multiple of it.
+        law, coupling: passed to :class:`~vd_env.planner.Planner`.
+    """
+
+    name = "virtual"
+
+    def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *, planner_dt: float,
+                 law: str = "paper", coupling: str = "exact"):
+        super().__init__(scenario, batch_size, control_period)
+        self.substeps = substeps_for(control_period, planner_dt)
+        self.planner = Planner(scenario, law=law, coupling=coupling, dt=planner_dt)
+        self.state: PlannerState = self.planner.initial_state(self.batch_size)
+        self._torque = np.zeros_like(self.state.q)
+        self._planner_torque = True
+
+    def reset(self, index, *, task_pose, q, target, active, rng=None) -> None:
+        s = self.state
+        index = np.asarray(index, dtype=np.int64)
+        s.t[index] = 0.0
+        s.task_pose[index] = task_pose
+        s.task_vel[index] = 0.0
+        s.q[index] = q
+        s.qd[index] = 0.0
+        s.target[index] = target
+        s.active[index] = active
+        s.task_acc_lagged[index] = 0.0
+        self._torque[index] = 0.0
+
+    def step(self, torque, *, planner_torque: bool) -> None:
+        self._torque = np.ascontiguousarray(torque, dtype=float)
+        self._planner_torque = bool(planner_torque)
+        self.planner.step(self.state, self.substeps, torque_extra=self._torque, planner_torque=self._planner_torque)
+
+    def lock_joints(self, mask) -> None:
+        self.planner.lock_joints(self.state, mask)
+
+    def snapshot(self) -> WorldSnapshot:
+        s = self.state
+        # tau^i and lambda^i are the planner's at the current state with no residual: what
+        # each arm's own subsystem computes and what the expert would apply.
+        sense = self.planner.sense(s)
+        B, n = self.batch_size, self.n_arms
+        return WorldSnapshot(
+            t=s.t.copy(),
+            task_pose=s.task_pose.copy(),
+            task_vel=s.task_vel.copy(),
+            target=s.target.copy(),
+            q=s.q.copy(),
+            qd=s.qd.copy(),
+            active=s.active.copy(),
+            lam=sense.lam,
+            tau=sense.tau,
+            end_pose=sense.end_pose,
+            pose_error=sense.pose_error,
+            constraint_error=sense.constraint_error,
+            energy=sense.energy,
+            grasp_ok=np.ones((B, n), dtype=bool),
+            grip_load=np.zeros((B, n)),
+            failed=np.zeros(B, dtype=bool),
+        )
