@@ -104,11 +104,20 @@ def test_check_reports_reachability(capsys):
 
 def test_bench_quick_writes_json_and_table(tmp_path):
     out = tmp_path / "bench.json"
-    result = run("bench", "--quick", "--out", str(out))
+    result = run("bench", "--quick", "--suite", "planner,env", "--out", str(out))
     assert result.returncode == 0, result.stderr
     data = json.loads(out.read_text())
+    assert {r["copies"] for r in data["env"]} == {1, 64, 1024}
+    assert all(r["env_steps_per_s"] > 0 for r in data["env"])
     assert {r["batch"] for r in data["paper_3x4"]} == {1, 64, 1024}
     assert {r["arms"] for r in data["arms"]} == {2, 3, 6, 12}
     assert all(r["steps_per_s_1_per_call"] > 0 for r in data["paper_3x4"])
     assert {r["coupling"] for r in data["coupling_accuracy"]} == {"exact", "lagged"}
-    assert (tmp_path / "bench.md").read_text().startswith("| coupling |")
+    table = (tmp_path / "bench.md").read_text()
+    assert table.startswith("| coupling |") and "| interface | copies | env-steps/s |" in table
+
+
+def test_bench_rejects_unknown_suite(tmp_path):
+    result = run("bench", "--quick", "--suite", "planner,gpu", "--out", str(tmp_path / "b.json"))
+    assert result.returncode != 0
+    assert "gpu" in result.stderr and "Traceback" not in result.stderr

@@ -6,6 +6,7 @@ Bad input exits with status 2 and a one-line message naming the problem, never a
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -90,13 +91,69 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import markdown, run_bench, write_results
+    from . import bench, bench_env
 
-    results = run_bench(seconds=args.seconds, quick=args.quick)
-    write_results(results, args.out)
+    suites = set(args.suite.split(",")) if args.suite != "all" else {"planner", "env", "physics"}
+    unknown = suites - {"planner", "env", "physics"}
+    if unknown:
+        raise SystemExit(f"vd-env: error: --suite: unknown suite(s) {sorted(unknown)}; choose from planner, env, physics, all")
+    results: dict = {}
+    tables = []
+    if "planner" in suites:
+        results.update(bench.run_bench(seconds=args.seconds, quick=args.quick))
+        tables.append(bench.markdown(results))
+    if "env" in suites:
+        results.update(bench_env.run_env_bench(seconds=args.seconds, quick=args.quick))
+        tables.append(bench_env.markdown(results))
+    if "physics" in suites:
+        try:
+            from .physics.bench import markdown as physics_markdown, run_physics_bench
+        except ImportError as exc:
+            print(f"skipping the physics bench: {exc}")
+        else:
+            results.update(run_physics_bench(seconds=args.seconds, quick=args.quick))
+            tables.append(physics_markdown(results))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + "\n")
+    out.with_suffix(".md").write_text("\n".join(tables))
     print()
-    print(markdown(results))
+    print("\n".join(tables))
     print(f"wrote {args.out} and {Path(args.out).with_suffix('.md')}")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from baselines.runner import make_policy
+
+    from .multi_arm_v0 import parallel_env
+    from .render import write_video
+    from .tasks import TASK_NAMES
+
+    if args.task not in TASK_NAMES:
+        raise ValueError(f"unknown task {args.task!r}; known tasks: {', '.join(TASK_NAMES)}")
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in (".gif", ".mp4", ".png"):
+        raise ValueError(f"--out must end in .gif, .mp4 or .png (one frame), got {args.out!r}")
+    env = parallel_env(task=args.task, world=args.world, action_mode=args.action_mode, render_mode="rgb_array")
+    policy = make_policy(args.policy, env, seed=args.seed)
+    obs, _ = env.reset(seed=args.seed)
+    frames = [env.render()]
+    info: dict = {}
+    while env.agents and (args.max_steps is None or len(frames) <= args.max_steps):
+        obs, _, _, _, infos = env.step(policy(obs))
+        info = next(iter(infos.values()))
+        frames.append(env.render())
+    env.close()
+    if suffix == ".png":
+        from PIL import Image
+
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(frames[min(args.frame, len(frames) - 1)]).save(args.out)
+    else:
+        write_video(frames, args.out, fps=env.metadata["render_fps"])
+    outcome = "success" if info.get("success") else ("failed" if info.get("failed") else "not finished")
+    print(f"{args.task} / {args.policy}: {len(frames) - 1} steps, {outcome} -> {args.out}")
     return 0
 
 
@@ -129,6 +186,17 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", default="bench-results/bench.json", help="JSON output (a .md table is written beside it)")
     bench.add_argument("--seconds", type=_positive("--seconds"), default=1.0, help="timing budget per figure")
     bench.add_argument("--quick", action="store_true", help="short timings and one dt (a smoke run)")
+    ren = sub.add_parser("render", help="play one episode of a task and write a video (.gif/.mp4) or a frame (.png)")
+    ren.add_argument("task", help="task name, e.g. Carry")
+    ren.add_argument("--policy", choices=("expert", "zero", "random"), default="expert")
+    ren.add_argument("--out", required=True, help="output file: .gif, .mp4 (needs imageio) or .png")
+    ren.add_argument("--seed", type=int, default=0)
+    ren.add_argument("--world", choices=("virtual", "pymunk"), default="virtual")
+    ren.add_argument("--action-mode", choices=("residual", "absolute"), default="residual")
+    ren.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
+    ren.add_argument("--frame", type=int, default=40, help="for .png: which step's frame (default 40)")
+    ren.set_defaults(func=cmd_render)
+    bench.add_argument("--suite", default="all", help="comma-separated: planner, env, physics (default: all)")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -11,7 +11,8 @@ A task is a YAML file in ``configs/tasks/`` (see :data:`TASK_NAMES`)::
       initial_pose:  {x: [-0.05, 0.05], y: [-0.05, 0.05], phi: [-0.15, 0.15]}
       locked_joint: false                 # true: one random joint of a random arm locked
       joint_failure: null                 # {time: [t_min, t_max]}: a joint locks mid-episode
-    success:   {position_tolerance: 0.01, orientation_tolerance: 0.03, hold_time: 0.5}
+    success:   {position_tolerance: 0.01, orientation_tolerance: 0.03, hold_time: 0.5,
+                max_constraint_error: 0.02, max_joint_speed: 10.0}
     reward:    {progress: 10.0, success_bonus: 10.0, effort: 0.01, failure_penalty: 10.0,
                 position_scale: 0.1, orientation_scale: 0.5}
     action:    {residual_scale: 10.0, absolute_scale: 50.0}
@@ -78,11 +79,18 @@ class Randomise:
 @dataclass(frozen=True)
 class Success:
     """Success: position error < ``position_tolerance`` (m) and orientation error <
-    ``orientation_tolerance`` (rad), both held for ``hold_time`` seconds."""
+    ``orientation_tolerance`` (rad), both held for ``hold_time`` seconds.
+
+    Failure: the closed chain opens by more than ``max_constraint_error`` (m): an arm was
+    pushed beyond what its subsystem can hold (out of reach, through a singularity); a
+    joint turns faster than ``max_joint_speed`` (rad/s), the arms' speed limit (in absolute
+    mode nothing else damps the virtual joints); in the physics world a grasp breaks."""
 
     position_tolerance: float = 0.01
     orientation_tolerance: float = 0.03
     hold_time: float = 0.5
+    max_constraint_error: float = 0.02
+    max_joint_speed: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -200,13 +208,15 @@ def _validate(spec: TaskSpec, source: str) -> None:
     steps = round(t.control_period / t.planner_dt)
     if steps < 1 or not math.isclose(steps * t.planner_dt, t.control_period, rel_tol=1e-9):
         raise ConfigError(f"{source}: timing.control_period ({t.control_period}) must be a whole multiple of planner_dt ({t.planner_dt})")
-    if int(t.max_cycles) < 1:
-        raise ConfigError(f"{source}: timing.max_cycles: must be at least 1")
-    for name in ("position_tolerance", "orientation_tolerance"):
+    mc = t.max_cycles
+    if (isinstance(mc, bool) or not isinstance(mc, (int, float, np.integer, np.floating)) or not math.isfinite(mc)
+            or mc != int(mc) or mc < 1):
+        raise ConfigError(f"{source}: timing.max_cycles: must be a whole number of steps, at least 1, got {mc!r}")
+    for name in ("position_tolerance", "orientation_tolerance", "max_constraint_error", "max_joint_speed"):
         if not getattr(spec.success, name) > 0:
             raise ConfigError(f"{source}: success.{name}: must be positive")
-    if spec.success.hold_time < 0:
-        raise ConfigError(f"{source}: success.hold_time: must be >= 0")
+    if not (spec.success.hold_time >= 0 and math.isfinite(spec.success.hold_time)):
+        raise ConfigError(f"{source}: success.hold_time: must be a finite number >= 0")
     for name in ("residual_scale", "absolute_scale"):
         if not getattr(spec.action, name) > 0:
             raise ConfigError(f"{source}: action.{name}: must be positive")

@@ -16,8 +16,9 @@ Formulas (the env docstrings table them for users):
 * reward ``r = progress * (e_prev - e) - effort * mean_active(a^2)
   + success_bonus * [success] - failure_penalty * [failed]``, shared by all agents;
 * success: position error < ``position_tolerance`` and orientation error <
-  ``orientation_tolerance`` for ``hold_time`` seconds in a row; terminated on success or
-  failure; truncated after ``max_cycles`` steps.
+  ``orientation_tolerance`` for ``hold_time`` seconds in a row; failure: a grasp broke
+  (physics), the closed-chain error exceeded ``max_constraint_error`` or the state
+  diverged; terminated on success or failure; truncated after ``max_cycles`` steps.
 """
 
 from __future__ import annotations
@@ -138,6 +139,8 @@ class MultiArmCore:
         self.episodes: list[Episode | None] = [None] * B
         self.snap: WorldSnapshot | None = None
         self._diverged = np.zeros(B, dtype=bool)
+        self._chain_broken = np.zeros(B, dtype=bool)
+        self._overspeed = np.zeros(B, dtype=bool)
         self._failure_check: VirtualWorld | None = None
 
     # ------------------------------------------------------------------ episodes
@@ -179,6 +182,8 @@ class MultiArmCore:
         self.time_to_target[index] = np.nan
         self.clipped_total[index] = 0
         self._diverged[index] = False
+        self._chain_broken[index] = False
+        self._overspeed[index] = False
         self.failure_step[index] = [e.failure_step for e in eps]
         self.failure_joint[index] = [e.failure_joint if e.failure_step >= 0 else (-1, -1) for e in eps]
         self.snap = self.world.snapshot()
@@ -211,15 +216,19 @@ class MultiArmCore:
         clipped = over.sum(axis=2)
         self.clipped_total += clipped
         a = np.clip(a, -1.0, 1.0)
-        self.world.step(self.scale * a, planner_torque=self.action_mode == "residual")
-        self.steps += 1
+        # A diverging copy (caught below and reported as failed) must not spam overflow
+        # warnings from inside the world.
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.world.step(self.scale * a, planner_torque=self.action_mode == "residual")
+            self.steps += 1
         fail_now = self.steps == self.failure_step
         if fail_now.any():
             mask = np.zeros((self.batch_size, self.n_agents, self.max_joints), dtype=bool)
             for b in np.flatnonzero(fail_now):
                 mask[b, self.failure_joint[b, 0], self.failure_joint[b, 1]] = True
             self.world.lock_joints(mask)
-        snap = self.world.snapshot()
+        with np.errstate(over="ignore", invalid="ignore"):
+            snap = self.world.snapshot()
         diverged = ~(np.isfinite(snap.task_pose).all(axis=1) & np.isfinite(snap.q).all(axis=(1, 2))
                      & np.isfinite(snap.lam).all(axis=(1, 2)))
         if diverged.any():  # never let NaN out: report the copy as failed, observe zeros
@@ -237,16 +246,26 @@ class MultiArmCore:
         newly = success & ~self.success
         self.time_to_target[newly] = (self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period
         self.success |= success
-        failed = snap.failed | self._diverged
+        self._chain_broken |= snap.constraint_error > s.max_constraint_error
+        self._overspeed |= np.abs(snap.qd).max(axis=(1, 2)) > s.max_joint_speed
+        failed = self.failed
         r = self.task.reward
         n_active = np.maximum(active.sum(axis=(1, 2)), 1)
         effort = (a**2).sum(axis=(1, 2)) / n_active
-        reward = r.progress * (self.prev_error - error) - r.effort * effort
+        progress = np.where(self._diverged, 0.0, self.prev_error - error)  # a zeroed state is no progress
+        reward = r.progress * progress - r.effort * effort
         reward = reward + r.success_bonus * success - r.failure_penalty * failed
         self.prev_error = error
         terminated = success | failed
         truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
         return StepResult(reward, terminated, truncated, success, failed, clipped)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Copies whose episode has failed: a grasp broke (physics), the closed chain opened
+        past ``max_constraint_error``, a joint exceeded ``max_joint_speed``, or the state
+        diverged (B,)."""
+        return self.snap.failed | self._diverged | self._chain_broken | self._overspeed
 
     # ------------------------------------------------------------------ observing
     def observations(self) -> np.ndarray:
@@ -287,7 +306,9 @@ class MultiArmCore:
             "constraint_error": float(s.constraint_error[b]),
             "energy": float(s.energy[b]),
             "success": bool(self.success[b]),
-            "failed": bool(s.failed[b] or self._diverged[b]),
+            "failed": bool(self.failed[b]),
+            "chain_broken": bool(self._chain_broken[b]),
+            "overspeed": bool(self._overspeed[b]),
             "time_to_target": None if np.isnan(self.time_to_target[b]) else float(self.time_to_target[b]),
             "steps": int(self.steps[b]),
             "joint_failed": bool(self.failure_step[b] >= 0 and self.steps[b] >= self.failure_step[b]),

@@ -588,9 +588,9 @@ def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, tau_extra, p
 
 
 @njit(cache=True)
-def evaluate_batch(t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+def _evaluate_copy(b, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag):
-    """Evaluate the dynamics of every copy at its current state, with diagnostics."""
+    """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
     (
         n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
         rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
@@ -598,19 +598,36 @@ def evaluate_batch(t, X, V, q, qd, target, active, tau_extra, planner_weight, P,
     n = n_joints.shape[0]
     M = links.shape[1]
     nm = n * M
+    w = ws[b]
+    o = 6 * nm
+    Jx = w[o:o + nm].reshape((n, M)); o += nm
+    Jy = w[o:o + nm].reshape((n, M)); o += nm
+    o += nm + 3 * n
+    cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
+    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    derivatives(
+        t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], tau_extra[b], planner_weight,
+        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
+        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
+        lagged, a_lag[b], Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b],
+        out_task_acc[b], True, out_diag[b],
+    )
+
+
+@njit(cache=True)
+def evaluate_batch(t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+                   out_task_acc, out_qdd, out_lam, out_tau, out_diag):
+    """Evaluate the dynamics of every copy at its current state, with diagnostics (one core)."""
     for b in range(X.shape[0]):
-        w = ws[b]
-        o = 6 * nm
-        Jx = w[o:o + nm].reshape((n, M)); o += nm
-        Jy = w[o:o + nm].reshape((n, M)); o += nm
-        o += nm + 3 * n
-        cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-        wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-        lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-        derivatives(
-            t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], tau_extra[b], planner_weight,
-            n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
-            rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping,
-            lagged, a_lag[b], Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b],
-            out_task_acc[b], True, out_diag[b],
-        )
+        _evaluate_copy(b, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+                       out_task_acc, out_qdd, out_lam, out_tau, out_diag)
+
+
+@njit(cache=True, parallel=True)
+def evaluate_batch_parallel(t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+                            out_task_acc, out_qdd, out_lam, out_tau, out_diag):
+    """As :func:`evaluate_batch`, with the copies spread over all cores."""
+    for b in prange(X.shape[0]):
+        _evaluate_copy(b, t, X, V, q, qd, target, active, tau_extra, planner_weight, P, lagged, a_lag, ws,
+                       out_task_acc, out_qdd, out_lam, out_tau, out_diag)

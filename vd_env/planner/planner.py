@@ -329,7 +329,8 @@ class Planner:
             buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
-        kernel.evaluate_batch(
+        evaluate = kernel.evaluate_batch_parallel if B >= PARALLEL_MIN_BATCH else kernel.evaluate_batch
+        evaluate(
             state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active,
             self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, self._params,
             self.coupling == "lagged", state.task_acc_lagged, self._workspace(B),

@@ -1,0 +1,174 @@
+"""Play seeded episodes of any task with any per-agent policy and summarise them.
+
+    python -m baselines.runner Carry --policy expert --episodes 100
+    python -m baselines.runner CarryPointContact --policy random --action-mode absolute
+
+Episode ``k`` is ``env.reset(seed=seed + k)`` of the PettingZoo parallel env, so every policy
+meets the same episodes.  A policy is a callable ``policy(observations: dict) -> actions: dict``
+(each agent's action from the dict; the built-in ones use only each agent's own entry).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+
+from vd_env import multi_arm_v0
+from vd_env.tasks import TASK_NAMES
+
+from .expert import ExpertPolicy
+
+Policy = Callable[[dict], dict]
+POLICIES = ("expert", "zero", "random")
+
+
+@dataclass
+class EpisodeResult:
+    """One episode: its seed, outcome, time to target (s; NaN if never), final errors,
+    return, mean squared action (effort), length in steps."""
+
+    seed: int
+    success: bool
+    failed: bool
+    time_to_target: float
+    position_error: float
+    orientation_error: float
+    episode_return: float
+    effort: float
+    steps: int
+
+
+def make_policy(name: str, env: multi_arm_v0.MultiArmParallelEnv, *, seed: int = 0) -> Policy:
+    """A built-in policy: ``expert`` (the paper's planner), ``zero`` (all-zero actions: the
+    expert in residual mode, no torque in absolute mode) or ``random`` (uniform, seeded)."""
+    M = env.core.max_joints
+    if name == "expert":
+        expert = ExpertPolicy(M, env.core.action_mode)
+        return expert.act
+    if name == "zero":
+        return lambda obs: {a: np.zeros(M, dtype=np.float32) for a in obs}
+    if name == "random":
+        rng = np.random.default_rng(seed)
+        return lambda obs: {a: rng.uniform(-1.0, 1.0, M).astype(np.float32) for a in obs}
+    raise ValueError(f"unknown policy {name!r}; built-in policies: {', '.join(POLICIES)}")
+
+
+def run_episodes(env: multi_arm_v0.MultiArmParallelEnv, policy: Policy, episodes: int, *, seed: int = 0,
+                 on_episode: Callable[[EpisodeResult], None] | None = None) -> list[EpisodeResult]:
+    """Play ``episodes`` episodes with seeds ``seed, seed + 1, ...``."""
+    results = []
+    for k in range(episodes):
+        obs, infos = env.reset(seed=seed + k)
+        total, effort, steps = 0.0, 0.0, 0
+        while env.agents:
+            actions = policy(obs)
+            obs, rewards, _, _, infos = env.step(actions)
+            total += next(iter(rewards.values()))
+            effort += float(np.mean([np.mean(np.square(np.clip(a, -1, 1))) for a in actions.values()]))
+            steps += 1
+        info = next(iter(infos.values()))
+        ttt = info["time_to_target"]
+        result = EpisodeResult(
+            seed=seed + k,
+            success=bool(info["success"]),
+            failed=bool(info["failed"]),
+            time_to_target=math.nan if ttt is None else float(ttt),
+            position_error=float(info["position_error"]),
+            orientation_error=float(info["orientation_error"]),
+            episode_return=total,
+            effort=effort / max(steps, 1),
+            steps=steps,
+        )
+        results.append(result)
+        if on_episode is not None:
+            on_episode(result)
+    return results
+
+
+def mean_ci(values, z: float = 1.96) -> tuple[float, float]:
+    """Mean and the half-width of its normal-approximation 95% confidence interval."""
+    v = np.asarray([x for x in values if not math.isnan(x)], dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan
+    half = z * v.std(ddof=1) / math.sqrt(v.size) if v.size > 1 else math.nan
+    return float(v.mean()), float(half)
+
+
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a success rate (low, high)."""
+    if n == 0:
+        return math.nan, math.nan
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return centre - half, centre + half
+
+
+def summarize(results: list[EpisodeResult]) -> dict:
+    """Success rate (with Wilson 95% interval), median and mean time to target over the
+    successful episodes, median final errors, mean return and effort."""
+    n = len(results)
+    wins = sum(r.success for r in results)
+    lo, hi = wilson(wins, n)
+    times = [r.time_to_target for r in results if r.success]
+    ttt, ttt_ci = mean_ci(times)
+    return {
+        "episodes": n,
+        "success_rate": wins / n if n else math.nan,
+        "success_ci": (lo, hi),
+        "time_to_target_mean": ttt,
+        "time_to_target_ci": ttt_ci,
+        "time_to_target_median": float(np.median(times)) if times else math.nan,
+        "final_position_error_median": float(np.median([r.position_error for r in results])) if n else math.nan,
+        "final_orientation_error_median": float(np.median([r.orientation_error for r in results])) if n else math.nan,
+        "return_mean": mean_ci([r.episode_return for r in results])[0],
+        "effort_mean": mean_ci([r.effort for r in results])[0],
+        "failures": sum(r.failed for r in results),
+    }
+
+
+def format_summary(task: str, policy: str, mode: str, s: dict) -> str:
+    return (
+        f"{task} / {policy} ({mode}): success {100 * s['success_rate']:.0f}% "
+        f"[{100 * s['success_ci'][0]:.0f}-{100 * s['success_ci'][1]:.0f}%] of {s['episodes']}, "
+        f"time to target {s['time_to_target_median']:.2f} s (median), "
+        f"final error {100 * s['final_position_error_median']:.2f} cm / {s['final_orientation_error_median']:.3f} rad (median)"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.runner", description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", choices=TASK_NAMES)
+    parser.add_argument("--policy", choices=POLICIES, default="expert")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--world", choices=("virtual", "pymunk"), default="virtual")
+    parser.add_argument("--action-mode", choices=("residual", "absolute"), default="residual")
+    parser.add_argument("--json", help="also write the summary and every episode to this JSON file")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be at least 1")
+    env = multi_arm_v0.parallel_env(task=args.task, world=args.world, action_mode=args.action_mode)
+    policy = make_policy(args.policy, env, seed=args.seed)
+    start = time.perf_counter()
+    results = run_episodes(env, policy, args.episodes, seed=args.seed)
+    summary = summarize(results)
+    print(format_summary(args.task, args.policy, args.action_mode, summary) + f"  [{time.perf_counter() - start:.1f} s]")
+    if args.json:
+        import json
+        from pathlib import Path
+
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"summary": summary, "episodes": [asdict(r) for r in results]}, indent=1))
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,96 @@
+"""Environment throughput: the PettingZoo env, the Gymnasium env and the native vector env.
+
+Part of ``vd-env bench``.  Every figure steps the expert (zero residual) on ``Carry`` (3 arms,
+virtual world, control period 0.05 s) and counts env steps per second, resets included.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+
+def _rate(step: Callable[[], int], seconds: float, repeats: int = 3) -> float:
+    """Best of ``repeats`` timings of ``step`` (which returns how many env steps it made)."""
+    best = 0.0
+    for _ in range(repeats):
+        count, start = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - start) < seconds:
+            count += step()
+        best = max(best, count / elapsed)
+    return best
+
+
+def parallel_env_rate(task: str = "Carry", seconds: float = 1.0, world: str = "virtual") -> float:
+    from .multi_arm_v0 import parallel_env
+
+    env = parallel_env(task=task, world=world)
+    env.reset(seed=0)
+    zero = {a: np.zeros(env.core.max_joints, dtype=np.float32) for a in env.possible_agents}
+
+    def step() -> int:
+        env.step(zero)
+        if not env.agents:
+            env.reset()
+        return 1
+
+    step()
+    return _rate(step, seconds)
+
+
+def gym_env_rate(task: str = "Carry", seconds: float = 1.0) -> float:
+    import gymnasium
+
+    env = gymnasium.make(f"vd_env/{task}-v0")
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def step() -> int:
+        _, _, term, trunc, _ = env.step(zero)
+        if term or trunc:
+            env.reset()
+        return 1
+
+    step()
+    return _rate(step, seconds)
+
+
+def vector_env_rate(num_envs: int, task: str = "Carry", seconds: float = 1.0) -> float:
+    import gymnasium
+
+    env = gymnasium.make_vec(f"vd_env/{task}-v0", num_envs=num_envs, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def step() -> int:
+        env.step(zero)
+        return num_envs
+
+    step()
+    return _rate(step, seconds)
+
+
+def run_env_bench(*, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> dict:
+    """Env steps/s of every interface; JSON-ready."""
+    if quick:
+        seconds = min(seconds, 0.2)
+    log("environment speed, Carry (3 arms, virtual world, control period 0.05 s), expert, env-steps/s")
+    rows = [
+        {"interface": "PettingZoo parallel_env", "copies": 1, "env_steps_per_s": parallel_env_rate(seconds=seconds)},
+        {"interface": "gymnasium.make", "copies": 1, "env_steps_per_s": gym_env_rate(seconds=seconds)},
+    ]
+    for n in (64, 1024):
+        rows.append({"interface": "gymnasium.make_vec (vector_entry_point)", "copies": n,
+                     "env_steps_per_s": vector_env_rate(n, seconds=seconds)})
+    for row in rows:
+        log(f"  {row['interface']:40s} x{row['copies']:5d}: {row['env_steps_per_s']:>12,.0f}")
+    return {"env": rows}
+
+
+def markdown(results: dict) -> str:
+    lines = ["| interface | copies | env-steps/s |", "|---|---:|---:|"]
+    for r in results.get("env", []):
+        lines.append(f"| {r['interface']} | {r['copies']} | {r['env_steps_per_s']:,.0f} |")
+    return "\n".join(lines) + "\n"
