@@ -27,10 +27,6 @@ from .env.core import MultiArmCore
 from .multi_arm_v0 import RENDER_FPS, TRAIL_LENGTH
 from .tasks import TaskSpec, load_task
 
-_INFO_KEYS = ("position_error", "orientation_error", "constraint_error", "energy", "success", "failed",
-              "time_to_target", "steps", "joint_failed")
-
-
 def _spec(task: str | TaskSpec, max_cycles: int | None, overrides: dict) -> TaskSpec:
     spec = task if isinstance(task, TaskSpec) else load_task(task)
     if max_cycles is not None:
@@ -188,6 +184,7 @@ class MultiArmVectorEnv(VectorEnv):
             "steps": core.steps.copy(),
             "joint_failed": (core.failure_step >= 0) & (core.steps >= core.failure_step),
             "clipped": np.asarray(clipped).sum(axis=1),
+            "grasp_ok": s.grasp_ok.copy(),
         }
         infos = {}
         mask = np.ones(self.num_envs, dtype=bool)

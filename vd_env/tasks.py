@@ -201,6 +201,14 @@ def _ranges(source: str, field_name: str, raw: Any, default) -> tuple[tuple[floa
 
 
 def _validate(spec: TaskSpec, source: str) -> None:
+    # every numeric field: a real, finite number (strings, bools, NaN and inf are refused here,
+    # not deep inside a step)
+    for group in ("timing", "success", "reward", "action"):
+        obj = getattr(spec, group)
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+                raise ConfigError(f"{source}: {group}.{f.name}: must be a finite number, got {v!r}")
     t = spec.timing
     for name in ("control_period", "planner_dt"):
         if not (getattr(t, name) > 0 and math.isfinite(getattr(t, name))):
@@ -220,6 +228,9 @@ def _validate(spec: TaskSpec, source: str) -> None:
     for name in ("residual_scale", "absolute_scale"):
         if not getattr(spec.action, name) > 0:
             raise ConfigError(f"{source}: action.{name}: must be positive")
+    for name in ("progress", "success_bonus", "effort", "failure_penalty"):
+        if getattr(spec.reward, name) < 0:
+            raise ConfigError(f"{source}: reward.{name}: must be >= 0 (it is a weight; the sign is in the formula)")
     for name in ("position_scale", "orientation_scale"):
         if not getattr(spec.reward, name) > 0:
             raise ConfigError(f"{source}: reward.{name}: must be positive")

@@ -244,7 +244,8 @@ class MultiArmCore:
         self.within = np.where(inside, self.within + 1, 0)
         success = self.within >= self._hold_steps
         newly = success & ~self.success
-        self.time_to_target[newly] = (self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period
+        # rounded so that 96 steps of 0.05 s read 4.8 s, not 4.800000000000001
+        self.time_to_target[newly] = np.round((self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period, 9)
         self.success |= success
         self._chain_broken |= snap.constraint_error > s.max_constraint_error
         self._overspeed |= np.abs(snap.qd).max(axis=(1, 2)) > s.max_joint_speed
