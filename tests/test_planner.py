@@ -332,3 +332,18 @@ def test_relative_motion_profiles_match_eq_38():
         expected = 0.1 * t**2 - 0.1 if t <= 1 else (-0.1 * t**2 + 0.4 * t - 0.3 if t <= 2 else 0.1)
         assert x == pytest.approx(expected, abs=1e-12)
         assert 0.2 * sdd == pytest.approx(0.2 if t < 1 else (-0.2 if t <= 2 else 0.0))
+
+
+def test_fully_locked_arm_holds_the_object_without_crashing(paper):
+    """A = 0 for an arm whose joints are all locked: the damped inverse takes over (no
+    division by zero) and the rigid grasp of a frozen arm pins the object nearly in place."""
+    planner = Planner(paper["fig5"])
+    state = planner.initial_state(1)
+    mask = np.zeros((3, 4), dtype=bool)
+    mask[0, :] = True
+    planner.lock_joints(state, mask)
+    q_locked = state.q[0, 0].copy()
+    planner.step(state, 1000)
+    assert np.all(np.isfinite(state.task_pose)) and np.all(np.isfinite(state.q))
+    assert np.array_equal(state.q[0, 0], q_locked)
+    assert np.linalg.norm(state.task_pose[0, :2] - np.asarray(paper["fig5"].task_pose[:2])) < 1e-3

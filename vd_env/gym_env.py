@@ -45,7 +45,7 @@ class MultiArmGymEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, task: str | TaskSpec = "Carry", world: str = "virtual", render_mode: str | None = None,
+    def __init__(self, task: str | TaskSpec = "Carry", world: str | None = None, render_mode: str | None = None,
                  max_cycles: int | None = None, action_mode: str = "residual", world_options: dict | None = None,
                  **overrides):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -105,7 +105,7 @@ class MultiArmVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, task: str | TaskSpec = "Carry", world: str = "virtual",
+    def __init__(self, num_envs: int = 1, task: str | TaskSpec = "Carry", world: str | None = None,
                  render_mode: str | None = None, max_cycles: int | None = None, action_mode: str = "residual",
                  world_options: dict | None = None, max_episode_steps: int | None = None, **overrides):
         if int(num_envs) < 1:

@@ -80,7 +80,7 @@ class MultiArmParallelEnv(ParallelEnv):
     metadata = {"name": "multi_arm_v0", "render_modes": ["human", "rgb_array"], "render_fps": RENDER_FPS,
                 "is_parallelizable": True}
 
-    def __init__(self, task: str | TaskSpec = "Carry", world: str = "virtual", render_mode: str | None = None,
+    def __init__(self, task: str | TaskSpec = "Carry", world: str | None = None, render_mode: str | None = None,
                  max_cycles: int | None = None, action_mode: str = "residual", world_options: dict | None = None,
                  **overrides):
         spec = task if isinstance(task, TaskSpec) else load_task(task)
@@ -196,7 +196,7 @@ class MultiArmParallelEnv(ParallelEnv):
         return {a: {**base, "clipped": int(clipped[i])} for i, a in enumerate(self.possible_agents)}
 
 
-def parallel_env(task: str | TaskSpec = "Carry", world: str = "virtual", render_mode: str | None = None,
+def parallel_env(task: str | TaskSpec = "Carry", world: str | None = None, render_mode: str | None = None,
                  max_cycles: int | None = None, action_mode: str = "residual", **overrides) -> MultiArmParallelEnv:
     """The parallel env (see the module docstring); ``overrides`` are task fields."""
     return MultiArmParallelEnv(task=task, world=world, render_mode=render_mode, max_cycles=max_cycles,

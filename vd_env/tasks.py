@@ -11,6 +11,7 @@ A task is a YAML file in ``configs/tasks/`` (see :data:`TASK_NAMES`)::
       initial_pose:  {x: [-0.05, 0.05], y: [-0.05, 0.05], phi: [-0.15, 0.15]}
       locked_joint: false                 # true: one random joint of a random arm locked
       joint_failure: null                 # {time: [t_min, t_max]}: a joint locks mid-episode
+      collision_free: false               # true: the expert's path must not make arms collide
     success:   {position_tolerance: 0.01, orientation_tolerance: 0.03, hold_time: 0.5,
                 max_constraint_error: 0.02, max_joint_speed: 10.0}
     reward:    {progress: 10.0, success_bonus: 10.0, effort: 0.01, failure_penalty: 10.0,
@@ -49,7 +50,14 @@ TASK_NAMES: tuple[str, ...] = (
     "CarryJointFailure",
     "CarryTwoArm",
     "CarryFourArm",
+    "CarryPhysics",
+    "CarryHeavy",
+    "CarryFriction",
+    "CarryObstacle",
+    "CarryDisturbance",
 )
+#: The tasks whose default world is pymunk contact physics.
+PHYSICS_TASKS: tuple[str, ...] = ("CarryPhysics", "CarryHeavy", "CarryFriction", "CarryObstacle", "CarryDisturbance")
 #: IK residual (m, rad) below which a pose counts as reached.
 REACH_TOLERANCE = 1e-6
 #: Draws tried per episode before giving up (each draw is cheap, compiled IK).
@@ -68,12 +76,17 @@ class Timing:
 
 @dataclass(frozen=True)
 class Randomise:
-    """Ranges ``(low, high)`` per coordinate; a range with ``low == high`` is fixed."""
+    """Ranges ``(low, high)`` per coordinate; a range with ``low == high`` is fixed.
+
+    ``collision_free``: keep only episodes whose expert path (in the virtual world) keeps
+    different arms' links apart and every link but the grasping one off the object, so that
+    in the physics world a failure is the policy's doing, not the draw's."""
 
     target: tuple[tuple[float, float], ...] = ((0.2, 0.2), (0.25, 0.25), (math.pi / 6, math.pi / 6))
     initial_pose: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
     locked_joint: bool = False
     joint_failure_time: tuple[float, float] | None = None
+    collision_free: bool = False
 
 
 @dataclass(frozen=True)
@@ -115,6 +128,46 @@ class ActionScale:
 
 
 @dataclass(frozen=True)
+class ObstacleSpec:
+    """A static square post of side ``size`` (m) placed on the straight path: at a fraction
+    drawn from ``along`` of the way from the start to the target, shifted sideways by
+    ``offset`` (m, random side) so that the carried box's edge hits it (physics world only;
+    the planner knows nothing of it)."""
+
+    size: float = 0.06
+    offset: float = 0.1
+    along: tuple[float, float] = (0.35, 0.65)
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """Random pushes on the object (physics world only): they start at ``rate`` per second
+    (Poisson), last ``duration`` s, with a force of random direction and a magnitude drawn
+    from ``force`` (N) and a moment drawn from ``torque`` (N m, random sign)."""
+
+    force: tuple[float, float] = (2.0, 8.0)
+    torque: tuple[float, float] = (0.0, 0.3)
+    rate: float = 0.5
+    duration: float = 0.3
+
+
+@dataclass(frozen=True)
+class PhysicsSpec:
+    """The physics world's settings of a task: :class:`~vd_env.physics.params.PhysicsParams`
+    fields (``params``), per-arm ``grasp_types`` overrides, an obstacle, disturbances."""
+
+    params: tuple[tuple[str, Any], ...] = ()
+    grasp_types: tuple[str | None, ...] | None = None
+    obstacle: ObstacleSpec | None = None
+    disturbance: DisturbanceSpec | None = None
+
+    def physics_params(self):
+        from .physics.params import PhysicsParams
+
+        return PhysicsParams(**dict(self.params))
+
+
+@dataclass(frozen=True)
 class TaskSpec:
     """A benchmark task (see the module docstring for the YAML form)."""
 
@@ -127,6 +180,8 @@ class TaskSpec:
     reward: Reward = field(default_factory=Reward)
     action: ActionScale = field(default_factory=ActionScale)
     law: str = "paper"
+    world: str = "virtual"
+    physics: PhysicsSpec = field(default_factory=PhysicsSpec)
 
     def with_overrides(self, **overrides: Any) -> "TaskSpec":
         """A copy with flat overrides, e.g. ``max_cycles=100, residual_scale=5.0``.
@@ -160,7 +215,76 @@ def override_names() -> set[str]:
 
 
 # ----------------------------------------------------------------------------- loading
-_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law"}
+_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world", "physics"}
+
+
+def _pair(source: str, field_name: str, raw: Any, default: tuple[float, float]) -> tuple[float, float]:
+    if raw is None:
+        return default
+    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        raw = [raw, raw]
+    if not isinstance(raw, (list, tuple)) or len(raw) != 2:
+        raise ConfigError(f"{source}: {field_name}: must be [low, high], got {raw!r}")
+    try:
+        lo, hi = float(raw[0]), float(raw[1])
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: {field_name}: must be numbers, got {raw!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or lo < 0:
+        raise ConfigError(f"{source}: {field_name}: need finite 0 <= low <= high, got {raw!r}")
+    return lo, hi
+
+
+def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
+    if raw is None:
+        return PhysicsSpec()
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: physics: must be a mapping")
+    allowed = {"params", "grasp_types", "obstacle", "disturbance"}
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise ConfigError(f"{source}: physics.{unknown[0]}: unknown key; allowed: {', '.join(sorted(allowed))}")
+    params = raw.get("params") or {}
+    if not isinstance(params, dict):
+        raise ConfigError(f"{source}: physics.params: must be a mapping of PhysicsParams fields")
+    try:  # validate now, with PhysicsParams' own messages, when pymunk's module imports
+        from .physics.params import PhysicsParams
+
+        PhysicsParams(**params)
+    except ImportError:  # pragma: no cover - checked when the physics world is built
+        pass
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{source}: physics.params: {exc}") from None
+    kinds = raw.get("grasp_types")
+    if kinds is not None:
+        if not isinstance(kinds, list) or len(kinds) != scenario.n_arms:
+            raise ConfigError(f"{source}: physics.grasp_types: must list one grasp type per arm ({scenario.n_arms})")
+        kinds = tuple(kinds)
+    obstacle = None
+    if raw.get("obstacle") is not None:
+        o = raw["obstacle"]
+        if not isinstance(o, dict) or set(o) - {"size", "offset", "along"}:
+            raise ConfigError(f"{source}: physics.obstacle: must map size, offset, along")
+        obstacle = ObstacleSpec(
+            size=float(o.get("size", ObstacleSpec.size)),
+            offset=float(o.get("offset", ObstacleSpec.offset)),
+            along=_pair(source, "physics.obstacle.along", o.get("along"), ObstacleSpec.along),
+        )
+        if not obstacle.size > 0:
+            raise ConfigError(f"{source}: physics.obstacle.size: must be positive")
+    disturbance = None
+    if raw.get("disturbance") is not None:
+        d = raw["disturbance"]
+        if not isinstance(d, dict) or set(d) - {"force", "torque", "rate", "duration"}:
+            raise ConfigError(f"{source}: physics.disturbance: must map force, torque, rate, duration")
+        disturbance = DisturbanceSpec(
+            force=_pair(source, "physics.disturbance.force", d.get("force"), DisturbanceSpec.force),
+            torque=_pair(source, "physics.disturbance.torque", d.get("torque"), DisturbanceSpec.torque),
+            rate=float(d.get("rate", DisturbanceSpec.rate)),
+            duration=float(d.get("duration", DisturbanceSpec.duration)),
+        )
+        if not (disturbance.rate >= 0 and disturbance.duration > 0):
+            raise ConfigError(f"{source}: physics.disturbance: need rate >= 0 and duration > 0")
+    return PhysicsSpec(params=tuple(sorted(params.items())), grasp_types=kinds, obstacle=obstacle, disturbance=disturbance)
 
 
 def _section(source: str, raw: dict, key: str, cls) -> Any:
@@ -234,6 +358,8 @@ def _validate(spec: TaskSpec, source: str) -> None:
     for name in ("position_scale", "orientation_scale"):
         if not getattr(spec.reward, name) > 0:
             raise ConfigError(f"{source}: reward.{name}: must be positive")
+    if spec.world not in ("virtual", "pymunk"):
+        raise ConfigError(f"{source}: world: must be 'virtual' or 'pymunk', got {spec.world!r}")
     if spec.law not in ("paper", "contact-spring"):
         raise ConfigError(f"{source}: law: must be 'paper' or 'contact-spring', got {spec.law!r}")
 
@@ -259,7 +385,7 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
         raise ConfigError(f"{source}: scenario: required (path of a scenario YAML, relative to the task file)")
     scenario = load_scenario(path.parent / raw["scenario"])
     rnd = raw.get("randomise") or {}
-    allowed = {"target", "initial_pose", "locked_joint", "joint_failure"}
+    allowed = {"target", "initial_pose", "locked_joint", "joint_failure", "collision_free"}
     if set(rnd) - allowed:
         raise ConfigError(f"{source}: randomise.{sorted(set(rnd) - allowed)[0]}: unknown key; allowed: {', '.join(sorted(allowed))}")
     fixed_target = tuple((float(v), float(v)) for v in scenario.target)
@@ -281,12 +407,15 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
             target=_ranges(source, "randomise.target", rnd.get("target"), fixed_target),
             initial_pose=_ranges(source, "randomise.initial_pose", rnd.get("initial_pose"), fixed_pose),
             locked_joint=bool(rnd.get("locked_joint", False)),
+            collision_free=bool(rnd.get("collision_free", False)),
             joint_failure_time=failure_time,
         ),
         success=_section(source, raw, "success", Success),
         reward=_section(source, raw, "reward", Reward),
         action=_section(source, raw, "action", ActionScale),
         law=str(raw.get("law", "paper")),
+        world=str(raw.get("world", "virtual")),
+        physics=_physics(source, raw.get("physics"), scenario),
     )
     _validate(spec, source)
     return spec
@@ -305,6 +434,8 @@ class Episode:
         failure_step: env step at which ``failure_joint`` locks (-1: never).
         failure_joint: (arm, joint) that fails, or (-1, -1).
         draws: how many draws it took to find a feasible episode.
+        obstacles: static polygons (world frame) of the physics world, drawn from the task's
+            ``physics.obstacle``.
     """
 
     task_pose: np.ndarray
@@ -314,6 +445,7 @@ class Episode:
     failure_step: int = -1
     failure_joint: tuple[int, int] = (-1, -1)
     draws: int = 1
+    obstacles: list = field(default_factory=list)
 
 
 def _uniform(rng: np.random.Generator, ranges) -> np.ndarray:
@@ -393,8 +525,45 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator) -> Episode:
             active[failure_joint] = 0.0
         if not _reachable(spec, q, active, target):
             continue
-        return Episode(pose, target, q, active, failure_step, failure_joint, draw)
+        obstacles = []
+        if spec.physics.obstacle is not None:
+            poly = _place_obstacle(spec, rng, pose, target, q)
+            if poly is None:
+                continue
+            obstacles.append(poly)
+        return Episode(pose, target, q, active, failure_step, failure_joint, draw, obstacles)
     raise RuntimeError(f"task {spec.name}: no feasible episode in {MAX_DRAWS} draws; widen or fix its ranges")
+
+
+def _place_obstacle(spec: TaskSpec, rng: np.random.Generator, pose, target, q) -> np.ndarray | None:
+    """A square post beside the straight path from ``pose`` to ``target``, clear of the box at
+    both ends and of every arm's initial posture; None if this draw cannot place one."""
+    from .kinematics import joint_positions
+
+    ob = spec.physics.obstacle
+    start, goal = np.asarray(pose[:2]), np.asarray(target[:2])
+    path = goal - start
+    length = float(np.hypot(*path))
+    if length < 1e-6:
+        return None
+    u = ob.along[0] + (ob.along[1] - ob.along[0]) * rng.random()
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    normal = np.array([-path[1], path[0]]) / length
+    centre = start + u * path + side * ob.offset * normal
+    half = 0.5 * ob.size
+    box_radius = 0.5 * math.hypot(*spec.scenario.object_size)
+    for end in (start, goal):  # the box must be free of the post at the start and at the target
+        if np.hypot(*(centre - end)) < box_radius + half * math.sqrt(2):
+            return None
+    for i, arm in enumerate(spec.scenario.arms):
+        pts = joint_positions(arm.base, np.asarray(arm.links), q[i, : arm.n_joints])
+        for a, b in zip(pts[:-1], pts[1:]):
+            ab = b - a
+            t = np.clip(np.dot(centre - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+            if np.hypot(*(a + t * ab - centre)) < half * math.sqrt(2) + 0.03:
+                return None
+    corners = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+    return centre + corners
 
 
 def failure_feasible(spec: TaskSpec, episode: Episode, q_at_failure: np.ndarray) -> bool:

@@ -68,6 +68,46 @@ def observation_size(max_joints: int) -> int:
     return sum(size for _, size, _ in observation_layout(max_joints))
 
 
+#: Smallest allowed distance (m) between the centre lines of two arms' links, or between a
+#: non-grasping link and the object, on a ``collision_free`` episode's expert path: the
+#: physics world's links are 0.04 m thick, plus a margin.
+CLEARANCE = 0.06
+_SAMPLES_PER_LINK = 6
+
+
+def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
+    """Smallest distance along a path (T steps) between points of different arms' links, and
+    between the object and every link but each arm's grasping end link (m)."""
+    T = q_path.shape[0]
+    s = (np.arange(_SAMPLES_PER_LINK) + 0.5) / _SAMPLES_PER_LINK
+    arm_points = []
+    inner_points = []
+    for i, arm in enumerate(scenario.arms):
+        m = arm.n_joints
+        pts = np.stack([joint_positions(arm.base, np.asarray(arm.links), q_path[t, i, :m]) for t in range(T)])  # (T, m+1, 2)
+        seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])  # (T, m, S, 2)
+        arm_points.append(seg.reshape(T, -1, 2))
+        inner_points.append(seg[:, :-1].reshape(T, -1, 2))
+    best = np.inf
+    for i in range(len(arm_points)):
+        for j in range(i + 1, len(arm_points)):
+            d = np.linalg.norm(arm_points[i][:, :, None, :] - arm_points[j][:, None, :, :], axis=3)
+            best = min(best, float(d.min()))
+    # links against the object box (in the object's frame)
+    w, h = scenario.object_size
+    c, sn = np.cos(pose_path[:, 2]), np.sin(pose_path[:, 2])
+    for pts in inner_points:
+        if pts.shape[1] == 0:
+            continue
+        rel = pts - pose_path[:, None, :2]
+        x = c[:, None] * rel[..., 0] + sn[:, None] * rel[..., 1]
+        y = -sn[:, None] * rel[..., 0] + c[:, None] * rel[..., 1]
+        dx = np.maximum(np.abs(x) - w / 2, 0.0)
+        dy = np.maximum(np.abs(y) - h / 2, 0.0)
+        best = min(best, float(np.hypot(dx, dy).min()) + CLEARANCE / 2)  # a link's half-thickness suffices here
+    return best
+
+
 @dataclass
 class StepResult:
     """Per-copy outcome of :meth:`MultiArmCore.step` (B,) unless noted."""
@@ -86,13 +126,14 @@ class MultiArmCore:
     Args:
         task: the task.
         batch_size: number of copies.
-        world: ``"virtual"`` or ``"pymunk"``.
+        world: ``"virtual"`` or ``"pymunk"``; default the task's ``world``.
         action_mode: ``"residual"`` (default) or ``"absolute"``.
         world_options: extra keyword arguments of the world class.
     """
 
-    def __init__(self, task: TaskSpec, batch_size: int = 1, *, world: str = "virtual", action_mode: str = "residual",
+    def __init__(self, task: TaskSpec, batch_size: int = 1, *, world: str | None = None, action_mode: str = "residual",
                  world_options: dict | None = None):
+        world = task.world if world is None else world
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         if world not in WORLDS:
@@ -115,13 +156,17 @@ class MultiArmCore:
                 from ..physics.world import PymunkWorld
             except ImportError as exc:  # pragma: no cover - depends on the install
                 raise ImportError(f'world="pymunk" needs pymunk ({exc}); install: pip install -e ".[physics]"') from exc
-            self.world = PymunkWorld(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
+            physics = {"params": task.physics.physics_params(), "grasp_types": task.physics.grasp_types}
+            self.world = PymunkWorld(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law,
+                                     **{**physics, **options})
         self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale
         self._hold_steps = max(1, int(round(task.success.hold_time / tm.control_period)))
         # static per-arm parts of the observation
+        #: each arm's physical contact: the world's grasp (e.g. friction in pymunk) or the scenario's
+        self.contacts = tuple(getattr(self.world, "grasp_types", None) or (a.contact for a in sc.arms))
         contact = np.zeros((n, len(CONTACT_TYPES)))
-        for i, arm in enumerate(sc.arms):
-            contact[i, CONTACT_TYPES.index(arm.contact)] = 1.0
+        for i, kind in enumerate(self.contacts):
+            contact[i, CONTACT_TYPES.index(kind)] = 1.0
         self._contact = contact
         self._base = np.array([a.base[:2] for a in sc.arms])
         self._joint_exists = np.zeros((n, M), dtype=bool)
@@ -142,29 +187,57 @@ class MultiArmCore:
         self._chain_broken = np.zeros(B, dtype=bool)
         self._overspeed = np.zeros(B, dtype=bool)
         self._failure_check: VirtualWorld | None = None
+        self._rngs: list[np.random.Generator | None] = [None] * B
+        self.obstacles: list[list[np.ndarray]] = [[] for _ in range(B)]
+        self._push_left = np.zeros(B)  # seconds left of the current push (disturbances)
 
     # ------------------------------------------------------------------ episodes
+    def _expert_world(self) -> VirtualWorld:
+        """A one-copy virtual world for rolling the expert out at reset (feasibility checks)."""
+        if self._failure_check is None:
+            tm = self.task.timing
+            self._failure_check = VirtualWorld(self.scenario, 1, tm.control_period, planner_dt=tm.planner_dt,
+                                               law=self.task.law)
+        return self._failure_check
+
     def _draw(self, rng: np.random.Generator) -> Episode:
-        """A feasible episode; for joint-failure tasks, feasible for the expert's path."""
+        """A feasible episode; for joint-failure tasks, feasible for the expert's path; for
+        ``collision_free`` tasks, with an expert path whose arms do not collide."""
         spec = self.task
+        failure = spec.randomise.joint_failure_time is not None and not spec.randomise.locked_joint
         for _ in range(50):
             ep = sample_episode(spec, rng)
-            if ep.failure_step < 0 or spec.randomise.locked_joint:
+            if not (failure or spec.randomise.collision_free):
                 return ep
-            # Where will the failing joint be when it locks?  Roll the expert out in the
-            # virtual world to that step and check the target is still reachable.
-            if self._failure_check is None:
-                tm = spec.timing
-                self._failure_check = VirtualWorld(self.scenario, 1, tm.control_period, planner_dt=tm.planner_dt, law=spec.law)
-            w = self._failure_check
+            # Roll the expert out in the virtual world: where is the failing joint when it
+            # locks, and does the path keep the arms apart?
+            w = self._expert_world()
             w.reset(np.array([0]), task_pose=ep.task_pose[None], q=ep.q[None], target=ep.target[None],
                     active=ep.active[None])
             zero = np.zeros_like(w.state.q)
-            for _ in range(ep.failure_step):
+            steps = ep.failure_step if not spec.randomise.collision_free else spec.timing.max_cycles
+            path = [w.state.q[0].copy()]
+            poses = [w.state.task_pose[0].copy()]
+            feasible = True
+            for k in range(steps):
                 w.step(zero, planner_torque=True)
-            if failure_feasible(spec, ep, w.state.q[0]):
+                if failure and k + 1 == ep.failure_step:
+                    if not failure_feasible(spec, ep, w.state.q[0]):
+                        feasible = False
+                        break
+                    w.lock_joints(self._failure_mask(ep))
+                path.append(w.state.q[0].copy())
+                poses.append(w.state.task_pose[0].copy())
+            if feasible and spec.randomise.collision_free:
+                feasible = arm_clearance(self.scenario, np.array(path), np.array(poses)) > CLEARANCE
+            if feasible:
                 return ep
-        raise RuntimeError(f"task {spec.name}: no feasible joint failure found in 50 episodes")
+        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in 50 draws")
+
+    def _failure_mask(self, ep: Episode) -> np.ndarray:
+        mask = np.zeros((1, self.n_agents, self.max_joints), dtype=bool)
+        mask[0, ep.failure_joint[0], ep.failure_joint[1]] = True
+        return mask
 
     def reset(self, index, rngs: list[np.random.Generator]) -> None:
         """Start new episodes in the copies ``index``, drawing copy ``index[k]``'s episode
@@ -174,6 +247,12 @@ class MultiArmCore:
         for k, b in enumerate(index):
             self.episodes[b] = eps[k]
         stack = lambda name: np.stack([getattr(e, name) for e in eps])  # noqa: E731
+        for k, b in enumerate(index):
+            self._rngs[b] = rngs[k]
+            self.obstacles[b] = eps[k].obstacles
+        if hasattr(self.world, "set_obstacles"):
+            self.world.set_obstacles(index, [e.obstacles for e in eps])
+        self._push_left[index] = 0.0
         self.world.reset(index, task_pose=stack("task_pose"), q=stack("q"), target=stack("target"),
                          active=stack("active"), rng=rngs[0] if len(rngs) == 1 else None)
         self.steps[index] = 0
@@ -216,6 +295,7 @@ class MultiArmCore:
         clipped = over.sum(axis=2)
         self.clipped_total += clipped
         a = np.clip(a, -1.0, 1.0)
+        self._disturb()
         # A diverging copy (caught below and reported as failed) must not spam overflow
         # warnings from inside the world.
         with np.errstate(over="ignore", invalid="ignore"):
@@ -260,6 +340,29 @@ class MultiArmCore:
         terminated = success | failed
         truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
         return StepResult(reward, terminated, truncated, success, failed, clipped)
+
+    def _disturb(self) -> None:
+        """Start, continue or end random pushes on the objects (task ``physics.disturbance``;
+        only worlds with an ``external_wrench``).  Drawn from each copy's episode generator."""
+        spec = self.task.physics.disturbance
+        wrench = getattr(self.world, "external_wrench", None)
+        if spec is None or wrench is None:
+            return
+        dt = self.task.timing.control_period
+        p_start = 1.0 - np.exp(-spec.rate * dt)
+        for b in range(self.batch_size):
+            if self._push_left[b] > 0:
+                self._push_left[b] -= dt
+                if self._push_left[b] <= 1e-12:
+                    wrench[b] = 0.0
+                continue
+            rng = self._rngs[b]
+            if rng.random() < p_start:
+                angle = 2 * np.pi * rng.random()
+                force = spec.force[0] + (spec.force[1] - spec.force[0]) * rng.random()
+                moment = (spec.torque[0] + (spec.torque[1] - spec.torque[0]) * rng.random()) * (1 if rng.random() < 0.5 else -1)
+                wrench[b] = (force * np.cos(angle), force * np.sin(angle), moment)
+                self._push_left[b] = spec.duration
 
     @property
     def failed(self) -> np.ndarray:
@@ -327,7 +430,7 @@ class MultiArmCore:
             m = arm.n_joints
             arms.append(ArmDrawing(
                 joints=joint_positions(arm.base, np.asarray(arm.links), s.q[b, i, :m]),
-                contact=arm.contact,
+                contact=self.contacts[i],
                 locked=s.active[b, i, :m] == 0,
                 lam=s.lam[b, i],
                 grasp_ok=bool(s.grasp_ok[b, i]),
@@ -337,9 +440,13 @@ class MultiArmCore:
         pos, ori = pose_errors(s.target[b], s.task_pose[b])
         text = [f"{self.task.name} ({self.world_name})  t = {s.t[b]:.2f} s",
                 f"error {pos * 100:.1f} cm, {np.degrees(ori):.1f} deg" + ("  SUCCESS" if self.success[b] else "")]
+        contacts = self.world.contact_points(b) if hasattr(self.world, "contact_points") else None
+        wrench = getattr(self.world, "external_wrench", None)
+        if wrench is not None and np.any(wrench[b] != 0):
+            text.append(f"push {np.hypot(*wrench[b, :2]):.1f} N")
         return SceneDrawing(arms=arms, object_pose=s.task_pose[b], object_size=self.scenario.object_size,
-                            target_pose=s.target[b], trail=trail, text=text,
-                            obstacles=list(getattr(self.world, "obstacles", [])))
+                            target_pose=s.target[b], trail=trail, text=text, obstacles=list(self.obstacles[b]),
+                            contacts=contacts)
 
     def view(self) -> tuple[float, float, float, float]:
         """A square view enclosing every arm's current posture, the object and the target,

@@ -342,7 +342,7 @@ def derivatives(
         if kind == POINT:
             det = a00 * a11 - a01 * a01
             tr = a00 + a11
-            if want_diag or det < sing_threshold * sing_threshold * tr:
+            if want_diag or det <= sing_threshold * sing_threshold * tr:  # <=: a fully locked arm has A = 0
                 lmin, lmax = sym2_eig_min_max(a00, a01, a11)
                 mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
                 if want_diag:
@@ -365,7 +365,7 @@ def derivatives(
             det = a00 * c00 + a01 * c01 + a02 * c02
             tr = a00 + a11 + a22
             # lambda_min >= det / (tr/2)^2, so the eigen-solve runs only near singularities
-            if want_diag or det < sing_threshold * sing_threshold * 0.25 * tr * tr:
+            if want_diag or det <= sing_threshold * sing_threshold * 0.25 * tr * tr:  # <=: A = 0 when fully locked
                 lmin, lmax = sym3_eig_min_max(a00, a01, a02, a11, a12, a22)
                 mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
                 if want_diag:

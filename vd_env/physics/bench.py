@@ -1,0 +1,105 @@
+"""How fast :class:`~vd_env.physics.world.PymunkWorld` runs, against a bare pymunk loop.
+
+``python -m vd_env.physics.bench`` prints the figures as JSON.  An *env-style step* is one
+control period of one copy: ``world.step(torque)`` followed by ``world.snapshot()``, as an
+environment does.  The bare loop steps the very same pymunk space (same bodies, joints,
+grasps and substeps) with no planner, no controller and no sensing: the floor that the
+physics alone costs.  Speed is measured, never asserted in tests.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from ..config import load_scenario
+from ..paths import config_path
+from .params import PhysicsParams
+from .world import PymunkWorld
+
+
+def _best_rate(fn, n_steps: int, repeats: int) -> float:
+    best = 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn(n_steps)
+        elapsed = time.perf_counter() - start
+        best = max(best, n_steps / elapsed)
+    return best
+
+
+def bench_physics(n_steps: int = 400, *, control_period: float = 0.05, params: PhysicsParams | None = None,
+                  scenario: str = "paper_fig5", repeats: int = 3) -> dict:
+    """Env-style control steps per second of PymunkWorld (batch 1, the expert: zero
+    residual torque, ``planner_torque=True``) and of a bare pymunk loop over the same space.
+
+    Args:
+        n_steps: control steps per timing run (each run restarts the episode).
+        control_period: seconds per control step.
+        params: physics parameters (default :class:`PhysicsParams`).
+        scenario: config name or path.
+        repeats: best of this many runs.
+
+    Returns:
+        dict with ``world_steps_per_s``, ``bare_steps_per_s``, ``ratio`` (world / bare),
+        ``substeps`` per control step, ``dt``, ``realtime_factor`` (simulated seconds per
+        wall second, world) and the settings.
+    """
+    params = PhysicsParams() if params is None else params
+    sc = load_scenario(config_path(scenario))
+    world = PymunkWorld(sc, 1, control_period, params=params)
+    init = world.planner.initial_state(1)
+    zero = np.zeros((1, sc.n_arms, sc.max_joints))
+
+    def restart():
+        world.reset(np.array([0]), task_pose=init.task_pose, q=init.q, target=init.target, active=init.active,
+                    rng=np.random.default_rng(0))
+
+    def run_world(n):
+        restart()
+        for _ in range(n):
+            world.step(zero, planner_torque=True)
+            world.snapshot()
+
+    def run_bare(n):
+        restart()
+        space, dt, S = world.spaces()[0], world.dt, world.substeps
+        for _ in range(n):
+            for _ in range(S):
+                space.step(dt)
+
+    run_world(5)  # compile and warm caches
+    world_rate = _best_rate(run_world, n_steps, repeats)
+    bare_rate = _best_rate(run_bare, n_steps, repeats)
+    world.close()
+    return {
+        "scenario": sc.name,
+        "control_period": control_period,
+        "dt": world.dt,
+        "substeps": world.substeps,
+        "planner_steps": world.planner_steps,
+        "n_steps": n_steps,
+        "world_steps_per_s": world_rate,
+        "bare_steps_per_s": bare_rate,
+        "ratio": world_rate / bare_rate,
+        "realtime_factor": world_rate * control_period,
+    }
+
+
+def main(argv=None) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--dt", type=float, nargs="*", default=None, help="physics steps to compare (s)")
+    ap.add_argument("--control-period", type=float, default=0.05)
+    args = ap.parse_args(argv)
+    dts = args.dt or [PhysicsParams().dt]
+    out = [bench_physics(args.steps, control_period=args.control_period, params=PhysicsParams(dt=dt)) for dt in dts]
+    print(json.dumps(out if len(out) > 1 else out[0], indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,196 @@
+"""Physical parameters of :class:`~vd_env.physics.world.PymunkWorld`.
+
+Everything the planner does not know about: masses, collision shapes, grip strength,
+actuator limits, the tracking controller and the physics step.  Units are SI (m, kg, s,
+N, N m, rad).  The defaults describe light arms (2 kg/m rods: 0.8 kg per 0.4 m link)
+carrying a 1 kg box in a horizontal plane (no gravity, as in the paper), driven by
+torque-limited joints (30 N m, enough to hold these arms against gravity in a vertical
+plane too).  With them the expert (the planner alone) follows the virtual world's
+task-point path on the four paper cases to within 0.2 mm at the default ``dt`` of 1/500 s
+and runs at well over 1000 control steps per second (see :mod:`vd_env.physics.bench`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Optional, Tuple, Union
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Physical parameters of a :class:`~vd_env.physics.world.PymunkWorld` (frozen, validated).
+
+    Every field is checked on construction; a bad value raises :class:`ValueError` naming
+    the field.
+
+    Bodies and shapes:
+        link_density: mass per metre of every link (kg/m); a link of length ``L`` is a
+            uniform rod of mass ``density * L`` and moment ``m L^2 / 12`` about its centre.
+            Default 2.0.
+        link_width: thickness of a link's collision segment (m).  Default 0.04.
+        link_friction: Coulomb friction coefficient of link shapes.  Default 0.5.
+        object_mass: mass of the box (kg).  Default 1.0.
+        object_moment: its moment about its centre (kg m^2); ``None`` (default) for a uniform
+            box of ``scenario.object_size``: ``m (w^2 + h^2) / 12``.
+        object_friction: Coulomb friction coefficient of the box.  Pymunk multiplies the two
+            shapes' coefficients; fingertips have coefficient 1, so this is the
+            fingertip-object coefficient of ``friction`` grasps.  Default 0.8.
+        fingertip_radius: radius of a ``friction`` grasp's fingertip circle (m).  Default 0.01.
+
+    Grasps:
+        grip_strength: largest force (N) a ``rigid``/``point``/``relative`` grasp
+            constraint transmits (constraint impulse / dt, checked after every physics
+            step); past it the grasp breaks: its constraints are removed.  Default 50
+            (the expert loads the paper's grasps to about 1-3 % of it).
+        grip_torque: largest moment (N m) a ``rigid`` grasp transmits; ``None`` (default)
+            for ``grip_strength * 0.1 m`` (5 N m).
+        slip_tolerance: a ``friction`` grasp counts as lost (``grasp_ok`` False) once its
+            fingertip is this far (m) from its grasp point on the object.  Default 0.02.
+        squeeze: inward normal force (N) each ``friction`` fingertip presses with, made
+            internal (projected on the null space of the grasp map) so that it does not
+            move the object.  0 disables it (a friction grasp then slips).  Default 15.
+
+    Actuators and joints:
+        torque_limit: actuator torque limit (N m): one value for every joint, or one per
+            joint index (``scenario.max_joints`` values).  Default 30.
+        joint_limits: ``(low, high)`` limits (rad) on every relative joint angle ``q``
+            (pymunk rotary limits), or ``None`` (default) for none.
+        joint_damping: passive viscous friction in every joint (N m s/rad), outside the
+            actuator's limit; the controller compensates it along the reference.  Default 0.2.
+
+    Environment and integration:
+        gravity: ``None`` (default, the paper's horizontal plane) or a vector ``(gx, gy)``
+            (m/s^2) for a vertical plane.
+        dt: physics step (s); the control period must be a whole multiple of it.  Default
+            1/500.  The error against the virtual world falls as ``dt^2`` (fig5: 0.008 mm at
+            1/1000, 0.03 mm at 1/500, 0.2 mm at 1/200); 1/100 is unstable on fig6a.
+        solver_iterations: pymunk constraint-solver iterations per step.  Default 20.
+        constraint_correction: fraction of a joint's or grasp's position error (drift)
+            corrected per physics step (sets pymunk's ``error_bias``); pymunk's own default
+            (about 0.4 % per step at 1/500 s) lets joints open by tenths of a millimetre
+            under load.  In (0, 1).  Default 0.2.
+
+    Tracking controller (see :mod:`vd_env.physics.world` for the law):
+        tracking_frequency: natural frequency ``omega`` (rad/s) of the joint tracking error.
+            Default 60.
+        tracking_damping: damping ratio ``zeta`` of the joint tracking error.  Default 1.
+        feedforward: include the object's share of the reference inverse dynamics in the
+            feed-forward (the arms' own inverse dynamics are always used).  Default True.
+    """
+
+    link_density: float = 2.0
+    link_width: float = 0.04
+    link_friction: float = 0.5
+    object_mass: float = 1.0
+    object_moment: Optional[float] = None
+    object_friction: float = 0.8
+    fingertip_radius: float = 0.01
+    grip_strength: float = 50.0
+    grip_torque: Optional[float] = None
+    slip_tolerance: float = 0.02
+    squeeze: float = 15.0
+    torque_limit: Union[float, Tuple[float, ...]] = 30.0
+    joint_limits: Optional[Tuple[float, float]] = None
+    joint_damping: float = 0.2
+    gravity: Optional[Tuple[float, float]] = None
+    dt: float = 1.0 / 500.0
+    solver_iterations: int = 20
+    constraint_correction: float = 0.2
+    tracking_frequency: float = 60.0
+    tracking_damping: float = 1.0
+    feedforward: bool = True
+
+    def __post_init__(self):
+        positive = ("link_density", "link_width", "object_mass", "fingertip_radius", "grip_strength",
+                    "slip_tolerance", "dt", "tracking_frequency")
+        non_negative = ("link_friction", "object_friction", "squeeze", "joint_damping", "tracking_damping")
+        for name in positive:
+            _set(self, name, _number(name, getattr(self, name), minimum=0.0, strict=True))
+        for name in non_negative:
+            _set(self, name, _number(name, getattr(self, name), minimum=0.0, strict=False))
+        for name in ("object_moment", "grip_torque"):
+            if getattr(self, name) is not None:
+                _set(self, name, _number(name, getattr(self, name), minimum=0.0, strict=True))
+        cc = _number("constraint_correction", self.constraint_correction)
+        if not 0.0 < cc < 1.0:
+            raise ValueError(f"constraint_correction must be in (0, 1), got {self.constraint_correction!r}")
+        _set(self, "constraint_correction", cc)
+        if self.dt > 0.05:
+            raise ValueError(f"dt must be at most 0.05 s (a physics step, not a control period), got {self.dt!r}")
+        it = self.solver_iterations
+        if isinstance(it, bool) or not isinstance(it, int) or it < 1:
+            raise ValueError(f"solver_iterations must be a positive integer, got {it!r}")
+        if not isinstance(self.feedforward, bool):
+            raise ValueError(f"feedforward must be True or False, got {self.feedforward!r}")
+        # torque limit: a number or a tuple of numbers
+        tl = self.torque_limit
+        if isinstance(tl, (list, tuple)):
+            if len(tl) == 0:
+                raise ValueError("torque_limit must be a positive number or a non-empty list of them")
+            _set(self, "torque_limit", tuple(_number(f"torque_limit[{k}]", v, minimum=0.0, strict=True)
+                                             for k, v in enumerate(tl)))
+        else:
+            _set(self, "torque_limit", _number("torque_limit", tl, minimum=0.0, strict=True))
+        if self.joint_limits is not None:
+            jl = self.joint_limits
+            if not isinstance(jl, (list, tuple)) or len(jl) != 2:
+                raise ValueError(f"joint_limits must be None or a pair (low, high) in radians, got {jl!r}")
+            lo = _number("joint_limits[0]", jl[0])
+            hi = _number("joint_limits[1]", jl[1])
+            if not lo < hi:
+                raise ValueError(f"joint_limits must have low < high, got {jl!r}")
+            _set(self, "joint_limits", (lo, hi))
+        if self.gravity is not None:
+            g = self.gravity
+            if not isinstance(g, (list, tuple)) or len(g) != 2:
+                raise ValueError(f"gravity must be None or a vector (gx, gy) in m/s^2, got {g!r}")
+            _set(self, "gravity", (_number("gravity[0]", g[0]), _number("gravity[1]", g[1])))
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def gravity_vector(self) -> tuple[float, float]:
+        return (0.0, 0.0) if self.gravity is None else tuple(self.gravity)
+
+    @property
+    def grip_torque_limit(self) -> float:
+        return self.grip_strength * 0.1 if self.grip_torque is None else float(self.grip_torque)
+
+    def box_moment(self, size) -> float:
+        """The object's moment: ``object_moment`` or that of a uniform box of ``size``."""
+        if self.object_moment is not None:
+            return float(self.object_moment)
+        w, h = float(size[0]), float(size[1])
+        return self.object_mass * (w * w + h * h) / 12.0
+
+    def torque_limits(self, max_joints: int) -> tuple[float, ...]:
+        """One torque limit per joint index (``max_joints`` values)."""
+        tl = self.torque_limit
+        if isinstance(tl, tuple):
+            if len(tl) != max_joints:
+                raise ValueError(
+                    f"torque_limit has {len(tl)} values but the scenario's arms have up to {max_joints} joints"
+                )
+            return tl
+        return (float(tl),) * max_joints
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def _set(obj, name, value) -> None:
+    object.__setattr__(obj, name, value)
+
+
+def _number(name: str, value, *, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if minimum is not None:
+        if strict and x <= minimum:
+            raise ValueError(f"{name} must be positive, got {value!r}")
+        if not strict and x < minimum:
+            raise ValueError(f"{name} must be >= {minimum:g}, got {value!r}")
+    return x

@@ -1,0 +1,630 @@
+"""Contact physics (pymunk) as a world: the planner's plan meets masses, contacts and limits.
+
+Each of the ``B`` copies is its own :class:`pymunk.Space`, rebuilt from scratch on every
+reset (so a copy's future depends only on its reset and its torques: deterministic).
+
+Bodies
+    Every link is a dynamic rod (mass ``link_density * L``, moment ``m L^2 / 12``) with its
+    body origin at the link's centre and its local x axis along the link, so the body angle
+    *is* the planner's absolute link angle ``theta_k``.  Pivot joints join consecutive links
+    and the first link to a static base body at the arm's base pose; the measured joint
+    angles are ``q_k = angle_k - angle_{k-1}`` and ``q_1 = angle_1 - base angle``.  An arm's
+    links never collide with each other (one shape-filter group per arm); different arms
+    collide with each other and with the object, except the grasping end link with the
+    object.  The object is a dynamic box of ``scenario.object_size`` centred on the task point.
+    Joint damping is a passive torque ``-c qd`` in each joint (outside the actuator limit);
+    locked joints (``lock_joints``, and joints inactive at reset) are gear joints (ratio 1)
+    holding the angle they had; optional joint limits are rotary limits.  Every constraint
+    corrects ``constraint_correction`` of its drift per step.
+
+Grasps (:mod:`vd_env.physics.grasps`)
+    rigid (weld: pivot + gear), point (pivot), relative (groove along the face with a light
+    slider pivoted to the fingertip), friction (fingertip circle, Coulomb friction, no
+    joint), by the scenario's contact or the constructor's ``grasp_types`` override; the
+    first three break (their constraints are removed) when their constraint force
+    (impulse / dt) exceeds ``grip_strength`` (or a weld's moment ``grip_torque``).
+
+Control law (each control period ``T`` of a copy)
+    1. Measure ``q, qd`` (link bodies) and the object pose and velocity; write them into the
+       planner state (the measured object pose is the task point ``X_c``).
+    2. Run the planner over ``T`` with the environment's torque exactly as the virtual
+       world does (``torque_extra=torque, planner_torque=planner_torque``), keeping every
+       planner step as a knot ``(q, qd, X_c, Xdot_c)``.  Cubic Hermite interpolation of the
+       knots gives the reference ``q_ref(t), qd_ref(t), qdd_ref(t)`` and the reference
+       object motion ``X_ref(t)``.
+    3. At every physics substep (``params.dt``), per joint, computed torque::
+
+           a   = qdd_ref + omega^2 (q_ref - q) + 2 zeta omega (qd_ref - qd)
+           tau = ID_arm(q, qd, a, gravity; end wrench lam_ff) + c qd_ref
+
+       ``ID_arm`` is the arm's own rigid-body inverse dynamics (recursive Newton-Euler of the
+       rods), ``lam_ff`` the wrench the arm should apply on the object: the minimum-norm
+       share ``G^T (G G^T)^-1 [m_o (a_ref - g); I_o alpha_ref]`` of the reference object's
+       inverse dynamics over the holding grasps (grasp map ``G``; rigid grasps give force and
+       moment, point and friction grasps force only), plus for friction grasps the internal
+       squeeze ``(I - G^+ G) s``, ``s`` = ``squeeze`` newtons along each fingertip's inward
+       face normal.  ``c`` is the joint damping (compensated), ``omega, zeta`` the
+       ``tracking_frequency`` and ``tracking_damping``.  ``tau`` is zero at locked joints,
+       clipped to ``torque_limit`` and applied as ``+tau_k`` on link k and ``-tau_k`` on
+       link k-1 (the base is static), set on the bodies before every substep.  Gains: the
+       arm's own mass matrix scales the PD term, so every joint's error obeys
+       ``e'' + 2 zeta omega e' + omega^2 e = 0`` for the arm alone (omega dt = 0.12 at the
+       defaults; the closed chain only adds inertia).
+
+Time alignment
+    pymunk's step moves the positions with the previous velocities, then updates the
+    velocities: after a step the body angles lag the body velocities by half a step.  The
+    reference is sampled accordingly (angle at ``t - dt/2``, velocity at ``t``, acceleration
+    and feed-forward at ``t + dt/2`` for the substep starting at ``t``), and the measured
+    state is reported at the node: ``q = (angle_k - angle_{k-1}) + dt/2 qd`` and likewise
+    the object pose.  Without this the physics lags the virtual world by ``v dt / 2``.
+
+Measured quantities in :meth:`PymunkWorld.snapshot`: ``q, qd`` from the link bodies as
+above; ``task_pose, task_vel`` the object's; ``lam``, ``tau``, ``end_pose``,
+``constraint_error`` and ``energy`` are the planner's (:meth:`Planner.sense`) evaluated at
+the measured state; ``grasp_ok`` is False once an arm's grasp broke (or a friction grasp
+slipped off); ``grip_load`` is the largest load over the last control period as a fraction
+of the grasp's strength (constraint force / ``grip_strength``, or for friction grasps the
+friction use ``|f_t| / (mu f_n)`` at the end of the period); ``failed`` latches when any
+grasp is lost or the object is beyond every arm's reach.  What happened and when is in
+``world.events[b]`` (dicts with ``t``, ``arm``, ``kind`` = "break" / "slip" / "lost",
+``load``).  ``world.external_wrench`` (B, 3) applies a force and moment to each object at
+every substep (disturbances); ``world.applied_torque`` holds the last actuator torques.
+
+Under a slowly varying external load the grasp force carries a small sawtooth at the
+control period (the plan is made without knowledge of the load and the tracking error
+grows until the next replanning): about +10 % of the load with a 0.05 s period, +0.3 %
+when replanning every physics step.
+
+Speed (``python -m vd_env.physics.bench``): one copy of ``paper_fig5`` at a 0.05 s control
+period runs about 1700 env-style steps/s at the default ``dt`` = 1/500 s and about 1050 at
+1/1000 s, on one core; the bare pymunk loop over the same space is 3-5 times faster.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import pymunk
+
+from ..kinematics import joint_positions
+from ..planner import Planner, PlannerState
+from ..scenario import Scenario
+from ..worlds.base import World, WorldSnapshot
+from ..worlds.virtual import substeps_for
+from . import control
+from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, friction_load, make_grasp
+from .params import PhysicsParams
+
+
+try:  # pymunk >= 6.6: whole-space reads and writes in one call (experimental API)
+    import pymunk.batch as _batch
+except ImportError:  # pragma: no cover
+    _batch = None
+
+#: collision category of static obstacles: they hit everything, grasping end links included
+CAT_OBSTACLE = 0b1000
+
+# property accessors, bypassing pymunk's attribute-typing __setattr__ in the hot loop
+_SET_TORQUE = pymunk.Body.torque.fset
+_GET_ANGLE = pymunk.Body.angle.fget
+_GET_W = pymunk.Body.angular_velocity.fget
+_GET_IMPULSE = pymunk.Constraint.impulse.fget
+
+
+class _BodyIO:
+    """Reads link angles/angular velocities and writes body torques of one space per substep.
+
+    With ``pymunk.batch`` one call reads every body's ``[angle, angular velocity]`` record
+    and one call writes every body's torque (records in the space's body order; ``rows``
+    maps each link to its record).  Without it, a loop over the link bodies does the same.
+    """
+
+    def __init__(self, space: pymunk.Space, links: list, *, use_batch: bool = True):
+        self.links = links
+        if use_batch and _batch is not None:
+            F = _batch.BodyFields
+            flags = F.ANGLE | F.ANGULAR_VELOCITY
+            layout = _batch.get_body_layout(flags)
+            self.stride = int(layout.float_stride)
+            self.off_a = int(layout[F.ANGLE][0])
+            self.off_w = int(layout[F.ANGULAR_VELOCITY][0])
+            probe = _batch.Buffer()
+            _batch.get_space_bodies(space, F.BODY_ID, probe)
+            ids = list(memoryview(probe.int_buf()).cast("P"))
+            index = {body_id: r for r, body_id in enumerate(ids)}
+            self.rows = np.array([index[body.id] for body in links], dtype=np.int64)
+            self.torque = np.zeros(len(ids))
+            self._space, self._flags = space, flags
+            self._state = _batch.Buffer()
+            self._out = _batch.Buffer()
+            self._out.set_float_buf(self.torque)   # shares the array's memory
+            self._torque_flag = F.TORQUE
+            self.read, self.write = self._read_batch, self._write_batch
+        else:
+            self.stride, self.off_a, self.off_w = 2, 0, 1
+            self.rows = np.arange(len(links), dtype=np.int64)
+            self.torque = np.zeros(len(links))
+            self._state_arr = np.zeros(2 * len(links))
+            self.read, self.write = self._read_loop, self._write_loop
+
+    def _read_batch(self) -> np.ndarray:
+        buf = self._state
+        buf.clear()
+        _batch.get_space_bodies(self._space, self._flags, buf)
+        return np.frombuffer(buf.float_buf(), dtype=np.float64)
+
+    def _write_batch(self) -> None:
+        _batch.set_space_bodies(self._space, self._torque_flag, self._out)
+
+    def _read_loop(self) -> np.ndarray:
+        arr = self._state_arr
+        arr[0::2] = [_GET_ANGLE(bd) for bd in self.links]
+        arr[1::2] = [_GET_W(bd) for bd in self.links]
+        return arr
+
+    def _write_loop(self) -> None:
+        for bd, tq in zip(self.links, self.torque.tolist()):
+            _SET_TORQUE(bd, tq)
+
+
+@dataclass
+class _Copy:
+    """One copy's space and bookkeeping."""
+
+    space: pymunk.Space
+    bases: list
+    links: list                 # all link bodies, arms in order
+    arm_links: list             # per arm, its link bodies
+    obj: pymunk.Body
+    obj_shape: pymunk.Shape
+    grasps: list
+    locks: dict = field(default_factory=dict)
+    lost: bool = False
+    io: "_BodyIO | None" = None
+
+
+def _resolve_grasp_types(scenario: Scenario, grasp_types) -> tuple[str, ...]:
+    if grasp_types is None:
+        return tuple(a.contact for a in scenario.arms)
+    kinds = list(grasp_types)
+    if len(kinds) != scenario.n_arms:
+        raise ValueError(f"grasp_types must have one entry per arm ({scenario.n_arms}), got {len(kinds)}")
+    out = []
+    for arm, kind in zip(scenario.arms, kinds):
+        kind = arm.contact if kind is None else kind
+        if kind not in GRASP_TYPES:
+            raise ValueError(
+                f"grasp_types: {arm.name}: unknown grasp type {kind!r}; expected one of {', '.join(GRASP_TYPES)}"
+            )
+        if (kind == "relative") != (arm.contact == "relative"):
+            raise ValueError(
+                f"grasp_types: {arm.name} has contact {arm.contact!r} in the scenario and cannot be {kind!r}: "
+                "only relative arms may (and must) have relative grasps"
+            )
+        out.append(kind)
+    return tuple(out)
+
+
+class PymunkWorld(World):
+    """``B`` copies of a scenario in pymunk contact physics, driven by the planner's plan.
+
+    Args:
+        scenario: the scenario.
+        batch_size: number of copies ``B``.
+        control_period: seconds per :meth:`step`; a whole multiple of ``params.dt`` and of
+            ``planner_dt``.
+        params: the physical parameters (:class:`~vd_env.physics.params.PhysicsParams`).
+        planner_dt: the planner's RK4 step (its knots); default ``scenario.dt``.
+        law, coupling: passed to :class:`~vd_env.planner.Planner`.
+        grasp_types: optional per-arm physical grasp, overriding the scenario's contact
+            (``None`` entries keep it): ``"rigid"``, ``"point"`` or ``"friction"`` for
+            holding arms; relative arms stay ``"relative"``.  The planner still plans with
+            the scenario's contact.
+    """
+
+    name = "pymunk"
+
+    def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
+                 params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
+                 coupling: str = "exact", grasp_types: Sequence[str | None] | None = None):
+        super().__init__(scenario, batch_size, control_period)
+        if not isinstance(params, PhysicsParams):
+            raise TypeError(f"params must be a PhysicsParams, got {type(params).__name__}")
+        self.params = params
+        self.planner_dt = float(scenario.dt if planner_dt is None else planner_dt)
+        self.planner_steps = substeps_for(self.control_period, self.planner_dt)
+        try:
+            self.substeps = substeps_for(self.control_period, params.dt)
+        except ValueError:
+            raise ValueError(
+                f"control_period ({control_period} s) must be a whole multiple of params.dt ({params.dt} s)"
+            ) from None
+        self.dt = self.control_period / self.substeps
+        #: pymunk's error_bias: the fraction of a constraint's position error left after 1 s
+        self._error_bias = (1.0 - params.constraint_correction) ** (1.0 / self.dt)
+        self.grasp_types = _resolve_grasp_types(scenario, grasp_types)
+        self.planner = Planner(scenario, law=law, coupling=coupling, dt=self.planner_dt)
+        B, n, M = self.batch_size, self.n_arms, self.max_joints
+        sc = scenario
+
+        # ---- constant per-arm arrays for the compiled controller
+        self._n_joints = np.array([a.n_joints for a in sc.arms], dtype=np.int64)
+        self._offsets = np.concatenate([[0], np.cumsum(self._n_joints)[:-1]]).astype(np.int64)
+        self._links = np.zeros((n, M))
+        for i, a in enumerate(sc.arms):
+            self._links[i, : a.n_joints] = a.links
+        self._mass = params.link_density * self._links
+        self._moment = self._mass * self._links**2 / 12.0
+        self._base_angle = np.array([a.base[2] for a in sc.arms], dtype=float)
+        self._grasp = np.array([a.grasp for a in sc.arms], dtype=float)
+        self._limit = np.broadcast_to(np.array(params.torque_limits(M)), (n, M)).copy()
+        self._gravity = np.array(params.gravity_vector, dtype=float)
+        self._obj_mass = params.object_mass
+        self._obj_moment = params.box_moment(sc.object_size)
+        self._grip_torque = params.grip_torque_limit
+        self._reach = np.array([float(np.sum(np.abs(a.links))) for a in sc.arms])
+        self._half_diag = 0.5 * math.hypot(*sc.object_size)
+
+        # ---- state
+        self.state: PlannerState = self.planner.initial_state(B)   # the *measured* state
+        self._plan = self.state.copy()                               # planner scratch
+        P, S = self.planner_steps, self.substeps
+        self._knot_q = np.zeros((B, P + 1, n, M))
+        self._knot_qd = np.zeros((B, P + 1, n, M))
+        self._knot_X = np.zeros((B, P + 1, 3))
+        self._knot_V = np.zeros((B, P + 1, 3))
+        self._ref_q = np.zeros((B, S, n, M))
+        self._ref_qd = np.zeros((B, S, n, M))
+        self._ref_qdd = np.zeros((B, S, n, M))
+        self._ref_lam = np.zeros((B, S, n, 3))
+        self._joint_torque = np.zeros((n, M))
+        #: external wrench (fx, fy, torque) on each copy's object, world frame, applied at
+        #: its centre at every substep (disturbances, tests); zero by default
+        self.external_wrench = np.zeros((B, 3))
+        #: joint torques applied at the last substep (B, n, M)
+        self.applied_torque = np.zeros((B, n, M))
+        #: per copy, what happened: dicts with t, arm, kind ("break", "slip", "lost"), load
+        self.events: list[list[dict]] = [[] for _ in range(B)]
+        self._failed = np.zeros(B, dtype=bool)
+        self._copies: list[_Copy | None] = [None] * B
+        #: per copy, static obstacles (polygons, world frame, (p, 2) each) built into the
+        #: space at its next reset (:meth:`set_obstacles`); the planner knows nothing of them
+        self.obstacles_per_copy: list[list[np.ndarray]] = [[] for _ in range(B)]
+        # build every copy at the scenario's initial state
+        init = self.planner.initial_state(B)
+        self.reset(np.arange(B), task_pose=init.task_pose, q=init.q, target=init.target, active=init.active,
+                   rng=None)
+
+    # ------------------------------------------------------------------ building
+    def set_obstacles(self, index, obstacles: Sequence[Sequence[np.ndarray]]) -> None:
+        """Static convex polygons (world frame) for the copies ``index``, built at their next
+        :meth:`reset`.  They collide with the links and the object."""
+        for b, polys in zip(np.atleast_1d(index), obstacles):
+            self.obstacles_per_copy[int(b)] = [np.asarray(poly, dtype=float).reshape(-1, 2) for poly in polys]
+
+    def contact_points(self, b: int) -> np.ndarray:
+        """World positions (c, 2) of copy ``b``'s current contacts on the object and the arms
+        (for drawing)."""
+        cp = self._copies[b]
+        pts: list = []
+
+        def collect(arbiter):
+            for c in arbiter.contact_point_set.points:
+                pts.append((c.point_a.x, c.point_a.y))
+
+        cp.obj.each_arbiter(collect)
+        for body in cp.links:
+            body.each_arbiter(collect)
+        return np.array(pts, dtype=float).reshape(-1, 2)
+
+    def _build(self, task_pose, q, active, obstacles=()) -> _Copy:
+        sc, p = self.scenario, self.params
+        space = pymunk.Space()
+        space.iterations = p.solver_iterations
+        space.gravity = p.gravity_vector
+        radius = 0.5 * p.link_width
+        for poly in obstacles:
+            shape = pymunk.Poly(space.static_body, [tuple(map(float, v)) for v in poly])
+            shape.friction = p.object_friction
+            shape.filter = pymunk.ShapeFilter(categories=CAT_OBSTACLE, mask=CAT_ALL)
+            space.add(shape)
+
+        obj = pymunk.Body(p.object_mass, self._obj_moment)
+        obj.position = (float(task_pose[0]), float(task_pose[1]))
+        obj.angle = float(task_pose[2])
+        box = pymunk.Poly.create_box(obj, tuple(sc.object_size))
+        box.friction = p.object_friction
+        box.filter = pymunk.ShapeFilter(categories=CAT_OBJECT, mask=CAT_ALL)
+        space.add(obj, box)
+
+        bases, links, arm_links, grasps = [], [], [], []
+        for i, arm in enumerate(sc.arms):
+            m = arm.n_joints
+            qi = np.asarray(q[i, :m], dtype=float)
+            pts = joint_positions(arm.base, np.asarray(arm.links, dtype=float), qi)
+            theta = arm.base[2] + np.cumsum(qi)
+            base = pymunk.Body(body_type=pymunk.Body.STATIC)
+            base.position = (float(arm.base[0]), float(arm.base[1]))
+            base.angle = float(arm.base[2])
+            space.add(base)
+            bases.append(base)
+            group = i + 1
+            chain = []
+            prev, prev_anchor = base, (0.0, 0.0)
+            for k in range(m):
+                L = float(arm.links[k])
+                mass = p.link_density * L
+                body = pymunk.Body(mass, mass * L * L / 12.0)
+                body.position = (float(0.5 * (pts[k, 0] + pts[k + 1, 0])), float(0.5 * (pts[k, 1] + pts[k + 1, 1])))
+                body.angle = float(theta[k])
+                seg = pymunk.Segment(body, (-0.5 * L, 0.0), (0.5 * L, 0.0), radius)
+                seg.friction = p.link_friction
+                is_end = k == m - 1
+                mask = CAT_ALL & ~CAT_OBJECT if is_end else CAT_ALL
+                seg.filter = pymunk.ShapeFilter(group=group, categories=CAT_LINK, mask=mask)
+                space.add(body, seg)
+                pivot = pymunk.PivotJoint(prev, body, prev_anchor, (-0.5 * L, 0.0))
+                pivot.collide_bodies = False
+                space.add(pivot)
+                if p.joint_limits is not None:
+                    space.add(pymunk.RotaryLimitJoint(prev, body, p.joint_limits[0], p.joint_limits[1]))
+                chain.append(body)
+                links.append(body)
+                prev, prev_anchor = body, (0.5 * L, 0.0)
+            arm_links.append(chain)
+            grasps.append(make_grasp(
+                space, i, self.grasp_types[i], obj, chain[-1], float(arm.links[-1]), arm.grasp, sc.object_size,
+                relative_motion=arm.relative_motion, fingertip_radius=p.fingertip_radius, group=group,
+            ))
+        cp = _Copy(space=space, bases=bases, links=links, arm_links=arm_links, obj=obj, obj_shape=box, grasps=grasps)
+        for i, arm in enumerate(sc.arms):
+            for k in range(arm.n_joints):
+                if active[i, k] <= 0:
+                    self._lock(cp, i, k)
+        for con in space.constraints:
+            con.error_bias = self._error_bias
+        cp.io = _BodyIO(space, links)
+        return cp
+
+    def _lock(self, cp: _Copy, i: int, k: int) -> None:
+        if (i, k) in cp.locks:
+            return
+        a = cp.bases[i] if k == 0 else cp.arm_links[i][k - 1]
+        b = cp.arm_links[i][k]
+        gear = pymunk.GearJoint(a, b, b.angle - a.angle, 1.0)
+        gear.collide_bodies = False
+        gear.error_bias = self._error_bias
+        cp.space.add(gear)
+        cp.locks[(i, k)] = gear
+
+    # ------------------------------------------------------------------ measuring
+    def _measure(self, b: int) -> None:
+        """Write copy b's measured state (body angles and velocities) into ``self.state``."""
+        cp = self._copies[b]
+        s = self.state
+        for i, chain in enumerate(cp.arm_links):
+            prev_a = self._base_angle[i]
+            prev_w = 0.0
+            for k, body in enumerate(chain):
+                a = body.angle
+                w = body.angular_velocity
+                s.q[b, i, k] = a - prev_a
+                s.qd[b, i, k] = (w - prev_w) if s.active[b, i, k] > 0 else 0.0
+                prev_a, prev_w = a, w
+        o = cp.obj
+        pos, vel = o.position, o.velocity
+        s.task_pose[b] = (pos.x, pos.y, o.angle)
+        s.task_vel[b] = (vel.x, vel.y, o.angular_velocity)
+        # pymunk moves positions with the previous step's velocity before it updates the
+        # velocities, so after a step the body angles and positions lag the velocities by
+        # half a step; advancing them by half a step gives a second-order estimate of the
+        # state at time t (what the planner's state means, and what the virtual world reports)
+        h = 0.5 * self.dt
+        s.q[b] += h * s.qd[b]
+        s.task_pose[b] += h * s.task_vel[b]
+
+    def _end_point(self, cp: _Copy, i: int):
+        body = cp.arm_links[i][-1]
+        L = float(self.scenario.arms[i].links[-1])
+        return body.local_to_world((0.5 * L, 0.0))
+
+    def _check_grasps(self, b: int) -> None:
+        """End-of-period checks: friction slip, friction load, object lost."""
+        cp = self._copies[b]
+        t = float(self.state.t[b])
+        for g in cp.grasps:
+            if g.kind != "friction" or not g.ok:
+                continue
+            load, touching = friction_load(g, cp.obj_shape, self.params.object_friction)
+            g.load = load
+            g.peak = load
+            want = cp.obj.local_to_world(tuple(self._grasp[g.arm, :2]))
+            tip = self._end_point(cp, g.arm)
+            dist = math.hypot(tip.x - want.x, tip.y - want.y)
+            if dist > self.params.slip_tolerance:
+                g.ok = False
+                self.events[b].append({"t": t, "arm": g.arm, "kind": "slip", "load": load, "distance": dist})
+        if not cp.lost:
+            pos = cp.obj.position
+            far = True
+            for i, arm in enumerate(self.scenario.arms):
+                d = math.hypot(pos.x - arm.base[0], pos.y - arm.base[1])
+                if d <= self._reach[i] + self._half_diag:
+                    far = False
+                    break
+            if far or not (math.isfinite(pos.x) and math.isfinite(pos.y)):
+                cp.lost = True
+                self.events[b].append({"t": t, "arm": -1, "kind": "lost", "load": 0.0})
+        if cp.lost or not all(g.ok for g in cp.grasps):
+            self._failed[b] = True
+
+    # ------------------------------------------------------------------ World API
+    def reset(self, index, *, task_pose, q, target, active, rng=None) -> None:
+        index = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        task_pose = np.asarray(task_pose, dtype=float).reshape(len(index), 3)
+        q = np.asarray(q, dtype=float).reshape(len(index), self.n_arms, self.max_joints)
+        target = np.asarray(target, dtype=float).reshape(len(index), 3)
+        active = np.asarray(active, dtype=float).reshape(len(index), self.n_arms, self.max_joints)
+        s = self.state
+        for r, b in enumerate(index):
+            b = int(b)
+            old = self._copies[b]
+            self._copies[b] = self._build(task_pose[r], q[r], active[r], self.obstacles_per_copy[b])
+            del old
+            s.t[b] = 0.0
+            s.target[b] = target[r]
+            s.active[b] = active[r]
+            s.task_acc_lagged[b] = 0.0
+            self.events[b] = []
+            self._failed[b] = False
+            self.external_wrench[b] = 0.0
+            self.applied_torque[b] = 0.0
+            self._measure(b)
+
+    def step(self, torque, *, planner_torque: bool) -> None:
+        torque = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), self.state.q.shape))
+        if not np.all(np.isfinite(torque)):
+            raise ValueError("torque contains NaN or inf")
+        B, P, S = self.batch_size, self.planner_steps, self.substeps
+        s, plan = self.state, self._plan
+        # 1-2. plan from the measured state, keeping every planner step as a knot
+        plan.assign(slice(None), s)
+        self._knot_q[:, 0], self._knot_qd[:, 0] = plan.q, plan.qd
+        self._knot_X[:, 0], self._knot_V[:, 0] = plan.task_pose, plan.task_vel
+        for k in range(P):
+            self.planner.step(plan, 1, torque_extra=torque, planner_torque=bool(planner_torque))
+            self._knot_q[:, k + 1], self._knot_qd[:, k + 1] = plan.q, plan.qd
+            self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
+        share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
+        squeeze = np.zeros((B, self.n_arms, 2))
+        for b, cp in enumerate(self._copies):
+            for g in cp.grasps:
+                if not g.ok:
+                    continue
+                if g.kind == "rigid":
+                    share[b, g.arm] = control.SHARE_RIGID
+                elif g.kind in ("point", "friction"):
+                    share[b, g.arm] = control.SHARE_POINT
+                if g.kind == "friction":
+                    squeeze[b, g.arm] = (self.params.squeeze * g.normal[0], self.params.squeeze * g.normal[1])
+        control.reference_period(
+            self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
+            self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
+            self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
+        )
+        # 3. physics substeps, copy by copy
+        for b in range(B):
+            self._run_copy(b)
+            s.t[b] += self.control_period
+            self._measure(b)
+            self._check_grasps(b)
+
+    def _run_copy(self, b: int) -> None:
+        cp = self._copies[b]
+        p = self.params
+        dt, S = self.dt, self.substeps
+        space = cp.space
+        obj = cp.obj
+        io = cp.io
+        active = np.ascontiguousarray(self.state.active[b])
+        ref_q, ref_qd, ref_qdd, ref_lam = self._ref_q[b], self._ref_qd[b], self._ref_qdd[b], self._ref_lam[b]
+        out_joint = self._joint_torque
+        torques = control.substep_torques
+        omega, zeta, damping = p.tracking_frequency, p.tracking_damping, p.joint_damping
+        base_angle, offsets, n_joints = self._base_angle, self._offsets, self._n_joints
+        links_len, mass, moment, gravity, limit = self._links, self._mass, self._moment, self._gravity, self._limit
+        rows, stride, off_a, off_w, rec = io.rows, io.stride, io.off_a, io.off_w, io.torque
+        read, write = io.read, io.write
+        impulse = _GET_IMPULSE
+        fx, fy, tz = (float(v) for v in self.external_wrench[b])
+        push = fx != 0.0 or fy != 0.0 or tz != 0.0
+        holding = [g for g in cp.grasps if g.ok and g.constraints]
+        for g in cp.grasps:
+            if g.constraints:
+                g.peak = 0.0
+        inv_f, inv_t = 1.0 / (dt * p.grip_strength), 1.0 / (dt * self._grip_torque)
+        t0 = float(self.state.t[b])
+        for j in range(S):
+            torques(read(), stride, off_a, off_w, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active,
+                    base_angle, offsets, n_joints, links_len, mass, moment, gravity, omega, zeta, damping, limit,
+                    rec, out_joint)
+            write()
+            if push:
+                obj.force = (fx, fy)
+                obj.torque = tz
+            space.step(dt)
+            if holding:
+                broke = False
+                for g in holding:
+                    cons = g.constraints
+                    load = impulse(cons[0]) * inv_f
+                    if g.kind == "rigid":
+                        lt = impulse(cons[1]) * inv_t
+                        if lt > load:
+                            load = lt
+                    elif g.kind == "relative":
+                        lt = impulse(cons[1]) * inv_f
+                        if lt > load:
+                            load = lt
+                    g.load = load
+                    if load > g.peak:
+                        g.peak = load
+                    if load > 1.0:
+                        g.release(space)
+                        broke = True
+                        self.events[b].append({"t": t0 + (j + 1) * dt, "arm": g.arm, "kind": "break", "load": load})
+                if broke:
+                    holding = [g for g in holding if g.ok]
+        self.applied_torque[b] = out_joint
+
+    def lock_joints(self, mask) -> None:
+        mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
+        self.planner.lock_joints(self.state, mask)
+        for b, cp in enumerate(self._copies):
+            changed = False
+            for i, arm in enumerate(self.scenario.arms):
+                for k in range(arm.n_joints):
+                    if mask[b, i, k]:
+                        self._lock(cp, i, k)
+                        changed = True
+            if changed:
+                # the gear holds the body angles as they are: report them without the
+                # half-step velocity correction of a moving joint
+                self._measure(b)
+
+    def snapshot(self) -> WorldSnapshot:
+        s = self.state
+        sense = self.planner.sense(s)
+        B, n = self.batch_size, self.n_arms
+        grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in self._copies], dtype=bool).reshape(B, n)
+        grip_load = np.array([[g.peak for g in cp.grasps] for cp in self._copies], dtype=float).reshape(B, n)
+        return WorldSnapshot(
+            t=s.t.copy(),
+            task_pose=s.task_pose.copy(),
+            task_vel=s.task_vel.copy(),
+            target=s.target.copy(),
+            q=s.q.copy(),
+            qd=s.qd.copy(),
+            active=s.active.copy(),
+            lam=sense.lam,
+            tau=sense.tau,
+            end_pose=sense.end_pose,
+            pose_error=sense.pose_error,
+            constraint_error=sense.constraint_error,
+            energy=sense.energy,
+            grasp_ok=grasp_ok,
+            grip_load=grip_load,
+            failed=self._failed.copy(),
+        )
+
+    def close(self) -> None:
+        self._copies = [None] * self.batch_size
+
+    # ------------------------------------------------------------------ helpers
+    def spaces(self) -> list[pymunk.Space]:
+        """The copies' pymunk spaces (for rendering and inspection; do not modify)."""
+        return [cp.space for cp in self._copies]
