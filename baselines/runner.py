@@ -2,6 +2,7 @@
 
     python -m baselines.runner Carry --policy expert --episodes 100
     python -m baselines.runner CarryPointContact --policy random --action-mode absolute
+    python -m baselines.runner all --world virtual,pymunk --episodes 100 --table docs/results/expert_table.md
 
 Episode ``k`` is ``env.reset(seed=seed + k)`` of the PettingZoo parallel env, so every policy
 meets the same episodes.  A policy is a callable ``policy(observations: dict) -> actions: dict``
@@ -142,31 +143,68 @@ def format_summary(task: str, policy: str, mode: str, s: dict) -> str:
     )
 
 
+def expert_table(rows: list[dict]) -> str:
+    """Markdown table of :func:`summarize` rows (with ``task``, ``world``, ``policy``, ``mode``,
+    ``wall_s``)."""
+    lines = [
+        "| task | world | policy | success (95% CI) | time to target, median (s) | final position error, median (cm) | final orientation error, median (rad) | episodes | wall (s) |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        s = r["summary"]
+        lines.append(
+            f"| {r['task']} | {r['world']} | {r['policy']} ({r['mode']}) | {100 * s['success_rate']:.0f}% "
+            f"({100 * s['success_ci'][0]:.0f}-{100 * s['success_ci'][1]:.0f}%) | {s['time_to_target_median']:.2f} | "
+            f"{100 * s['final_position_error_median']:.2f} | {s['final_orientation_error_median']:.3f} | {s['episodes']} | {r['wall_s']:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.runner", description=__doc__.split("\n\n")[0])
-    parser.add_argument("task", choices=TASK_NAMES)
+    parser.add_argument("tasks", nargs="+", help=f"task names, or 'all' ({', '.join(TASK_NAMES)})")
     parser.add_argument("--policy", choices=POLICIES, default="expert")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--world", choices=("virtual", "pymunk"), default="virtual")
+    parser.add_argument("--world", default=None,
+                        help="virtual, pymunk, or a comma-separated list (default: each task's own world)")
     parser.add_argument("--action-mode", choices=("residual", "absolute"), default="residual")
-    parser.add_argument("--json", help="also write the summary and every episode to this JSON file")
+    parser.add_argument("--json", help="also write every summary and episode to this JSON file")
+    parser.add_argument("--table", help="also write a Markdown table of the summaries to this file")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
-    env = multi_arm_v0.parallel_env(task=args.task, world=args.world, action_mode=args.action_mode)
-    policy = make_policy(args.policy, env, seed=args.seed)
-    start = time.perf_counter()
-    results = run_episodes(env, policy, args.episodes, seed=args.seed)
-    summary = summarize(results)
-    print(format_summary(args.task, args.policy, args.action_mode, summary) + f"  [{time.perf_counter() - start:.1f} s]")
+    tasks = list(TASK_NAMES) if args.tasks == ["all"] else args.tasks
+    unknown = [t for t in tasks if t not in TASK_NAMES]
+    if unknown:
+        parser.error(f"unknown task(s) {unknown}; known: {', '.join(TASK_NAMES)} or 'all'")
+    worlds = [None] if args.world is None else args.world.split(",")
+    bad = [w for w in worlds if w not in (None, "virtual", "pymunk")]
+    if bad:
+        parser.error(f"--world: unknown world(s) {bad}; choose virtual, pymunk")
+    rows = []
+    for task in tasks:
+        for world in worlds:
+            env = multi_arm_v0.parallel_env(task=task, world=world, action_mode=args.action_mode)
+            policy = make_policy(args.policy, env, seed=args.seed)
+            start = time.perf_counter()
+            results = run_episodes(env, policy, args.episodes, seed=args.seed)
+            wall = time.perf_counter() - start
+            summary = summarize(results)
+            print(f"{format_summary(task, args.policy, args.action_mode, summary)}  [{env.core.world_name}, {wall:.1f} s]", flush=True)
+            rows.append({"task": task, "world": env.core.world_name, "policy": args.policy, "mode": args.action_mode,
+                         "wall_s": wall, "summary": summary, "episodes": [asdict(r) for r in results]})
+            env.close()
+    from pathlib import Path
+
     if args.json:
         import json
-        from pathlib import Path
 
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"summary": summary, "episodes": [asdict(r) for r in results]}, indent=1))
-    env.close()
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    if args.table:
+        Path(args.table).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.table).write_text(expert_table(rows))
     return 0
 
 

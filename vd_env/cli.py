@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--policy", choices=("expert", "zero", "random"), default="expert")
     ren.add_argument("--out", required=True, help="output file: .gif, .mp4 (needs imageio) or .png")
     ren.add_argument("--seed", type=int, default=0)
-    ren.add_argument("--world", choices=("virtual", "pymunk"), default="virtual")
+    ren.add_argument("--world", choices=("virtual", "pymunk"), default=None, help="default: the task's own world")
     ren.add_argument("--action-mode", choices=("residual", "absolute"), default="residual")
     ren.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     ren.add_argument("--frame", type=int, default=40, help="for .png: which step's frame (default 40)")

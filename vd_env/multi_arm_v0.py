@@ -15,8 +15,8 @@ action *is* the paper's decentralised expert; learning has to beat it.
 | Agents               | ``arm_0 ... arm_{n-1}`` (3 for the paper's tasks)                 |
 | Action space         | ``Box(-1, 1, (M,), float32)`` per agent, M = the task's most      |
 |                      | joints; entries past an arm's joints, and locked joints, ignored  |
-| Observation space    | ``Box(-inf, inf, (5 M + 18,), float32)`` per agent (table below)  |
-| State space          | the agents' observations concatenated, ``(n (5 M + 18),)``        |
+| Observation space    | ``Box(-inf, inf, (5 M + 21,), float32)`` per agent (table below)  |
+| State space          | the agents' observations concatenated, ``(n (5 M + 21),)``        |
 | Reward               | shared: progress in pose error, success bonus, effort penalty     |
 | Termination          | success held for ``hold_time``, or failure (physics: grasp broke) |
 | Truncation           | ``max_cycles`` steps (default 300 = 15 s)                          |
@@ -43,6 +43,7 @@ period (0.05 s, one RK4 step of the planner by default).
 | task_velocity   | 3     | x, y / 0.2 m/s, angle / 0.5 rad/s                            |
 | lambda          | 3     | ``lambda^i`` (force x, y, moment) / 50                       |
 | base_offset     | 2     | arm base - task point / 1 m                                  |
+| obstacle        | 3     | obstacle centre - task point / 0.5 m, and 1 if there is one  |
 | contact         | 4     | one-hot: rigid, point, relative, friction                    |
 +-----------------+-------+--------------------------------------------------------------+
 

@@ -12,4 +12,4 @@ randomise:
 success: {position_tolerance: 0.01, orientation_tolerance: 0.03, hold_time: 0.5}
 physics:
   params: {link_density: 2.0, object_mass: 1.0, grip_strength: 300.0}   # strong grips: the box gets stuck rather than torn away
-  obstacle: {size: 0.06, offset: 0.13, along: [0.35, 0.65]}
+  obstacle: {size: 0.06, offset: 0.13, along: [0.5, 0.8]}

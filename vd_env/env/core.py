@@ -60,6 +60,7 @@ def observation_layout(max_joints: int) -> list[tuple[str, int, str]]:
         ("task_velocity", 3, f"task point velocity: x, y / {VELOCITY_SCALE} m/s, angle / {ANGULAR_VELOCITY_SCALE} rad/s"),
         ("lambda", 3, f"lambda^i: force x, y and moment / {FORCE_SCALE}"),
         ("base_offset", 2, f"arm base minus task point / {BASE_SCALE} m"),
+        ("obstacle", 3, f"obstacle centre minus task point / {OFFSET_SCALE} m, and 1 if there is one (else 0, 0, 0)"),
         ("contact", len(CONTACT_TYPES), "one-hot contact type: " + ", ".join(CONTACT_TYPES)),
     ]
 
@@ -106,6 +107,32 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
         dy = np.maximum(np.abs(y) - h / 2, 0.0)
         best = min(best, float(np.hypot(dx, dy).min()) + CLEARANCE / 2)  # a link's half-thickness suffices here
     return best
+
+
+#: Longest expert rollout (control steps) used to check a draw's planned path.
+PLAN_HORIZON = 300
+#: Draws tried for a feasible path before giving up (the task's ranges are then wrong).
+MAX_PATH_DRAWS = 100
+
+
+def _at_rest(world: VirtualWorld, spec: TaskSpec) -> bool:
+    """The rolled-out expert has reached the target's tolerance and (almost) stopped."""
+    st = world.state
+    pos, ori = pose_errors(st.target[0], st.task_pose[0])
+    return bool(pos < spec.success.position_tolerance and ori < spec.success.orientation_tolerance
+                and np.abs(st.task_vel[0]).max() < 1e-3)
+
+
+def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bool:
+    """Whether the box, moved along ``pose_path`` (the expert's plan), runs into the post."""
+    centre = poly.mean(axis=0)
+    half = 0.5 * float(np.max(poly[:, 0]) - np.min(poly[:, 0]))
+    w, h = scenario.object_size
+    rel = centre - pose_path[:, :2]
+    c, sn = np.cos(pose_path[:, 2]), np.sin(pose_path[:, 2])
+    x = c * rel[:, 0] + sn * rel[:, 1]
+    y = -sn * rel[:, 0] + c * rel[:, 1]
+    return bool(np.any((np.abs(x) < w / 2 + half) & (np.abs(y) < h / 2 + half)))
 
 
 @dataclass
@@ -205,7 +232,7 @@ class MultiArmCore:
         ``collision_free`` tasks, with an expert path whose arms do not collide."""
         spec = self.task
         failure = spec.randomise.joint_failure_time is not None and not spec.randomise.locked_joint
-        for _ in range(50):
+        for _ in range(MAX_PATH_DRAWS):
             ep = sample_episode(spec, rng)
             if not (failure or spec.randomise.collision_free):
                 return ep
@@ -215,7 +242,9 @@ class MultiArmCore:
             w.reset(np.array([0]), task_pose=ep.task_pose[None], q=ep.q[None], target=ep.target[None],
                     active=ep.active[None])
             zero = np.zeros_like(w.state.q)
-            steps = ep.failure_step if not spec.randomise.collision_free else spec.timing.max_cycles
+            # the planned path: up to PLAN_HORIZON steps, whatever the episode's max_cycles,
+            # cut short once the expert has arrived and come to rest
+            steps = ep.failure_step if not spec.randomise.collision_free else max(PLAN_HORIZON, ep.failure_step)
             path = [w.state.q[0].copy()]
             poses = [w.state.task_pose[0].copy()]
             feasible = True
@@ -228,11 +257,15 @@ class MultiArmCore:
                     w.lock_joints(self._failure_mask(ep))
                 path.append(w.state.q[0].copy())
                 poses.append(w.state.task_pose[0].copy())
+                if k + 1 >= ep.failure_step and _at_rest(w, spec):
+                    break
             if feasible and spec.randomise.collision_free:
                 feasible = arm_clearance(self.scenario, np.array(path), np.array(poses)) > CLEARANCE
+            if feasible and ep.obstacles:  # the post must stand in the planned path's way
+                feasible = all(obstacle_in_the_way(self.scenario, np.array(poses), poly) for poly in ep.obstacles)
             if feasible:
                 return ep
-        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in 50 draws")
+        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in {MAX_PATH_DRAWS} draws")
 
     def _failure_mask(self, ep: Episode) -> np.ndarray:
         mask = np.zeros((1, self.n_agents, self.max_joints), dtype=bool)
@@ -389,11 +422,16 @@ class MultiArmCore:
         vel[:, :2] /= VELOCITY_SCALE
         vel[:, 2] /= ANGULAR_VELOCITY_SCALE
         base = (self._base[None] - s.task_pose[:, None, :2]) / BASE_SCALE
+        obstacle = np.zeros((B, 3))
+        for b in range(B):
+            if self.obstacles[b]:
+                obstacle[b, :2] = (self.obstacles[b][0].mean(axis=0) - s.task_pose[b, :2]) / OFFSET_SCALE
+                obstacle[b, 2] = 1.0
         per_arm_shared = lambda x: np.broadcast_to(x[:, None, :], (B, n, x.shape[1]))  # noqa: E731
         obs = np.concatenate(
             [
                 sin_q, cos_q, s.qd / QD_SCALE, s.active, s.tau / self.task.action.absolute_scale,
-                offset, per_arm_shared(err), per_arm_shared(vel), s.lam / FORCE_SCALE, base,
+                offset, per_arm_shared(err), per_arm_shared(vel), s.lam / FORCE_SCALE, base, per_arm_shared(obstacle),
                 np.broadcast_to(self._contact[None], (B, n, self._contact.shape[1])),
             ],
             axis=2,
@@ -417,6 +455,11 @@ class MultiArmCore:
             "steps": int(self.steps[b]),
             "joint_failed": bool(self.failure_step[b] >= 0 and self.steps[b] >= self.failure_step[b]),
             "grasp_ok": s.grasp_ok[b].tolist(),
+            # physics world: what broke, slipped or was lost, and when (empty otherwise)
+            "events": [
+                {"t": float(e["t"]), "agent": self.agents[e["arm"]] if e["arm"] >= 0 else None, "kind": e["kind"]}
+                for e in (self.world.events[b] if hasattr(self.world, "events") else [])
+            ],
         }
 
     # ------------------------------------------------------------------ drawing
