@@ -3,6 +3,7 @@
     python -m baselines.runner Carry --policy expert --episodes 100
     python -m baselines.runner CarryPointContact --policy random --action-mode absolute
     python -m baselines.runner all --world virtual,pymunk --episodes 100 --table docs/results/expert_table.md
+    python -m baselines.runner CarryPhysics --gap --episodes 20
 
 Episode ``k`` is ``env.reset(seed=seed + k)`` of the PettingZoo parallel env, so every policy
 meets the same episodes.  A policy is a callable ``policy(observations: dict) -> actions: dict``
@@ -108,7 +109,7 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     denom = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return centre - half, centre + half
+    return max(0.0, centre - half), min(1.0, centre + half)  # clamp float round-off at 0 and 1
 
 
 def summarize(results: list[EpisodeResult]) -> dict:
@@ -143,6 +144,30 @@ def format_summary(task: str, policy: str, mode: str, s: dict) -> str:
     )
 
 
+def sim_to_sim_gap(task: str, episodes: int, *, seed: int = 0) -> dict:
+    """The expert's task-point path in the pymunk world against the virtual world's, episode
+    for episode (same seeds): the largest position (m) and angle (rad) deviation."""
+    worst_pos, worst_ang = [], []
+    for k in range(episodes):
+        paths = {}
+        for world in ("virtual", "pymunk"):
+            env = multi_arm_v0.parallel_env(task=task, world=world)
+            env.reset(seed=seed + k)
+            zero = {a: np.zeros(env.core.max_joints, np.float32) for a in env.possible_agents}
+            path = [env.core.snap.task_pose[0].copy()]
+            while env.agents:
+                env.step(zero)
+                path.append(env.core.snap.task_pose[0].copy())
+            paths[world] = np.array(path)
+            env.close()
+        n = min(len(p) for p in paths.values())
+        d = paths["virtual"][:n] - paths["pymunk"][:n]
+        worst_pos.append(float(np.max(np.hypot(d[:, 0], d[:, 1]))))
+        worst_ang.append(float(np.max(np.abs(d[:, 2]))))
+    return {"task": task, "episodes": episodes, "max_position_deviation": max(worst_pos),
+            "median_position_deviation": float(np.median(worst_pos)), "max_angle_deviation": max(worst_ang)}
+
+
 def expert_table(rows: list[dict]) -> str:
     """Markdown table of :func:`summarize` rows (with ``task``, ``world``, ``policy``, ``mode``,
     ``wall_s``)."""
@@ -171,6 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--action-mode", choices=("residual", "absolute"), default="residual")
     parser.add_argument("--json", help="also write every summary and episode to this JSON file")
     parser.add_argument("--table", help="also write a Markdown table of the summaries to this file")
+    parser.add_argument("--gap", action="store_true",
+                        help="instead: the expert's sim-to-sim gap (pymunk against virtual task-point path)")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
@@ -178,6 +205,13 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [t for t in tasks if t not in TASK_NAMES]
     if unknown:
         parser.error(f"unknown task(s) {unknown}; known: {', '.join(TASK_NAMES)} or 'all'")
+    if args.gap:
+        for task in tasks:
+            g = sim_to_sim_gap(task, args.episodes, seed=args.seed)
+            print(f"{task}: pymunk vs virtual task-point path over {g['episodes']} episodes: largest deviation "
+                  f"{1000 * g['max_position_deviation']:.2f} mm (median episode {1000 * g['median_position_deviation']:.2f} mm), "
+                  f"{1000 * g['max_angle_deviation']:.2f} mrad")
+        return 0
     worlds = [None] if args.world is None else args.world.split(",")
     bad = [w for w in worlds if w not in (None, "virtual", "pymunk")]
     if bad:

@@ -15,8 +15,6 @@ observation with reward 0.  ``reset(seed=s)`` seeds copy ``i`` with ``s + i``, e
 
 from __future__ import annotations
 
-from collections import deque
-
 import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
@@ -24,7 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .env.core import MultiArmCore
-from .multi_arm_v0 import RENDER_FPS, TRAIL_LENGTH
+from .env.view import RENDER_FPS, CopyView
 from .tasks import TaskSpec, load_task
 
 def _spec(task: str | TaskSpec, max_cycles: int | None, overrides: dict) -> TaskSpec:
@@ -55,14 +53,12 @@ class MultiArmGymEnv(gymnasium.Env):
         self.core = MultiArmCore(self.task, 1, world=world, action_mode=action_mode, world_options=world_options)
         self.observation_space, self.action_space = _spaces(self.core)
         self.agents = list(self.core.agents)
-        self._renderer = None
-        self._trail: deque = deque(maxlen=TRAIL_LENGTH)
+        self._view = CopyView(self.core, render_mode)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.core.reset(np.array([0]), [self.np_random])
-        self._trail.clear()
-        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        self._view.restart()
         if self.render_mode == "human":
             self.render()
         return self.core.observations()[0].reshape(-1), self._info(np.zeros(self.core.n_agents, dtype=np.int64))
@@ -72,7 +68,7 @@ class MultiArmGymEnv(gymnasium.Env):
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         result = self.core.step(a.reshape(1, self.core.n_agents, self.core.max_joints))
-        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        self._view.record()
         if self.render_mode == "human":
             self.render()
         return (self.core.observations()[0].reshape(-1), float(result.reward[0]), bool(result.terminated[0]),
@@ -84,19 +80,10 @@ class MultiArmGymEnv(gymnasium.Env):
         return info
 
     def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        if self._renderer is None:
-            from .render import Renderer
-
-            self._renderer = Renderer(self.render_mode, view=self.core.view(), fps=RENDER_FPS)
-        return self._renderer.render(self.core.scene(0, np.array(self._trail)))
+        return self._view.render()
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
         self.core.world.close()
 
 
@@ -123,7 +110,7 @@ class MultiArmVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        self._renderer = None
+        self._view = CopyView(self.core, render_mode)
         self._started = False
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -194,18 +181,13 @@ class MultiArmVectorEnv(VectorEnv):
         return infos
 
     def render(self):
-        """An ``rgb_array`` frame of copy 0."""
+        """An ``rgb_array`` frame of copy 0 (its trail is not recorded)."""
         if self.render_mode != "rgb_array":
             gymnasium.logger.warn("render() needs render_mode='rgb_array'")
             return None
-        if self._renderer is None:
-            from .render import Renderer
-
-            self._renderer = Renderer("rgb_array", view=self.core.view(), fps=RENDER_FPS)
-        return self._renderer.render(self.core.scene(0, self.core.snap.task_pose[:1, :2]))
+        self._view.restart()
+        return self._view.render()
 
     def close_extras(self, **kwargs):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
         self.core.world.close()

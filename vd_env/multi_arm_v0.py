@@ -61,7 +61,6 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 from __future__ import annotations
 
 import functools
-from collections import deque
 
 import gymnasium
 import numpy as np
@@ -69,10 +68,8 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from .env.core import MultiArmCore
+from .env.view import RENDER_FPS, CopyView
 from .tasks import TaskSpec, load_task
-
-RENDER_FPS = 20
-TRAIL_LENGTH = 200
 
 
 class MultiArmParallelEnv(ParallelEnv):
@@ -104,8 +101,7 @@ class MultiArmParallelEnv(ParallelEnv):
         self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
         self.np_random, _ = seeding.np_random(None)
-        self._renderer = None
-        self._trail: deque = deque(maxlen=TRAIL_LENGTH)
+        self._view = CopyView(self.core, render_mode)
         self._obs = None
 
     @functools.lru_cache(maxsize=None)
@@ -122,8 +118,7 @@ class MultiArmParallelEnv(ParallelEnv):
             self.np_random, _ = seeding.np_random(seed)
         self.core.reset(np.array([0]), [self.np_random])
         self.agents = list(self.possible_agents)
-        self._trail.clear()
-        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        self._view.restart()
         self._obs = self.core.observations()[0]
         infos = self._infos(np.zeros(self.core.n_agents, dtype=np.int64))
         if self.render_mode == "human":
@@ -150,7 +145,7 @@ class MultiArmParallelEnv(ParallelEnv):
             batch[0, i] = a
         result = self.core.step(batch)
         self._obs = self.core.observations()[0]
-        self._trail.append(self.core.snap.task_pose[0, :2].copy())
+        self._view.record()
         reward = float(result.reward[0])
         term, trunc = bool(result.terminated[0]), bool(result.truncated[0])
         obs = self._observation_dict()
@@ -171,21 +166,10 @@ class MultiArmParallelEnv(ParallelEnv):
         return self._obs.reshape(-1).copy()
 
     def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        if self.core.snap is None:
-            raise RuntimeError("call reset() before render()")
-        if self._renderer is None:
-            from .render import Renderer
-
-            self._renderer = Renderer(self.render_mode, view=self.core.view(), fps=RENDER_FPS)
-        return self._renderer.render(self.core.scene(0, np.array(self._trail)))
+        return self._view.render()
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
         self.core.world.close()
 
     # ------------------------------------------------------------------ helpers

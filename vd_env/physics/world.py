@@ -602,24 +602,7 @@ class PymunkWorld(World):
         B, n = self.batch_size, self.n_arms
         grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in self._copies], dtype=bool).reshape(B, n)
         grip_load = np.array([[g.peak for g in cp.grasps] for cp in self._copies], dtype=float).reshape(B, n)
-        return WorldSnapshot(
-            t=s.t.copy(),
-            task_pose=s.task_pose.copy(),
-            task_vel=s.task_vel.copy(),
-            target=s.target.copy(),
-            q=s.q.copy(),
-            qd=s.qd.copy(),
-            active=s.active.copy(),
-            lam=sense.lam,
-            tau=sense.tau,
-            end_pose=sense.end_pose,
-            pose_error=sense.pose_error,
-            constraint_error=sense.constraint_error,
-            energy=sense.energy,
-            grasp_ok=grasp_ok,
-            grip_load=grip_load,
-            failed=self._failed.copy(),
-        )
+        return WorldSnapshot.from_planner(s, sense, grasp_ok=grasp_ok, grip_load=grip_load, failed=self._failed.copy())
 
     def close(self) -> None:
         self._copies = [None] * self.batch_size

@@ -286,6 +286,14 @@ class Planner:
             raise ValueError("torque_extra contains NaN or inf")
         return np.ascontiguousarray(extra)
 
+    def _kernel_args(self, state: PlannerState, torque_extra, planner_torque: bool) -> tuple:
+        """The state, torque and parameter arguments every kernel entry point takes, in order."""
+        return (
+            state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active,
+            self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, self._params,
+            self.coupling == "lagged", state.task_acc_lagged, self._workspace(state.batch_size),
+        )
+
     def step(self, state: PlannerState, n_steps: int = 1, *, torque_extra=None, planner_torque: bool = True) -> None:
         """Advance every copy by ``n_steps`` RK4 steps of ``dt``, in place.
 
@@ -297,23 +305,7 @@ class Planner:
         """
         B = state.batch_size
         fn = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
-        fn(
-            int(n_steps),
-            self.dt,
-            state.t,
-            state.task_pose,
-            state.task_vel,
-            state.q,
-            state.qd,
-            state.target,
-            state.active,
-            self._extra(state, torque_extra),
-            1.0 if planner_torque else 0.0,
-            self._params,
-            self.coupling == "lagged",
-            state.task_acc_lagged,
-            self._workspace(B),
-        )
+        fn(int(n_steps), self.dt, *self._kernel_args(state, torque_extra, planner_torque))
 
     # ------------------------------------------------------------------ sensing (fast path)
     def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":
@@ -330,12 +322,7 @@ class Planner:
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
         evaluate = kernel.evaluate_batch_parallel if B >= PARALLEL_MIN_BATCH else kernel.evaluate_batch
-        evaluate(
-            state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active,
-            self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, self._params,
-            self.coupling == "lagged", state.task_acc_lagged, self._workspace(B),
-            task_acc, qdd, lam, tau, diag,
-        )
+        evaluate(*self._kernel_args(state, torque_extra, planner_torque), task_acc, qdd, lam, tau, diag)
         pose_error = state.target - state.task_pose
         pose_error[:, 2] = wrap_angle(pose_error[:, 2])
         kinetic = 0.5 * (self._inertia * state.task_vel**2).sum(axis=1) + 0.5 * (state.qd**2).sum(axis=(1, 2))
@@ -363,19 +350,7 @@ class Planner:
         tau = np.zeros((B, n, M))
         diag = np.zeros((B, n, 12))
         kernel.evaluate_batch(
-            state.t,
-            state.task_pose,
-            state.task_vel,
-            state.q,
-            state.qd,
-            state.target,
-            state.active,
-            self._extra(state, torque_extra),
-            1.0 if planner_torque else 0.0,
-            self._params,
-            self.coupling == "lagged",
-            state.task_acc_lagged,
-            self._workspace(B),
+            *self._kernel_args(state, torque_extra, planner_torque),
             task_acc,
             qdd,
             lam,

@@ -61,6 +61,19 @@ class WorldSnapshot:
     grip_load: np.ndarray
     failed: np.ndarray
 
+    @classmethod
+    def from_planner(cls, state, sense, *, grasp_ok: np.ndarray, grip_load: np.ndarray,
+                     failed: np.ndarray) -> "WorldSnapshot":
+        """A snapshot of a :class:`~vd_env.planner.PlannerState` (copied) and its
+        :meth:`~vd_env.planner.Planner.sense` (taken as is), plus the world's grasp state."""
+        return cls(
+            t=state.t.copy(), task_pose=state.task_pose.copy(), task_vel=state.task_vel.copy(),
+            target=state.target.copy(), q=state.q.copy(), qd=state.qd.copy(), active=state.active.copy(),
+            lam=sense.lam, tau=sense.tau, end_pose=sense.end_pose, pose_error=sense.pose_error,
+            constraint_error=sense.constraint_error, energy=sense.energy,
+            grasp_ok=grasp_ok, grip_load=grip_load, failed=failed,
+        )
+
 
 class World(ABC):
     """``B`` copies of one scenario, advanced one control period per :meth:`step`."""

@@ -75,21 +75,5 @@ class VirtualWorld(World):
         # each arm's own subsystem computes and what the expert would apply.
         sense = self.planner.sense(s)
         B, n = self.batch_size, self.n_arms
-        return WorldSnapshot(
-            t=s.t.copy(),
-            task_pose=s.task_pose.copy(),
-            task_vel=s.task_vel.copy(),
-            target=s.target.copy(),
-            q=s.q.copy(),
-            qd=s.qd.copy(),
-            active=s.active.copy(),
-            lam=sense.lam,
-            tau=sense.tau,
-            end_pose=sense.end_pose,
-            pose_error=sense.pose_error,
-            constraint_error=sense.constraint_error,
-            energy=sense.energy,
-            grasp_ok=np.ones((B, n), dtype=bool),
-            grip_load=np.zeros((B, n)),
-            failed=np.zeros(B, dtype=bool),
-        )
+        return WorldSnapshot.from_planner(s, sense, grasp_ok=np.ones((B, n), dtype=bool), grip_load=np.zeros((B, n)),
+                                          failed=np.zeros(B, dtype=bool))
