@@ -192,3 +192,21 @@ def test_expert_succeeds_on_carry_physics():
     results = run_episodes(env, make_policy("expert", env), 100, seed=0)
     summary = summarize(results)
     assert summary["success_rate"] >= 0.95, summary
+
+
+def test_native_vector_env_equals_separate_envs_in_pymunk():
+    """The batched core loops over pymunk spaces; copy i must still be exactly env i."""
+    n, steps = 3, 40
+    vec = gymnasium.make_vec("vd_env/CarryPhysics-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                             max_cycles=15)
+    sync = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("vd_env/CarryPhysics-v0", max_cycles=15)] * n)
+    ov, _ = vec.reset(seed=5)
+    os_, _ = sync.reset(seed=5)
+    np.testing.assert_array_equal(ov, os_)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        a = rng.uniform(-0.3, 0.3, vec.action_space.shape).astype(np.float32)
+        rv = vec.step(a)
+        rs = sync.step(a)
+        for x, y in zip(rv[:4], rs[:4]):
+            np.testing.assert_array_equal(x, y)
