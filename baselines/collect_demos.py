@@ -67,7 +67,8 @@ def collect(task: str, episodes: int, out: str | Path, *, seed: int = 0, action_
     npz = out / f"{task}_expert_{action_mode}.npz"
     if npz.exists() and not overwrite:
         raise FileExistsError(f"{npz} exists (pass overwrite=True / --overwrite)")
-    root, did = out / "minari", dataset_id(task, action_mode)
+    # absolute: Minari's get_size joins the data path with paths that already contain it
+    root, did = out.resolve() / "minari", dataset_id(task, action_mode)
     if minari_dataset:
         import minari
 

@@ -138,7 +138,7 @@ class VecEvalCallback(EvalCallback):
 
 
 def evaluate_parallel(policy, task="Carry", n_episodes: int = 10, seed: int = 0, *, action_mode: str = "residual",
-                      world: str = "virtual", **overrides) -> EvalResult:
+                      world: str | None = None, **overrides) -> EvalResult:
     """Run a per-agent ``policy`` on ``vd_env.multi_arm_v0`` with
     :func:`baselines.runner.run_episodes` (episode ``k`` seeded ``seed + k``, the same
     episodes for every policy).
@@ -188,13 +188,13 @@ def main(argv: list[str] | None = None) -> int:
         task = args.task or "Carry"
         mode = args.action_mode or "residual"
         policy = load_policy("expert", max_joints=load_task(task).scenario.max_joints, action_mode=mode)
-        world = args.world or "virtual"
+        world = args.world  # None: the task's own world
     else:
         policy = load_policy(args.policy)
         meta = policy.meta
         task = args.task or meta.get("task", "Carry")
         mode = args.action_mode or meta.get("action_mode", "residual")
-        world = args.world or meta.get("world", "virtual")
+        world = args.world or meta.get("world")
         if task == meta.get("task"):
             overrides = dict(meta.get("task_overrides") or {})  # the task the model was trained on
     res = evaluate_parallel(policy, task, args.episodes, args.seed, action_mode=mode, world=world, **overrides)

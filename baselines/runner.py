@@ -69,9 +69,11 @@ def run_episodes(env: multi_arm_v0.MultiArmParallelEnv, policy: Policy, episodes
         total, effort, steps = 0.0, 0.0, 0
         while env.agents:
             actions = policy(obs)
+            active = env.core.snap.active[0] > 0  # effort as the reward counts it: free joints only
             obs, rewards, _, _, infos = env.step(actions)
             total += next(iter(rewards.values()))
-            effort += float(np.mean([np.mean(np.square(np.clip(a, -1, 1))) for a in actions.values()]))
+            a = np.clip(np.stack([actions[agent] for agent in env.possible_agents]), -1, 1)
+            effort += float(np.sum(np.square(a) * active) / max(int(active.sum()), 1))
             steps += 1
         info = next(iter(infos.values()))
         ttt = info["time_to_target"]

@@ -19,7 +19,7 @@ Config keys (defaults in :data:`DEFAULTS`; unknown keys are errors naming the ke
 algo                ``ppo`` or ``sac``
 task                task name (``vd_env.tasks.TASK_NAMES``) or task YAML path
 task_overrides      flat task overrides, e.g. ``{max_cycles: 200, residual_scale: 5}``
-world               ``virtual`` or ``pymunk``; ``world_options``: its keyword arguments
+world               ``virtual`` or ``pymunk`` (default: the task's own); ``world_options``: its keyword arguments
 action_mode         ``residual`` or ``absolute``
 team                false: one slot per arm (shared policy); true: one slot per copy
 num_copies          task copies stepped together (``num_copies * n_arms`` SB3 envs)
@@ -79,7 +79,7 @@ DEFAULTS: dict[str, Any] = {
     "algo": "ppo",
     "task": "Carry",
     "task_overrides": {},
-    "world": "virtual",
+    "world": None,
     "world_options": {},
     "action_mode": "residual",
     "team": False,
@@ -184,7 +184,8 @@ def validate_config(raw: dict, source: str = "config") -> dict:
         load_task(cfg["task"]).with_overrides(**cfg["task_overrides"])
     except Exception as exc:  # noqa: BLE001 - reported with the key
         raise _err(source, "task", f"cannot load it with task_overrides: {exc}") from None
-    _choice(source, cfg, "world", ("virtual", "pymunk"))
+    if cfg["world"] is not None:
+        _choice(source, cfg, "world", ("virtual", "pymunk"))
     _choice(source, cfg, "action_mode", ("residual", "absolute"))
     for key in ("team", "checkpoint_replay_buffer", "progress_bar", "tensorboard"):
         _bool(source, cfg, key)
@@ -304,7 +305,7 @@ def _policy_kwargs(cfg: dict) -> dict:
 def model_meta(cfg: dict, env) -> dict:
     """What :mod:`baselines.policies` needs to use a saved model (stored in the zip)."""
     return {"algo": cfg["algo"], "task": cfg["task"], "task_overrides": dict(cfg["task_overrides"]),
-            "action_mode": cfg["action_mode"], "world": cfg["world"], "team": cfg["team"], "agents": list(env.agents),
+            "action_mode": cfg["action_mode"], "world": env.world, "team": cfg["team"], "agents": list(env.agents),
             "max_joints": int(env.max_joints), "obs_size": int(env.obs_size)}
 
 
@@ -401,6 +402,11 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         cfg = validate_config(cfg, "config")
     if cfg["torch_threads"] is not None:
         th.set_num_threads(cfg["torch_threads"])
+        # the planner's parallel kernel would otherwise contend with torch for the same
+        # cores (training fell from ~17,000 to ~1,500 steps/s on 2 shared cores)
+        import numba
+
+        numba.set_num_threads(min(cfg["torch_threads"], numba.config.NUMBA_NUM_THREADS))
     run_dir = Path(cfg["log_dir"]) / cfg["run_name"]
     if resume is None and run_dir.exists() and any(run_dir.iterdir()) and not overwrite:
         raise FileExistsError(f"{run_dir} is not empty: pass --overwrite, --resume CHECKPOINT, or another run_name")

@@ -63,7 +63,7 @@ class MultiArmVecEnv(VecEnv):
     Args:
         task: task name (``"Carry"``), task YAML path, or :class:`TaskSpec`.
         num_copies: copies of the task stepped together (one batched planner call).
-        world: ``"virtual"`` or ``"pymunk"``.
+        world: ``"virtual"`` or ``"pymunk"``; default the task's own world.
         action_mode: ``"residual"`` or ``"absolute"``.
         team: one slot per copy (concatenated) instead of one slot per arm.
         seed: if given, :meth:`seed` is called with it.
@@ -73,7 +73,7 @@ class MultiArmVecEnv(VecEnv):
 
     render_mode = None
 
-    def __init__(self, task: str | TaskSpec = "Carry", num_copies: int = 1, *, world: str = "virtual",
+    def __init__(self, task: str | TaskSpec = "Carry", num_copies: int = 1, *, world: str | None = None,
                  action_mode: str = "residual", team: bool = False, seed: int | None = None,
                  world_options: dict | None = None, max_cycles: int | None = None, **overrides):
         if int(num_copies) < 1:
@@ -83,7 +83,7 @@ class MultiArmVecEnv(VecEnv):
         self.team = bool(team)
         self.core = MultiArmCore(self.task, C, world=world, action_mode=action_mode, world_options=world_options)
         self.action_mode = action_mode
-        self.world = world
+        self.world = self.core.world_name  # the task's own world unless one was given
         self.agents = list(self.core.agents)
         self.n_agents = n = self.core.n_agents
         self.max_joints = M = self.core.max_joints

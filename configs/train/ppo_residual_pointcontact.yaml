@@ -5,7 +5,7 @@ task: CarryPointContact
 action_mode: residual
 team: false
 num_copies: 16
-total_timesteps: 5000000
+total_timesteps: 10000000     # the benchmark budget (docs/benchmark), the same for residual and absolute
 seed: 0
 hyperparameters:
   n_steps: 256                # episodes are long (often the full 300 steps)
