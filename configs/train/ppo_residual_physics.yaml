@@ -1,6 +1,6 @@
-# Residual PPO on CarryPhysics (pymunk contact physics, ~1000 SB3 steps/s on one core, ~15x
-# slower than the virtual world), so a small budget.  ``world: pymunk`` must be set: the
-# training default is the virtual world whatever the task's own default.
+# Residual PPO on CarryPhysics (pymunk contact physics, ~3000 SB3 steps/s on one core, ~5x
+# slower than the virtual world), so a small budget.  The world defaults to the task's own
+# (pymunk); it is spelled out here for clarity.
 algo: ppo
 task: CarryPhysics
 world: pymunk
