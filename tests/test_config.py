@@ -20,6 +20,16 @@ def fig6c_raw():
     return yaml.safe_load((CONFIG_DIR / "paper_fig6c.yaml").read_text())
 
 
+def with_value(raw, path, value):
+    """A deep copy of ``raw`` with the entry at ``path`` (keys and indices) set to ``value``."""
+    raw = copy.deepcopy(raw)
+    node = raw
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return raw
+
+
 def refuse(raw, *fragments):
     with pytest.raises(ConfigError) as info:
         scenario_from_dict(raw, source="case.yaml")
@@ -145,12 +155,7 @@ def test_too_many_fixed_joints(fig6c_raw):
     ],
 )
 def test_wrong_vector_lengths(fig6c_raw, path, value, fragment):
-    raw = copy.deepcopy(fig6c_raw)
-    node = raw
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    refuse(raw, fragment)
+    refuse(with_value(fig6c_raw, path, value), fragment)
 
 
 @pytest.mark.parametrize(
@@ -166,12 +171,7 @@ def test_wrong_vector_lengths(fig6c_raw, path, value, fragment):
     ],
 )
 def test_non_positive_gains_inertia_and_times(fig6c_raw, path, value, fragment):
-    raw = copy.deepcopy(fig6c_raw)
-    node = raw
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    refuse(raw, fragment)
+    refuse(with_value(fig6c_raw, path, value), fragment)
 
 
 @pytest.mark.parametrize(
@@ -185,12 +185,7 @@ def test_non_positive_gains_inertia_and_times(fig6c_raw, path, value, fragment):
     ],
 )
 def test_unknown_keys(fig6c_raw, where, fragment):
-    raw = copy.deepcopy(fig6c_raw)
-    node = raw
-    for key in where:
-        node = node[key]
-    node["gravity"] = 9.81
-    refuse(raw, fragment, "allowed:")
+    refuse(with_value(fig6c_raw, (*where, "gravity"), 9.81), fragment, "allowed:")
 
 
 def test_other_refusals(fig6c_raw):

@@ -154,27 +154,9 @@ class MultiArmVectorEnv(VectorEnv):
         return self.core.observations().reshape(self.num_envs, -1)
 
     def _infos(self, clipped) -> dict:
-        s, core = self.core.snap, self.core
-        from .tasks import pose_errors
-
-        pos, ori = pose_errors(s.target, s.task_pose)
-        values = {
-            "position_error": pos,
-            "orientation_error": ori,
-            "constraint_error": s.constraint_error.copy(),
-            "energy": s.energy.copy(),
-            "success": core.success.copy(),
-            "failed": core.failed.copy(),
-            "chain_broken": core._chain_broken.copy(),
-            "overspeed": core._overspeed.copy(),
-            "time_to_target": core.time_to_target.copy(),
-            "steps": core.steps.copy(),
-            "joint_failed": (core.failure_step >= 0) & (core.steps >= core.failure_step),
-            "clipped": np.asarray(clipped).sum(axis=1),
-            "grasp_ok": s.grasp_ok.copy(),
-        }
-        infos = {}
+        values = {**self.core.info_arrays(), "clipped": np.asarray(clipped).sum(axis=1)}
         mask = np.ones(self.num_envs, dtype=bool)
+        infos = {}
         for key, value in values.items():
             infos[key] = value
             infos["_" + key] = mask

@@ -140,9 +140,7 @@ class MultiArmParallelEnv(ParallelEnv):
             a = np.asarray(actions[agent], dtype=float).reshape(-1)
             if a.shape != (M,):
                 raise ValueError(f"action of agent {agent!r} must have {M} entries, got shape {np.shape(actions[agent])}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"action of agent {agent!r} is not finite: {a}")
-            batch[0, i] = a
+            batch[0, i] = a  # NaN / inf is refused, naming the agent, by core.check_actions
         result = self.core.step(batch)
         self._obs = self.core.observations()[0]
         self._view.record()

@@ -39,6 +39,7 @@ from .ik import ik_batch
 from .kinematics import grasp_to_world
 from .paths import CONFIG_DIR
 from .scenario import Scenario, wrap_angle
+from .worlds.virtual import substeps_for
 
 TASK_DIR = CONFIG_DIR / "tasks"
 #: The registered tasks, in the order the README lists them.
@@ -337,9 +338,10 @@ def _validate(spec: TaskSpec, source: str) -> None:
     for name in ("control_period", "planner_dt"):
         if not (getattr(t, name) > 0 and math.isfinite(getattr(t, name))):
             raise ConfigError(f"{source}: timing.{name}: must be a positive number of seconds")
-    steps = round(t.control_period / t.planner_dt)
-    if steps < 1 or not math.isclose(steps * t.planner_dt, t.control_period, rel_tol=1e-9):
-        raise ConfigError(f"{source}: timing.control_period ({t.control_period}) must be a whole multiple of planner_dt ({t.planner_dt})")
+    try:  # the very check the worlds make when they are built
+        substeps_for(t.control_period, t.planner_dt)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: timing.{exc}") from None
     mc = t.max_cycles
     if (isinstance(mc, bool) or not isinstance(mc, (int, float, np.integer, np.floating)) or not math.isfinite(mc)
             or mc != int(mc) or mc < 1):

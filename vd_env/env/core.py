@@ -76,6 +76,14 @@ CLEARANCE = 0.06
 _SAMPLES_PER_LINK = 6
 
 
+def _in_box_frame(points: np.ndarray, pose_path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coordinates of ``points`` (T, ..., 2) in the box frame at each pose of ``pose_path`` (T, 3)."""
+    extra = (slice(None),) + (None,) * (points.ndim - 2)
+    rel = points - pose_path[extra + (slice(0, 2),)]
+    c, sn = np.cos(pose_path[:, 2])[extra], np.sin(pose_path[:, 2])[extra]
+    return c * rel[..., 0] + sn * rel[..., 1], -sn * rel[..., 0] + c * rel[..., 1]
+
+
 def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     """Smallest distance along a path (T steps) between points of different arms' links, and
     between the object and every link but each arm's grasping end link (m)."""
@@ -84,8 +92,7 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     arm_points = []
     inner_points = []
     for i, arm in enumerate(scenario.arms):
-        m = arm.n_joints
-        pts = np.stack([joint_positions(arm.base, np.asarray(arm.links), q_path[t, i, :m]) for t in range(T)])  # (T, m+1, 2)
+        pts = joint_positions(arm.base, np.asarray(arm.links), q_path[:, i, : arm.n_joints])  # (T, m+1, 2)
         seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])  # (T, m, S, 2)
         arm_points.append(seg.reshape(T, -1, 2))
         inner_points.append(seg[:, :-1].reshape(T, -1, 2))
@@ -96,13 +103,10 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
             best = min(best, float(d.min()))
     # links against the object box (in the object's frame)
     w, h = scenario.object_size
-    c, sn = np.cos(pose_path[:, 2]), np.sin(pose_path[:, 2])
     for pts in inner_points:
         if pts.shape[1] == 0:
             continue
-        rel = pts - pose_path[:, None, :2]
-        x = c[:, None] * rel[..., 0] + sn[:, None] * rel[..., 1]
-        y = -sn[:, None] * rel[..., 0] + c[:, None] * rel[..., 1]
+        x, y = _in_box_frame(pts, pose_path)
         dx = np.maximum(np.abs(x) - w / 2, 0.0)
         dy = np.maximum(np.abs(y) - h / 2, 0.0)
         best = min(best, float(np.hypot(dx, dy).min()) + CLEARANCE / 2)  # a link's half-thickness suffices here
@@ -128,10 +132,7 @@ def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bo
     centre = poly.mean(axis=0)
     half = 0.5 * float(np.max(poly[:, 0]) - np.min(poly[:, 0]))
     w, h = scenario.object_size
-    rel = centre - pose_path[:, :2]
-    c, sn = np.cos(pose_path[:, 2]), np.sin(pose_path[:, 2])
-    x = c * rel[:, 0] + sn * rel[:, 1]
-    y = -sn * rel[:, 0] + c * rel[:, 1]
+    x, y = _in_box_frame(np.broadcast_to(centre, (len(pose_path), 2)), pose_path)
     return bool(np.any((np.abs(x) < w / 2 + half) & (np.abs(y) < h / 2 + half)))
 
 
@@ -254,7 +255,7 @@ class MultiArmCore:
                     if not failure_feasible(spec, ep, w.state.q[0]):
                         feasible = False
                         break
-                    w.lock_joints(self._failure_mask(ep))
+                    w.lock_joints(self._joint_mask(1, [(0, *ep.failure_joint)]))
                 path.append(w.state.q[0].copy())
                 poses.append(w.state.task_pose[0].copy())
                 if k + 1 >= ep.failure_step and _at_rest(w, spec):
@@ -267,9 +268,11 @@ class MultiArmCore:
                 return ep
         raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in {MAX_PATH_DRAWS} draws")
 
-    def _failure_mask(self, ep: Episode) -> np.ndarray:
-        mask = np.zeros((1, self.n_agents, self.max_joints), dtype=bool)
-        mask[0, ep.failure_joint[0], ep.failure_joint[1]] = True
+    def _joint_mask(self, batch: int, entries) -> np.ndarray:
+        """A (batch, n, M) joint mask, True at each ``(copy, arm, joint)`` of ``entries``."""
+        mask = np.zeros((batch, self.n_agents, self.max_joints), dtype=bool)
+        for copy, arm, joint in entries:
+            mask[copy, arm, joint] = True
         return mask
 
     def reset(self, index, rngs: list[np.random.Generator]) -> None:
@@ -277,10 +280,9 @@ class MultiArmCore:
         from ``rngs[k]``."""
         index = np.atleast_1d(np.asarray(index, dtype=np.int64))
         eps = [self._draw(rng) for rng in rngs]
-        for k, b in enumerate(index):
-            self.episodes[b] = eps[k]
         stack = lambda name: np.stack([getattr(e, name) for e in eps])  # noqa: E731
         for k, b in enumerate(index):
+            self.episodes[b] = eps[k]
             self._rngs[b] = rngs[k]
             self.obstacles[b] = eps[k].obstacles
         if hasattr(self.world, "set_obstacles"):
@@ -299,10 +301,10 @@ class MultiArmCore:
         self.failure_step[index] = [e.failure_step for e in eps]
         self.failure_joint[index] = [e.failure_joint if e.failure_step >= 0 else (-1, -1) for e in eps]
         self.snap = self.world.snapshot()
-        self.prev_error[index] = self._error(self.snap)[index]
+        self.prev_error[index] = self._error(*pose_errors(self.snap.target[index], self.snap.task_pose[index]))
 
-    def _error(self, snap: WorldSnapshot) -> np.ndarray:
-        pos, ori = pose_errors(snap.target, snap.task_pose)
+    def _error(self, pos: np.ndarray, ori: np.ndarray) -> np.ndarray:
+        """The reward's dimensionless pose error ``e`` from position and orientation errors."""
         r = self.task.reward
         return pos / r.position_scale + ori / r.orientation_scale
 
@@ -336,10 +338,8 @@ class MultiArmCore:
             self.steps += 1
         fail_now = self.steps == self.failure_step
         if fail_now.any():
-            mask = np.zeros((self.batch_size, self.n_agents, self.max_joints), dtype=bool)
-            for b in np.flatnonzero(fail_now):
-                mask[b, self.failure_joint[b, 0], self.failure_joint[b, 1]] = True
-            self.world.lock_joints(mask)
+            self.world.lock_joints(self._joint_mask(
+                self.batch_size, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
         with np.errstate(over="ignore", invalid="ignore"):
             snap = self.world.snapshot()
         diverged = ~(np.isfinite(snap.task_pose).all(axis=1) & np.isfinite(snap.q).all(axis=(1, 2))
@@ -350,8 +350,8 @@ class MultiArmCore:
                 arr = getattr(snap, name)
                 arr[diverged] = np.nan_to_num(arr[diverged], nan=0.0, posinf=0.0, neginf=0.0)
         self.snap = snap
-        error = self._error(snap)
         pos, ori = pose_errors(snap.target, snap.task_pose)
+        error = self._error(pos, ori)
         s = self.task.success
         inside = (pos < s.position_tolerance) & (ori < s.orientation_tolerance)
         self.within = np.where(inside, self.within + 1, 0)
@@ -438,29 +438,38 @@ class MultiArmCore:
         )
         return obs.astype(np.float32)
 
-    def infos(self, b: int) -> dict:
-        """The per-copy diagnostics of copy ``b`` (shared by every agent)."""
+    def info_arrays(self) -> dict[str, np.ndarray]:
+        """Every copy's diagnostics as arrays, (B,) or (B, n) for ``grasp_ok``
+        (``time_to_target`` NaN until success)."""
         s = self.snap
-        pos, ori = pose_errors(s.target[b], s.task_pose[b])
+        pos, ori = pose_errors(s.target, s.task_pose)
         return {
-            "position_error": float(pos),
-            "orientation_error": float(ori),
-            "constraint_error": float(s.constraint_error[b]),
-            "energy": float(s.energy[b]),
-            "success": bool(self.success[b]),
-            "failed": bool(self.failed[b]),
-            "chain_broken": bool(self._chain_broken[b]),
-            "overspeed": bool(self._overspeed[b]),
-            "time_to_target": None if np.isnan(self.time_to_target[b]) else float(self.time_to_target[b]),
-            "steps": int(self.steps[b]),
-            "joint_failed": bool(self.failure_step[b] >= 0 and self.steps[b] >= self.failure_step[b]),
-            "grasp_ok": s.grasp_ok[b].tolist(),
-            # physics world: what broke, slipped or was lost, and when (empty otherwise)
-            "events": [
-                {"t": float(e["t"]), "agent": self.agents[e["arm"]] if e["arm"] >= 0 else None, "kind": e["kind"]}
-                for e in (self.world.events[b] if hasattr(self.world, "events") else [])
-            ],
+            "position_error": pos,
+            "orientation_error": ori,
+            "constraint_error": s.constraint_error.copy(),
+            "energy": s.energy.copy(),
+            "success": self.success.copy(),
+            "failed": self.failed,
+            "chain_broken": self._chain_broken.copy(),
+            "overspeed": self._overspeed.copy(),
+            "time_to_target": self.time_to_target.copy(),
+            "steps": self.steps.copy(),
+            "joint_failed": (self.failure_step >= 0) & (self.steps >= self.failure_step),
+            "grasp_ok": s.grasp_ok.copy(),
         }
+
+    def infos(self, b: int) -> dict:
+        """The diagnostics of copy ``b`` as Python values (shared by every agent):
+        :meth:`info_arrays` at ``b``, ``time_to_target`` None until success, plus ``events``."""
+        info = {key: value[b].tolist() for key, value in self.info_arrays().items()}
+        if np.isnan(info["time_to_target"]):
+            info["time_to_target"] = None
+        # physics world: what broke, slipped or was lost, and when (empty otherwise)
+        info["events"] = [
+            {"t": float(e["t"]), "agent": self.agents[e["arm"]] if e["arm"] >= 0 else None, "kind": e["kind"]}
+            for e in (self.world.events[b] if hasattr(self.world, "events") else [])
+        ]
+        return info
 
     # ------------------------------------------------------------------ drawing
     def scene(self, b: int, trail: np.ndarray):
