@@ -3,7 +3,7 @@ the package as ``vd_env/configs`` (found by :mod:`vd_env.resources` in either pl
 
 from setuptools import find_packages, setup
 
-CONFIG_PACKAGES = ["vd_env.configs", "vd_env.configs.tasks", "vd_env.configs.train"]
+CONFIG_PACKAGES = ["vd_env.configs", "vd_env.configs.tasks", "vd_env.configs.train", "vd_env.configs.benchmark"]
 
 setup(
     packages=find_packages(include=["vd_env*", "baselines*"]) + CONFIG_PACKAGES,

@@ -128,8 +128,9 @@ def model_spec(name: str, path: str | Path) -> PolicySpec:
     for key in ("task", "action_mode"):
         if key not in meta:
             raise ValueError(f"model {name}: {path} has no vd_meta[{key!r}] "
-                             "(not saved by baselines.train / baselines.bc)")
-    meta = {**meta, "trained_timesteps": _model_timesteps(path), "bc": meta.get("bc")}
+                             "(not saved by baselines.train / baselines.bc / baselines.benchmarl)")
+    steps = meta.get("trained_timesteps") if path.suffix == ".npz" else _model_timesteps(path)
+    meta = {**meta, "trained_timesteps": steps, "bc": meta.get("bc")}
     return PolicySpec(name=name, path=str(path), action_mode=meta["action_mode"], task=meta["task"],
                       world=meta.get("world"), overrides=dict(meta.get("task_overrides") or {}), meta=meta)
 
@@ -156,13 +157,14 @@ class _Recorder:
 
     def __call__(self, obs: dict) -> dict:
         actions = self.policy(obs)
-        o = np.stack([np.asarray(obs[a], dtype=np.float64) for a in self.agents])
+        present = [a for a in self.agents if a in obs]  # arms that leave and join are agents only while coupled
+        o = np.stack([np.asarray(obs[a], dtype=np.float64) for a in present])
         if self.new_episode:
             self.initial.append(o.astype(np.float32))
             self.torque_sq.append(0.0)
             self.steps.append(0)
             self.new_episode = False
-        a = np.clip(np.stack([np.asarray(actions[ag], dtype=np.float64) for ag in self.agents]), -1.0, 1.0)
+        a = np.clip(np.stack([np.asarray(actions[ag], dtype=np.float64) for ag in present]), -1.0, 1.0)
         active = o[:, self._active] > 0
         torque = self.scale * a + (self.tau_scale * o[:, self._tau] if self.residual else 0.0)
         n = max(int(active.sum()), 1)
@@ -244,7 +246,7 @@ def evaluate_row(spec: PolicySpec, task: str, episodes: int, seed: int = DEFAULT
     """One table row: ``spec`` on ``task`` over episodes ``seed ... seed + episodes - 1``."""
     from vd_env import multi_arm_v0
 
-    from .policies import SB3AgentPolicy
+    from .policies import load_policy
 
     overrides = dict(spec.overrides or {})
     task_spec = load_task(task).with_overrides(**overrides) if overrides else load_task(task)
@@ -254,7 +256,7 @@ def evaluate_row(spec: PolicySpec, task: str, episodes: int, seed: int = DEFAULT
         if spec.builtin is not None:
             policy = make_policy(spec.builtin, env, seed=seed)
         else:
-            model = SB3AgentPolicy.load(spec.path)
+            model = load_policy(spec.path)
             if model.action_mode is not None and model.action_mode != spec.action_mode:
                 raise ValueError(f"model {spec.name} acts in {model.action_mode} mode, not {spec.action_mode}")
             policy = model.act
@@ -275,6 +277,7 @@ def evaluate_row(spec: PolicySpec, task: str, episodes: int, seed: int = DEFAULT
     if keep_episodes:
         row["episodes_detail"] = [asdict(r) for r in results]
         row["initial_observations"] = rec.initial
+        row["torque_rms_per_episode"] = rec.torque_rms()
     return row
 
 
@@ -314,7 +317,16 @@ def _pm(mean, ci, digits=2, scale=1.0) -> str:
     return f"{_fmt(mean, digits, scale)} ± {_fmt(ci, digits, scale)}"
 
 
+def _budget(n: float, unit: str) -> str:
+    word = "frames" if "frames" in unit else "epochs" if "epochs" in unit else "steps"
+    return f"{n / 1e6:g} M {word}" if n >= 1e5 else f"{n:g} {word}"
+
+
 def _label(row: dict) -> str:
+    if row.get("seeds"):
+        t = row.get("training") or {}
+        budget = _budget(t["budget"], t.get("budget_unit", "")) + ", " if t.get("budget") else ""
+        return f"{row['policy']} ({budget}{len(row['seeds'])} seeds)"
     if row["kind"] == "model":
         steps = (row.get("model") or {}).get("trained_timesteps")
         if (row.get("model") or {}).get("bc"):
@@ -333,6 +345,8 @@ def markdown_table(rows: list[dict]) -> str:
     for r in rows:
         lo, hi = r["success_ci"]
         succ = f"{100 * r['success_rate']:.0f}% [{_fmt(lo, 0, 100)}–{_fmt(hi, 0, 100)}]"
+        if r.get("success_per_seed"):
+            succ += " (" + "/".join(_fmt(x, 0, 100) for x in r["success_per_seed"]) + ")"
         ttt = _pm(r["time_to_target_mean"], r["time_to_target_ci"], 2)
         if r["successes"]:
             ttt += f" (n={r['successes']})"
@@ -355,7 +369,9 @@ def write_table(rows: list[dict], out: str | Path, command: str | None = None, s
     head = [f"Episodes k = 0 ... {max(n) - 1 if n else 0} seeded {seed} + k, the same for every policy of a task "
             f"(initial-observation digests in table.json).  Success: Wilson 95% interval.  Failed: episodes ended by a "
             f"failure (closed chain opened, joint overspeed, physics: a grasp broke).  Time to target: mean ± 95% CI "
-            f"over the successful episodes (n).  Errors: median / mean ± 95% CI over all episodes.  Effort: mean "
+            f"over the successful episodes (n).  Learned rows with seeds: success is the mean over the training seeds and the "
+            f"episodes, its interval a 95% stratified bootstrap over seeds and episodes, then each seed's rate; the other "
+            f"columns pool every seed's episodes.  Errors: median / mean ± 95% CI over all episodes.  Effort: mean "
             f"squared clipped action (mode-dependent: the residual expert's is 0); torque RMS: the commanded joint "
             f"torque, mode-independent.  Wall: the row's episodes, one process, single-threaded."]
     if command:
@@ -365,7 +381,8 @@ def write_table(rows: list[dict], out: str | Path, command: str | None = None, s
     md_path.write_text(md)
     if markdown_only:
         return md_path, json_path
-    json_rows = [{k: v for k, v in r.items() if k not in ("episodes_detail", "initial_observations")} for r in rows]
+    json_rows = [{k: v for k, v in r.items() if k not in ("episodes_detail", "initial_observations", "torque_rms_per_episode")}
+                 for r in rows]
     json_path.write_text(json.dumps(_clean({"seed": seed, "command": command, "rows": json_rows}), indent=1) + "\n")
     return md_path, json_path
 

@@ -13,7 +13,10 @@ observation to its action with the shared network; a team model (``team: true``)
 concatenation in agent order to the concatenated actions.
 
 Models saved by :mod:`baselines.train` and :mod:`baselines.bc` carry ``vd_meta`` (algo, task,
-action mode, world, team, agents), read back by :func:`load_model`.
+action mode, world, team, agents), read back by :func:`load_model`.  An actor exported from
+another framework (BenchMARL's MAPPO / IPPO, :func:`baselines.benchmarl.export_actor`) is a
+``.npz`` of its MLP's layers plus the same ``vd_meta``: :class:`MLPPolicy` runs it in numpy,
+with neither torch nor the framework installed.
 """
 
 from __future__ import annotations
@@ -43,8 +46,11 @@ def algo_class(algo: str):
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:
-    """``vd_meta`` of a saved model zip (empty if it has none), without loading the weights."""
+    """``vd_meta`` of a saved model zip or exported actor ``.npz`` (empty if it has none),
+    without loading the weights."""
     path = Path(path)
+    if path.suffix == ".npz":
+        return MLPPolicy.read_meta(path)
     if path.suffix != ".zip" and not path.exists():
         path = path.with_suffix(".zip")
     with zipfile.ZipFile(path) as zf:
@@ -116,6 +122,71 @@ class SB3AgentPolicy:
         return {a: per[i] for i, a in enumerate(names)}
 
 
+class MLPPolicy:
+    """An exported actor (``.npz``): dense layers with tanh between them; the last layer's
+    first half is the Gaussian's location ``loc`` and the deterministic action is
+    ``tanh(loc)`` (TorchRL's ``TanhNormal`` on [-1, 1]).  Weights ``weight_k`` (out, in) are
+    shared by every agent, or ``(n_agents, out, in)`` for one network per agent.  Same
+    interface as :class:`SB3AgentPolicy`."""
+
+    def __init__(self, weights: list[np.ndarray], biases: list[np.ndarray], meta: dict[str, Any]):
+        if not weights or len(weights) != len(biases):
+            raise ValueError("an exported actor needs one bias per weight matrix, at least one layer")
+        self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
+        self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
+        self.meta = dict(meta)
+        self.agents = self.meta.get("agents")
+        self.action_mode = self.meta.get("action_mode")
+        self.task = self.meta.get("task")
+        self.shared = self.weights[0].ndim == 2
+        self.obs_dim = self.weights[0].shape[-1]
+        self.act_dim = self.weights[-1].shape[-2] // 2
+
+    @staticmethod
+    def read_meta(path: str | Path) -> dict[str, Any]:
+        with np.load(path, allow_pickle=False) as data:
+            return json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
+
+    @classmethod
+    def load(cls, path: str | Path, **_ignored) -> "MLPPolicy":
+        with np.load(path, allow_pickle=False) as data:
+            n = sum(1 for k in data.files if k.startswith("weight_"))
+            weights = [data[f"weight_{k}"] for k in range(n)]
+            biases = [data[f"bias_{k}"] for k in range(n)]
+            meta = json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
+        return cls(weights, biases, meta)
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        arrays = {f"weight_{k}": w for k, w in enumerate(self.weights)}
+        arrays.update({f"bias_{k}": b for k, b in enumerate(self.biases)})
+        np.savez(path, vd_meta=np.array(json.dumps(self.meta)), **arrays)
+        return path
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """Actions for observations ``(..., D)`` (shared weights) or ``(..., n_agents, D)``."""
+        x = np.asarray(observation, dtype=np.float64)
+        if x.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation must have {self.obs_dim} entries (the actor's input), got shape {x.shape}")
+        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = (x @ w.T if self.shared else np.einsum("...ni,noi->...no", x, w)) + b
+            if k < len(self.weights) - 1:
+                x = np.tanh(x)
+        return np.tanh(x[..., : self.act_dim]).astype(np.float32)
+
+    def act(self, observations: dict) -> dict:
+        """Actions for a PettingZoo observation dict (every agent present: a per-agent actor
+        needs each agent in its slot)."""
+        names = list(self.agents) if self.agents else list(observations)
+        present = [a for a in names if a in observations]
+        if self.shared:
+            per = self(np.stack([np.asarray(observations[a], dtype=np.float32) for a in present]))
+            return {a: per[i] for i, a in enumerate(present)}
+        obs = np.stack([np.asarray(observations.get(a, np.zeros(self.obs_dim)), dtype=np.float32) for a in names])
+        per = self(obs)
+        return {a: per[i] for i, a in enumerate(names) if a in observations}
+
+
 def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_mode: str = "residual",
                 device: str = "cpu"):
     """``"expert"`` (needs ``max_joints``) or a saved model path, as a per-agent policy."""
@@ -125,4 +196,6 @@ def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_
         if max_joints is None:
             raise ValueError("the expert needs max_joints (the task's M)")
         return ExpertPolicy(max_joints, action_mode)
+    if Path(path_or_name).suffix == ".npz":
+        return MLPPolicy.load(path_or_name)
     return SB3AgentPolicy.load(path_or_name, device=device)

@@ -51,6 +51,51 @@ def test_torchrl_gym_env_and_check_env_specs():
     env.close()
 
 
+@pytest.mark.parametrize("task", ["CarryPointContact", "CarryPhysics"])
+def test_batched_torchrl_env_passes_check_env_specs_and_resets_copies_alone(task):
+    """:class:`baselines.torchrl_env.VdEnvBatched`: TorchRL's spec check; copy ``i`` of
+    ``seed=s`` starts as ``parallel_env.reset(seed=s + i)``; a copy that ends restarts
+    through ``"_reset"`` while the others go on."""
+    pytest.importorskip("torchrl")
+    from torchrl.envs.utils import check_env_specs
+
+    from baselines.torchrl_env import VdEnvBatched
+    from vd_env import multi_arm_v0
+
+    env = VdEnvBatched(task, num_envs=3, seed=7, max_cycles=4)
+    check_env_specs(env)
+    env = VdEnvBatched(task, num_envs=3, seed=7, max_cycles=4)
+    td = env.reset()
+    for i in range(3):
+        ref = multi_arm_v0.parallel_env(task=task, max_cycles=4)
+        obs, _ = ref.reset(seed=7 + i)
+        np.testing.assert_array_equal(td["arm", "observation"][i].numpy(), np.stack([obs[a] for a in ref.agents]))
+    td = env.rollout(6, break_when_any_done=False)  # truncated at step 4, restarted, 2 more steps
+    assert td["next", "arm", "reward"].shape == (3, 6, 3, 1)
+    assert td["next", "truncated"][:, :, 0].numpy().nonzero()[1].tolist() == [3, 3, 3]
+    assert td["next", "arm", "info", "success"].dtype.is_floating_point is False
+
+
+def test_benchmarl_actor_export_matches_the_policy(tmp_path):
+    """The exported ``actor.npz`` acts like BenchMARL's deterministic policy, in numpy."""
+    pytest.importorskip("benchmarl")
+    import json
+
+    from baselines.benchmarl import main
+    from baselines.policies import MLPPolicy, read_meta
+
+    out = tmp_path / "bm"
+    assert main(["CarryPointContact", "--algorithm", "ippo", "--frames", "640", "--seed", "1", "--out", str(out),
+                 "--max-cycles", "20", "--eval-episodes", "2", "--batch-frames", "320", "--n-envs", "8", "--quiet"]) == 0
+    res = json.loads((out / "result.json").read_text())
+    actor = MLPPolicy.load(res["actor"])
+    meta = read_meta(res["actor"])
+    assert meta["task"] == "CarryPointContact" and meta["action_mode"] == "residual" and meta["seed"] == 1
+    assert meta["algo"] == "benchmarl-ippo" and meta["trained_timesteps"] == 640
+    a = actor(np.zeros((3, actor.obs_dim)))
+    assert a.shape == (3, 4) and np.all(np.abs(a) <= 1.0)
+
+
 # ----------------------------------------------------------------------------- RLlib
 def test_rllib_trains_a_shared_policy_on_two_env_runner_processes(tmp_path):
     """``python -m baselines.rllib CarryPhysics --iterations 2 --env-runners 2 --out DIR``
@@ -97,7 +142,7 @@ def test_benchmarl_task_trains_and_writes_result(tmp_path, algorithm):
 
     out = tmp_path / "bm"
     assert main(["CarryPhysics", "--algorithm", algorithm, "--frames", "600", "--seed", "3", "--out", str(out),
-                 "--max-cycles", "30", "--eval-episodes", "2", "--batch-frames", "300", "--quiet"]) == 0
+                 "--max-cycles", "30", "--eval-episodes", "2", "--batch-frames", "300", "--n-envs", "10", "--quiet"]) == 0
     res = json.loads((out / "result.json").read_text())
     assert {k: res[k] for k in ("algorithm", "task", "world", "frames", "seed")} == {
         "algorithm": algorithm, "task": "CarryPhysics", "world": "pymunk", "frames": 600, "seed": 3}

@@ -1,0 +1,55 @@
+# The benchmark's learned rows: who trains what, on which task, for how long, with which seeds.
+# `python -m baselines.suite configs/benchmark/learned.yaml` trains every run that is missing
+# (hours on 2 CPU cores), evaluates every seed of every row on the table's 100 episodes and
+# writes docs/benchmark (table.md / table.json, curves, training.md).  Run folders are
+# `<runs>/<row id>_<task>_s<seed>`; a run whose model exists is not trained again.
+#
+# trainer sb3:       python -m baselines.train CONFIG --set task=TASK --set total_timesteps=N --set seed=S ...
+# trainer bc:        python -m baselines.collect_demos TASK (100 expert episodes, absolute mode, once per task)
+#                    then python -m baselines.bc DEMOS --config CONFIG --seed S
+# trainer benchmarl: python -m baselines.benchmarl TASK --algorithm ALGO --frames N --seed S (BenchMARL's venv)
+# budget: SB3 timesteps (one arm's step; 3 per copy step on the 3-arm tasks) or BenchMARL frames
+#         (one copy step of every arm); a mapping gives a budget per task, `default` for the rest.
+episodes: 100
+episode_seed: 10000
+builtins: [zero, random, expert, expert_absolute]
+seeds: [0, 1, 2]
+rows:
+  - id: ppo_residual
+    name: residual PPO
+    trainer: sb3
+    config: configs/train/ppo_residual_physics.yaml
+    tasks: [CarryPointContact, CarryPhysics, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
+    budget: {CarryPointContact: 3000000, default: 500000}
+    configs: {CarryPointContact: configs/train/ppo_residual_pointcontact.yaml}
+  - id: ppo_scratch
+    name: PPO scratch
+    trainer: sb3
+    config: configs/train/ppo_absolute_physics.yaml
+    tasks: [CarryPointContact, CarryPhysics]
+    budget: {CarryPointContact: 3000000, default: 500000}
+    configs: {CarryPointContact: configs/train/ppo_absolute_pointcontact.yaml}
+  - id: bc
+    name: BC
+    trainer: bc
+    config: configs/train/ppo_absolute_carry.yaml
+    tasks: [Carry, CarryPointContact]
+  - id: ppo_from_bc
+    name: PPO from BC
+    trainer: sb3
+    config: configs/train/ppo_absolute_pointcontact_from_bc.yaml
+    init_from: bc
+    tasks: [CarryPointContact]
+    budget: 3000000
+  - id: mappo
+    name: MAPPO (BenchMARL)
+    trainer: benchmarl
+    algorithm: mappo
+    tasks: [CarryPointContact, CarryPhysics, CarryHeavy]
+    budget: {CarryPointContact: 1000000, default: 300000}
+  - id: ippo
+    name: IPPO (BenchMARL)
+    trainer: benchmarl
+    algorithm: ippo
+    tasks: [CarryPointContact, CarryPhysics, CarryHeavy]
+    budget: {CarryPointContact: 1000000, default: 300000}
