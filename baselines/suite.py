@@ -381,6 +381,30 @@ def merge_rows(builtin_rows: list[dict], learned_rows: list[dict]) -> list[dict]
     return sorted(rows, key=lambda r: (order.get(r["task"], len(order)), r["kind"] != "builtin"))
 
 
+def write_training(learned: list[dict], out: Path) -> Path:
+    """``OUT/training.md`` / ``training.json``: each learned row's budget, seeds, wall time
+    per seed, machine and the command of its first seed (the others differ only in the seed)."""
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["| task | row | trainer | budget | seeds | training wall per seed (s) | command (seed 0; others: --seed / seed=) |",
+             "|---|---|---|---|---|---|---|"]
+    summary = []
+    for r in learned:
+        t = r["training"]
+        walls = [w for w in t["wall_s_per_seed"] if w is not None]
+        wall = "/".join(f"{w:.0f}" for w in walls) if walls else "–"
+        budget = f"{t['budget']:,} {t['budget_unit']}" if t.get("budget") else t["budget_unit"]
+        first = [c for c in t["commands"] if "baselines.collect_demos" not in c][0]
+        lines.append(f"| {r['task']} | {r['policy']} | {t['trainer']} | {budget} | {', '.join(map(str, r['seeds']))} | "
+                     f"{wall} | `{first}` |")
+        summary.append({"task": r["task"], "row": r["policy"], "seeds": r["seeds"], **t})
+    machines = sorted({r["training"]["machine"] for r in learned})
+    lines += ["", f"Machine: {'; '.join(machines)}; every run single-threaded (NUMBA_NUM_THREADS=1, "
+              "OMP_NUM_THREADS=1, torch_threads 1), two runs side by side on the two cores."]
+    (out / "training.md").write_text("\n".join(lines) + "\n")
+    (out / "training.json").write_text(json.dumps(_clean(summary), indent=1) + "\n")
+    return out / "training.md"
+
+
 # ----------------------------------------------------------------------------- curves
 def _sb3_curve(path: Path, n_arms: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     from .benchmark import read_run
@@ -405,10 +429,12 @@ def _benchmarl_curve(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | 
     return frames[:n], np.full(n, np.nan), ret[:n]
 
 
-def write_seed_curves(suite: Suite, runs: Path, out: Path, log=print) -> list[Path]:
+def write_seed_curves(suite: Suite, runs: Path, out: Path, expert: dict[str, float] | None = None,
+                      log=print) -> list[Path]:
     """``curves_<Task>.png``: per learned row the mean over seeds and the min-max band of the
     evaluation success (SB3 runs' periodic deterministic evaluations) and of the episode return
-    (SB3: those evaluations; BenchMARL: its training rollouts), against copy steps."""
+    (SB3: those evaluations; BenchMARL: its training rollouts), against copy steps; ``expert``
+    (task -> success rate on the table's episodes) dashed."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -441,6 +467,8 @@ def write_seed_curves(suite: Suite, runs: Path, out: Path, log=print) -> list[Pa
                     continue
                 ax.plot(x, y.mean(axis=0), "-", color=colour, label=label + (" rollouts" if row.trainer == "benchmarl" else ""))
                 ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=colour, alpha=0.2)
+        if expert and task in expert:
+            ax_s.axhline(100 * expert[task], ls="--", color="k", lw=1.2, label="expert (the table's episodes)")
         ax_s.set(xlabel="copy steps (every arm's step)", ylabel="success rate (%)", ylim=(-3, 103),
                  title="evaluation success (deterministic), mean and min-max over seeds")
         ax_r.set(xlabel="copy steps (every arm's step)", ylabel="mean episode return",
@@ -498,7 +526,9 @@ def main(argv: list[str] | None = None) -> int:
     command = "python -m baselines.suite " + " ".join(shlex.quote(a) for a in given)
     md, js = write_table(rows, out, command, suite.episode_seed)
     print(f"wrote {md} and {js} ({len(rows)} rows, {time.perf_counter() - t0:.0f} s)")
-    write_seed_curves(suite, runs, out)
+    print(f"wrote {write_training(learned, out)}")
+    expert = {r["task"]: r["success_rate"] for r in builtin_rows if r["policy"] == "expert"}
+    write_seed_curves(suite, runs, out, expert)
     return 0
 
 
