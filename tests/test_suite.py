@@ -49,25 +49,42 @@ def test_every_sb3_command_of_the_suite_makes_a_valid_training_config(tmp_path):
                 assert cfg["init_from"] == str(tmp_path / f"{row.init_from}_{task}_s2" / ARTIFACT["bc"])
 
 
+BC_SUITE = """
+rows:
+  - {id: bc, trainer: bc, config: configs/train/ppo_absolute_carry.yaml, tasks: [Carry]}
+  - {id: from_bc, trainer: sb3, config: configs/train/ppo_absolute_pointcontact_from_bc.yaml, init_from: bc,
+     tasks: [Carry], budget: 1000}
+"""
+
+
 def test_benchmarl_and_bc_commands(tmp_path):
     suite = load_suite(SUITE)
     by_id = {r.id: r for r in suite.rows}
-    (cmd,) = train_commands(by_id["mappo"], "CarryHeavy", 1, tmp_path, python="py", benchmarl_python="bm/python")
-    assert cmd == ["bm/python", "-m", "baselines.benchmarl", "CarryHeavy", "--algorithm", "mappo", "--frames",
-                   str(by_id["mappo"].budget_for("CarryHeavy")), "--seed", "1", "--out",
-                   str(tmp_path / "mappo_CarryHeavy_s1"), "--quiet"]
-    demos, bc = train_commands(by_id["bc"], "Carry", 0, tmp_path, python="py", benchmarl_python="bm")
+    (cmd,) = train_commands(by_id["mappo"], "CarryPhysics", 1, tmp_path, python="py", benchmarl_python="bm/python")
+    assert cmd == ["bm/python", "-m", "baselines.benchmarl", "CarryPhysics", "--algorithm", "mappo", "--frames",
+                   str(by_id["mappo"].budget_for("CarryPhysics")), "--seed", "1", "--out",
+                   str(tmp_path / "mappo_CarryPhysics_s1"), "--quiet"]
+    (tmp_path / "bc.yaml").write_text(BC_SUITE)
+    bc_suite = load_suite(tmp_path / "bc.yaml")
+    bc_row, from_bc = bc_suite.rows
+    demos, bc = train_commands(bc_row, "Carry", 0, tmp_path, python="py", benchmarl_python="bm")
     assert demos[2] == "baselines.collect_demos" and bc[2] == "baselines.bc" and bc[-2:] == ["--seed", "0"]
+    (ppo,) = train_commands(from_bc, "Carry", 2, tmp_path, python="py", benchmarl_python="bm", suite=bc_suite)
+    assert ppo[-1] == f"init_from={tmp_path / 'bc_Carry_s2' / 'bc_model.zip'}"
+
+
+def test_init_from_must_name_a_bc_row(tmp_path):
+    (tmp_path / "s.yaml").write_text(BC_SUITE.replace("init_from: bc", "init_from: nope"))
+    with pytest.raises(SuiteError, match="init_from must name a bc row"):
+        load_suite(tmp_path / "s.yaml")
 
 
 def test_print_commands_lists_what_is_missing(tmp_path, capsys):
     assert main([str(SUITE), "--runs", str(tmp_path), "--print-commands"]) == 0
     lines = capsys.readouterr().out.splitlines()
     suite = load_suite(SUITE)
-    n_bc_demos = len(next(r for r in suite.rows if r.id == "bc").tasks) * 3  # demos listed per missing seed
-    expected = sum(len(r.tasks) * len(r.seeds) for r in suite.rows) + n_bc_demos
-    assert len(lines) == expected
-    assert lines[0].split()[2] == "baselines.collect_demos"  # bc first: PPO from BC starts from it
+    assert len(lines) == sum(len(r.tasks) * len(r.seeds) for r in suite.rows)
+    assert {line.split()[2] for line in lines} == {"baselines.train", "baselines.benchmarl"}
 
 
 @pytest.mark.parametrize("text, message", [

@@ -8,6 +8,7 @@
 # trainer bc:        python -m baselines.collect_demos TASK (100 expert episodes, absolute mode, once per task)
 #                    then python -m baselines.bc DEMOS --config CONFIG --seed S
 # trainer benchmarl: python -m baselines.benchmarl TASK --algorithm ALGO --frames N --seed S (BenchMARL's venv)
+# (trainer bc and PPO from a BC model, init_from: <bc row id>, are supported; not in this table's budget)
 # budget: SB3 timesteps (one arm's step; 3 per copy step on the 3-arm tasks) or BenchMARL frames
 #         (one copy step of every arm); a mapping gives a budget per task, `default` for the rest.
 episodes: 100
@@ -20,36 +21,24 @@ rows:
     trainer: sb3
     config: configs/train/ppo_residual_physics.yaml
     tasks: [CarryPointContact, CarryPhysics, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
-    budget: {CarryPointContact: 3000000, default: 500000}
+    budget: {CarryPointContact: 1000000, default: 500000}
     configs: {CarryPointContact: configs/train/ppo_residual_pointcontact.yaml}
   - id: ppo_scratch
     name: PPO scratch
     trainer: sb3
     config: configs/train/ppo_absolute_physics.yaml
     tasks: [CarryPointContact, CarryPhysics]
-    budget: {CarryPointContact: 3000000, default: 500000}
+    budget: {CarryPointContact: 1000000, default: 500000}
     configs: {CarryPointContact: configs/train/ppo_absolute_pointcontact.yaml}
-  - id: bc
-    name: BC
-    trainer: bc
-    config: configs/train/ppo_absolute_carry.yaml
-    tasks: [Carry, CarryPointContact]
-  - id: ppo_from_bc
-    name: PPO from BC
-    trainer: sb3
-    config: configs/train/ppo_absolute_pointcontact_from_bc.yaml
-    init_from: bc
-    tasks: [CarryPointContact]
-    budget: 3000000
   - id: mappo
     name: MAPPO (BenchMARL)
     trainer: benchmarl
     algorithm: mappo
-    tasks: [CarryPointContact, CarryPhysics, CarryHeavy]
-    budget: {CarryPointContact: 1000000, default: 300000}
+    tasks: [CarryPointContact, CarryPhysics, Carry]
+    budget: {CarryPointContact: 1000000, CarryPhysics: 200000, Carry: 500000}
   - id: ippo
     name: IPPO (BenchMARL)
     trainer: benchmarl
     algorithm: ippo
-    tasks: [CarryPointContact, CarryPhysics, CarryHeavy]
-    budget: {CarryPointContact: 1000000, default: 300000}
+    tasks: [CarryPointContact, CarryPhysics, Carry]
+    budget: {CarryPointContact: 1000000, CarryPhysics: 200000, Carry: 500000}

@@ -1,0 +1,87 @@
+"""How many threads the batched planner kernels use.
+
+The kernels spread a batch's copies over numba threads (``prange``).  Threads pay only on big
+batches, and they hurt when the machine is shared: numba's default splits the copies into one
+equal share per core, so one thread on a core that another process is using holds up every
+step (measured: the vector env at 64 copies kept 0.35x of its idle rate beside one busy
+process).  So:
+
+* a batch gets at most one thread per :data:`MIN_COPIES_PER_THREAD` copies (a 64-copy batch
+  runs serially; a 1024-copy batch may use 16);
+* the copies are handed out in chunks of :data:`CHUNK_COPIES` (numba's parallel chunk size),
+  so a thread that is slowed down takes fewer chunks instead of holding up the step;
+* the ceiling is yours: :func:`set_num_threads` (process-wide), ``VD_ENV_NUM_THREADS`` (the
+  environment), or ``num_threads=`` of :class:`vd_env.planner.Planner` / the worlds
+  (``world_options={"num_threads": 1}``); by default numba's own thread count
+  (``NUMBA_NUM_THREADS``, the number of cores).
+"""
+
+from __future__ import annotations
+
+import numbers
+import os
+from contextlib import contextmanager
+
+import numba
+
+#: Fewest copies worth one more thread.
+MIN_COPIES_PER_THREAD = 64
+#: Copies per work item handed to a thread (dynamic chunking; 0 would be numba's static split).
+CHUNK_COPIES = 16
+ENV_VAR = "VD_ENV_NUM_THREADS"
+
+_ceiling: int | None = None
+
+
+def check_num_threads(value, what: str = "num_threads") -> int | None:
+    """``value`` as a thread count (None: no ceiling of ours); refuses anything else, naming ``what``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 1:
+        raise ValueError(f"{what} must be a whole number of threads >= 1 (or None for the default), got {value!r}")
+    return int(value)
+
+
+def _from_environment() -> int | None:
+    raw = os.environ.get(ENV_VAR)
+    if raw is None or raw.strip() == "":
+        return None
+    try:
+        return check_num_threads(int(raw), ENV_VAR)
+    except ValueError:
+        raise ValueError(f"{ENV_VAR} must be a whole number of threads >= 1, got {raw!r}") from None
+
+
+def set_num_threads(n: int | None) -> None:
+    """Set the process-wide ceiling (None: back to ``VD_ENV_NUM_THREADS`` or numba's count)."""
+    global _ceiling
+    _ceiling = check_num_threads(n)
+
+
+def get_num_threads() -> int:
+    """The ceiling in force: :func:`set_num_threads`, else ``VD_ENV_NUM_THREADS``, else numba's."""
+    for value in (_ceiling, _from_environment()):
+        if value is not None:
+            return min(value, numba.config.NUMBA_NUM_THREADS)
+    return numba.config.NUMBA_NUM_THREADS
+
+
+def threads_for(batch: int, num_threads: int | None = None) -> int:
+    """Threads for a batch of ``batch`` copies under the ceiling ``num_threads`` (default
+    :func:`get_num_threads`): at most one per :data:`MIN_COPIES_PER_THREAD` copies, at least 1."""
+    ceiling = get_num_threads() if num_threads is None else min(num_threads, numba.config.NUMBA_NUM_THREADS)
+    return max(1, min(ceiling, int(batch) // MIN_COPIES_PER_THREAD))
+
+
+@contextmanager
+def parallel_region(threads: int):
+    """Run numba's parallel kernels inside with ``threads`` threads and dynamic chunks."""
+    before_threads = numba.get_num_threads()
+    before_chunk = numba.get_parallel_chunksize()
+    numba.set_num_threads(threads)
+    numba.set_parallel_chunksize(CHUNK_COPIES)
+    try:
+        yield
+    finally:
+        numba.set_parallel_chunksize(before_chunk)
+        numba.set_num_threads(before_threads)
