@@ -95,7 +95,7 @@ from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
 from ..base import World, WorldSnapshot
 from ..virtual import substeps_for
-from . import control
+from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
 
@@ -184,7 +184,20 @@ class _Copy:
     grasps: list
     locks: dict = field(default_factory=dict)
     lost: bool = False
-    io: "_BodyIO | None" = None
+    io: "_BodyIO | None" = None          # the Python substep loop's body access
+    ptrs: "_Pointers | None" = None      # the compiled substep loop's C pointers
+
+
+@dataclass
+class _Pointers:
+    """One copy's C pointers for :mod:`.period`: its space, link bodies and object, and the
+    grasp tables (built on first use, dropped when a grasp is made or removed)."""
+
+    space: int
+    links: np.ndarray
+    obj: int
+    cons: "np.ndarray | None" = None
+    inv: "np.ndarray | None" = None
 
 
 #: A joining arm's grasp is made once its physical end point is this close to it (m, rad, m/s).
@@ -244,14 +257,19 @@ class PymunkWorld(World):
             (``None`` entries keep it): ``"rigid"``, ``"point"`` or ``"friction"`` for
             holding arms; relative arms stay ``"relative"``.  The planner still plans with
             the scenario's contact.
+        compiled_substeps: run each control period's substeps in one compiled call
+            (:mod:`.period`, default) rather than a Python loop; both give the same
+            trajectories bit for bit (the Python loop is the reference the tests pin the
+            compiled one to, and the fallback where pymunk's internals differ).
     """
 
     name = "pymunk"
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
-                 grasp_types: Sequence[str | None] | None = None):
+                 grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True):
         super().__init__(scenario, batch_size, control_period)
+        self._native = bool(compiled_substeps) and native.available()
         if not isinstance(params, PhysicsParams):
             raise TypeError(f"params must be a PhysicsParams, got {type(params).__name__}")
         self.params = params
@@ -415,8 +433,30 @@ class PymunkWorld(World):
                     self._lock(cp, i, k)
         for con in space.constraints:
             con.error_bias = self._error_bias
-        cp.io = _BodyIO(space, links)
+        if self._native:
+            cp.ptrs = _Pointers(native.space_pointer(space),
+                                np.array([native.body_pointer(body) for body in links], dtype=np.uint64),
+                                native.body_pointer(obj))
+        else:
+            cp.io = _BodyIO(space, links)
         return cp
+
+    def _grasp_tables(self, cp: _Copy) -> _Pointers:
+        """The copy's pointers with its grasp tables (see :mod:`.period`) up to date."""
+        ptrs = cp.ptrs
+        if ptrs.cons is None:
+            native.prepare(cp.space)  # a relative grasp's slider may have joined the bodies
+            G = len(cp.grasps)
+            ptrs.cons, ptrs.inv = np.zeros((G, 2), dtype=np.uint64), np.zeros((G, 2))
+            inv_f, inv_t = 1.0 / (self.dt * self.params.grip_strength), 1.0 / (self.dt * self._grip_torque)
+            for r, g in enumerate(cp.grasps):
+                if not g.constraints:
+                    continue
+                ptrs.cons[r, 0], ptrs.inv[r, 0] = native.constraint_pointer(g.constraints[0]), inv_f
+                if g.kind in ("rigid", "relative"):  # the weld's gear (a moment) or the slider's pivot
+                    ptrs.cons[r, 1] = native.constraint_pointer(g.constraints[1])
+                    ptrs.inv[r, 1] = inv_t if g.kind == "rigid" else inv_f
+        return ptrs
 
     def _couple(self, cp: _Copy, i: int) -> None:
         """Make arm ``i``'s grasp in ``cp`` (it joins): the weld or pin at its grasp point, the
@@ -431,6 +471,8 @@ class PymunkWorld(World):
             con.error_bias = self._error_bias
             con.max_bias = JOIN_MAX_BIAS  # close the last millimetres gently, not in one substep
         cp.grasps[i] = g
+        if cp.ptrs is not None:
+            cp.ptrs.cons = None
 
     def _uncouple(self, cp: _Copy, i: int) -> None:
         """Remove arm ``i``'s grasp from ``cp`` (it leaves); unlike a break, not a failure."""
@@ -441,6 +483,8 @@ class PymunkWorld(World):
         if g.fingertip is not None and g.fingertip in cp.space.shapes:
             cp.space.remove(g.fingertip)
         cp.grasps[i] = Grasp(arm=i, kind=g.kind, ok=g.ok)
+        if cp.ptrs is not None:
+            cp.ptrs.cons = None
 
     def coupling(self) -> np.ndarray:
         return self.state.mode.copy()
@@ -470,6 +514,16 @@ class PymunkWorld(World):
         """Write copy b's measured state (body angles and velocities) into ``self.state``."""
         cp = self._copies[b]
         s = self.state
+        h = 0.5 * self.dt
+        if cp.ptrs is not None:
+            period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
+                                 s.active[b], h, s.q[b], s.qd[b])
+            o = cp.obj
+            pos, vel = o.position, o.velocity
+            s.task_pose[b] = (pos.x, pos.y, o.angle)
+            s.task_vel[b] = (vel.x, vel.y, o.angular_velocity)
+            s.task_pose[b] += h * s.task_vel[b]
+            return
         for i, chain in enumerate(cp.arm_links):
             prev_a = self._base_angle[i]
             prev_w = 0.0
@@ -487,7 +541,6 @@ class PymunkWorld(World):
         # velocities, so after a step the body angles and positions lag the velocities by
         # half a step; advancing them by half a step gives a second-order estimate of the
         # state at time t (what the planner's state means, and what the virtual world reports)
-        h = 0.5 * self.dt
         s.q[b] += h * s.qd[b]
         s.task_pose[b] += h * s.task_vel[b]
 
@@ -614,6 +667,58 @@ class PymunkWorld(World):
         else:
             cp, inputs = replay
             events = []
+        for g in cp.grasps:
+            if g.constraints:
+                g.peak = 0.0
+        t0 = float(self.state.t[b])
+        if cp.ptrs is not None:
+            self._substeps_compiled(cp, inputs, events, t0)
+        else:
+            self._substeps_python(cp, inputs, events, t0)
+        if replay is None:
+            self.applied_torque[b] = self._joint_torque
+
+    def _substeps_compiled(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
+        """The period's substeps in compiled calls (:mod:`.period`): one, plus one more after
+        each substep in which a grasp broke; one per substep while a push acts."""
+        p = self.params
+        ptrs = self._grasp_tables(cp)
+        ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
+        fx, fy, tz = (float(v) for v in wrench)
+        push = fx != 0.0 or fy != 0.0 or tz != 0.0
+        G = len(cp.grasps)
+        holding = np.array([g.ok and bool(g.constraints) for g in cp.grasps], dtype=bool)
+        held = holding.copy()
+        load = np.array([g.load for g in cp.grasps], dtype=float)
+        peak = np.zeros(G)
+        broke = np.zeros(G, dtype=bool)
+        fns, S, dt = native.functions(), self.substeps, self.dt
+        j = 0
+        while j < S:
+            end = j + 1 if push else S
+            if push:  # a cpVect argument cannot be passed portably from compiled code
+                cp.obj.force = (fx, fy)
+            last = period.run_substeps(
+                fns, ptrs.space, ptrs.links, ptrs.obj, j, end, dt, push, tz, ref_q, ref_qd, ref_qdd, ref_lam, active,
+                self._base_angle, self._offsets, self._n_joints, self._links, self._mass, self._moment, self._gravity,
+                p.tracking_frequency, p.tracking_damping, p.joint_damping, self._limit,
+                ptrs.cons, ptrs.inv, holding, load, peak, broke, self._joint_torque)
+            if last < end:  # grasps broke in substep `last`: remove them, then go on
+                for r in np.flatnonzero(broke):
+                    g = cp.grasps[r]
+                    g.load, g.peak = float(load[r]), float(peak[r])
+                    g.release(cp.space)
+                    events.append({"t": t0 + (last + 1) * dt, "arm": g.arm, "kind": "break", "load": float(load[r])})
+                broke[:] = False
+                j = last + 1
+            else:
+                j = end
+        for r in np.flatnonzero(held):
+            g = cp.grasps[r]
+            g.load, g.peak = float(load[r]), float(peak[r])
+
+    def _substeps_python(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
+        """The period's substeps in a Python loop (the compiled loop's reference)."""
         p = self.params
         dt, S = self.dt, self.substeps
         space = cp.space
@@ -631,11 +736,7 @@ class PymunkWorld(World):
         fx, fy, tz = (float(v) for v in wrench)
         push = fx != 0.0 or fy != 0.0 or tz != 0.0
         holding = [g for g in cp.grasps if g.ok and g.constraints]
-        for g in cp.grasps:
-            if g.constraints:
-                g.peak = 0.0
         inv_f, inv_t = 1.0 / (dt * p.grip_strength), 1.0 / (dt * self._grip_torque)
-        t0 = float(self.state.t[b])
         for j in range(S):
             torques(read(), stride, off_a, off_w, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active,
                     base_angle, offsets, n_joints, links_len, mass, moment, gravity, omega, zeta, damping, limit,
@@ -667,8 +768,6 @@ class PymunkWorld(World):
                         events.append({"t": t0 + (j + 1) * dt, "arm": g.arm, "kind": "break", "load": load})
                 if broke:
                     holding = [g for g in holding if g.ok]
-        if replay is None:
-            self.applied_torque[b] = out_joint
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
@@ -720,6 +819,7 @@ class PymunkWorld(World):
     def __setstate__(self, state: dict) -> None:
         flags = state.pop("_copies")
         self.__dict__.update(state)
+        self._native = state.get("_native", False) and native.available()  # this process's pymunk
         self._copies = [None] * self.batch_size
         for b, (hist, flag) in enumerate(zip(self._history, flags)):
             if hist is None or flag is None:

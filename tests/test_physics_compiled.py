@@ -1,0 +1,112 @@
+"""The physics world's compiled substeps (vd_env.worlds.pymunk.period) against its Python loop.
+
+The compiled loop calls Chipmunk from numba in the Python loop's order, so the two must give
+the same trajectories bit for bit: joints, object, torques, grasp loads, events and their
+times, through grasp breaks, friction grasps, sliders, pushes, joint locks and handovers.
+"""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from vd_env import scenario_from_dict
+from vd_env.env.parallel import parallel_env
+from vd_env.worlds.pymunk import PhysicsParams, PymunkWorld, native
+
+
+def _same_world(a: PymunkWorld, b: PymunkWorld) -> None:
+    sa, sb = a.snapshot(), b.snapshot()
+    for name in ("t", "task_pose", "task_vel", "q", "qd", "grasp_ok", "grip_load", "failed", "lam", "tau"):
+        np.testing.assert_array_equal(getattr(sa, name), getattr(sb, name), err_msg=name)
+    np.testing.assert_array_equal(a.applied_torque, b.applied_torque)
+    assert a.events == b.events
+
+
+def _python_loop(env) -> None:
+    """Make ``env``'s world run its substeps in Python from its next reset on."""
+    env.core.world._native = False
+
+
+def test_compiled_path_is_available_and_used(paper):
+    assert native.available()
+    w = PymunkWorld(paper["fig5"], 1, 0.05)
+    assert w._copies[0].ptrs is not None and w._copies[0].io is None
+    w = PymunkWorld(paper["fig5"], 1, 0.05, compiled_substeps=False)
+    assert w._copies[0].ptrs is None and w._copies[0].io is not None
+
+
+@pytest.mark.parametrize("task, action_mode, steps", [
+    ("CarryPhysics", "residual", 80),
+    ("CarryPhysics", "absolute", 40),      # random torques tear the welds: breaks mid-period
+    ("CarryHeavy", "residual", 80),        # torque limits bind
+    ("CarryFriction", "residual", 60),     # fingertips and the squeeze
+    ("CarryDisturbance", "residual", 120),  # pushes (their force set from Python each substep)
+    ("CarrySlide", "residual", 60),        # a slider in a groove
+    ("CarryJointFailure", "residual", 80),  # a joint locks mid-episode
+    ("CarryHandover", "residual", 120),    # an arm joins, another leaves
+])
+def test_compiled_substeps_equal_the_python_loop(task, action_mode, steps):
+    envs = [parallel_env(task=task, world="pymunk", action_mode=action_mode) for _ in range(2)]
+    _python_loop(envs[1])
+    rng = np.random.default_rng(1)
+    broke = 0
+    for seed in (3, 4):
+        for env in envs:
+            env.reset(seed=seed)
+        assert envs[1].core.world._copies[0].io is not None  # really the Python loop
+        _same_world(envs[0].core.world, envs[1].core.world)
+        for _ in range(steps):
+            if not envs[0].agents:
+                break
+            if action_mode == "absolute":
+                actions = {a: rng.uniform(-1, 1, envs[0].core.max_joints).astype(np.float32) for a in envs[0].agents}
+            else:
+                actions = {a: np.zeros(envs[0].core.max_joints, np.float32) for a in envs[0].agents}
+            for env in envs:
+                env.step(actions)
+            assert envs[0].agents == envs[1].agents
+            _same_world(envs[0].core.world, envs[1].core.world)
+        broke += sum(e["kind"] == "break" for e in envs[0].core.world.events[0])
+    if action_mode == "absolute":
+        assert broke > 0  # the break path was exercised
+
+
+def test_compiled_substeps_equal_the_python_loop_through_two_breaks_in_one_period():
+    """Two pins pulled apart by a push: both grasps may break in one substep."""
+    sc = scenario_from_dict({
+        "name": "pull2", "task_point": {"pose": [0, 0, 0], "target": [0, 0, 0], "inertia": [1, 1, 1]},
+        "object": {"size": [0.2, 0.2]},
+        "arms": [
+            {"base": [-0.6, -0.3, 0], "links": [0.4, 0.4, 0.3], "contact": "point", "grasp": [-0.1, 0, 0],
+             "q_guess": [1.0, -1.5, 0.5]},
+            {"base": [0.6, -0.3, 0], "links": [0.4, 0.4, 0.3], "contact": "point", "grasp": [0.1, 0, np.pi],
+             "q_guess": [2.1, 1.5, -0.5]},
+        ],
+    })
+    p = PhysicsParams(grip_strength=5.0)
+    worlds = [PymunkWorld(sc, 2, 0.05, params=p, compiled_substeps=c) for c in (True, False)]
+    zero = np.zeros((2, sc.n_arms, sc.max_joints))
+    for k in range(30):
+        for w in worlds:
+            w.external_wrench[:] = [(0.0, 4.0 * k, 0.0), (0.0, -3.0 * k, 0.5)]
+            w.step(zero, planner_torque=True)
+        _same_world(*worlds)
+    assert all(any(e["kind"] == "break" for e in ev) for ev in worlds[0].events)
+
+
+def test_pickled_compiled_world_steps_like_the_original():
+    env = parallel_env(task="CarryDisturbance")
+    env.reset(seed=5)
+    zero = {a: np.zeros(env.core.max_joints, np.float32) for a in env.agents}
+    for _ in range(30):
+        env.step(zero)
+    copy = pickle.loads(pickle.dumps(env))
+    for _ in range(30):
+        if not env.agents:
+            break
+        env.step(zero)
+        copy.step(zero)
+        _same_world(env.core.world, copy.core.world)

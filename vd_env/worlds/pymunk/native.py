@@ -1,0 +1,116 @@
+"""Chipmunk's C functions called from compiled (numba) code.
+
+pymunk wraps Chipmunk2D with cffi; its ``lib`` holds every C function and cffi gives their
+addresses.  Calling them from a numba function lets a whole control period of substeps
+(read the links, compute the torques, write them, step the space, read the grasps'
+impulses) run without one Python call per substep, which is where the physics world spent
+most of its time.
+
+The addresses are run-time arguments (the array :func:`functions`), called through small
+LLVM intrinsics: numba will not cache a function with a baked-in address (the library
+loads elsewhere in every process), and these do cache.  Only functions whose arguments are
+pointers and doubles and whose result is a double or nothing are used: their calling
+convention is the same on every platform (a ``cpVect`` by value would not be).
+
+Pointers are plain ``uint64`` values of the pymunk objects' C structs; the Python objects
+must outlive every compiled call that uses them (the world's copies hold them).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+try:
+    from pymunk._chipmunk import ffi as _ffi, lib as _lib
+except ImportError:  # pragma: no cover - pymunk without its cffi module
+    _ffi = _lib = None
+
+#: indices into :func:`functions`
+GET_ANGLE, GET_ANGULAR_VELOCITY, SET_TORQUE, SPACE_STEP, GET_IMPULSE = range(5)
+_NAMES = ("cpBodyGetAngle", "cpBodyGetAngularVelocity", "cpBodySetTorque", "cpSpaceStep", "cpConstraintGetImpulse")
+
+_VOIDP = ir.IntType(8).as_pointer()
+
+
+@lru_cache(maxsize=None)
+def available() -> bool:
+    """Whether this pymunk exposes what the compiled path needs (else the world loops in Python)."""
+    if _lib is None:
+        return False
+    try:
+        import pymunk
+
+        space = pymunk.Space()
+        body = pymunk.Body(1.0, 1.0)
+        joint = pymunk.PivotJoint(body, space.static_body, (0.0, 0.0))
+        space.add(body)
+        space_pointer(space), body_pointer(body), constraint_pointer(joint)
+        functions()
+        return isinstance(space._bodies_to_check, set)
+    except (AttributeError, TypeError):  # pragma: no cover - another pymunk's internals
+        return False
+
+
+@lru_cache(maxsize=None)
+def functions() -> np.ndarray:
+    """The C functions' addresses, uint64, in the order of the index constants (this
+    process's: never pickle them)."""
+    return np.array([int(_ffi.cast("uintptr_t", _ffi.addressof(_lib, name))) for name in _NAMES], dtype=np.uint64)
+
+
+def _address(cdata) -> int:
+    return int(_ffi.cast("uintptr_t", cdata))
+
+
+def body_pointer(body) -> int:
+    return _address(body._body)
+
+
+def space_pointer(space) -> int:
+    return _address(space._space)
+
+
+def constraint_pointer(constraint) -> int:
+    return _address(constraint._constraint)
+
+
+def prepare(space) -> None:
+    """Let a space be stepped from compiled code: ``Space.step`` first checks the bodies
+    added since its last call (positive finite mass and moment) and forgets them; a space
+    stepped only by ``cpSpaceStep`` would keep them listed, so check and forget them here."""
+    for body in space._bodies_to_check:
+        if body.body_type == body.DYNAMIC and not (0.0 < body.mass < float("inf") and body.moment > 0.0):
+            raise ValueError(f"dynamic bodies must have a finite positive mass and moment: {body}")
+    space._bodies_to_check.clear()
+
+
+@intrinsic
+def call_get(typingctx, fn, ptr):
+    """``double fn(void *ptr)``."""
+    sig = types.float64(types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [_VOIDP])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        return builder.call(f, [builder.inttoptr(args[1], _VOIDP)])
+
+    return sig, codegen
+
+
+@intrinsic
+def call_set(typingctx, fn, ptr, value):
+    """``void fn(void *ptr, double value)``."""
+    sig = types.void(types.uint64, types.uint64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [_VOIDP, ir.DoubleType()])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], _VOIDP), args[2]])
+        return context.get_dummy_value()
+
+    return sig, codegen
