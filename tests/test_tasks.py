@@ -109,3 +109,23 @@ def test_bad_task_files_are_refused_naming_the_field(tmp_path, change, field):
 def test_missing_scenario_file_names_it(tmp_path):
     with pytest.raises(ConfigError, match="nowhere.yaml"):
         load_task(_write(tmp_path, {**MY_TASK, "scenario": "nowhere.yaml"}))
+
+
+def test_arm_clearance_is_the_smallest_pairwise_distance():
+    """The compiled pairwise minimum gives exactly the number of every pair's np.linalg.norm."""
+    from vd_env.kinematics import joint_positions
+    from vd_env.tasks.episodes import _SAMPLES_PER_LINK, _closest
+
+    sc = load_task("CarryPhysics").scenario
+    rng = np.random.default_rng(0)
+    s = (np.arange(_SAMPLES_PER_LINK) + 0.5) / _SAMPLES_PER_LINK
+    for T in (1, 7, 60):
+        q = rng.normal(size=(T, sc.n_arms, sc.max_joints)) * 2
+        points = []
+        for i, arm in enumerate(sc.arms):
+            pts = joint_positions(arm.base, np.asarray(arm.links), q[:, i, : arm.n_joints])
+            seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])
+            points.append(seg.reshape(T, -1, 2))
+        for a, b in ((points[0], points[1]), (points[1], points[2])):
+            brute = float(np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=3).min())
+            assert _closest(a, b) == brute

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..geometry import grasp_to_world, in_box_frame, pose_errors
 from ..kinematics import ik_batch, joint_positions
@@ -205,8 +206,7 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     best = np.inf
     for i in range(len(arm_points)):
         for j in range(i + 1, len(arm_points)):
-            d = np.linalg.norm(arm_points[i][:, :, None, :] - arm_points[j][:, None, :, :], axis=3)
-            best = min(best, float(d.min()))
+            best = min(best, _closest(arm_points[i], arm_points[j]))
     # links against the object box (in the object's frame)
     w, h = scenario.object_size
     for pts in inner_points:
@@ -219,6 +219,24 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     return best
 
 
+@njit(cache=True)
+def _closest(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between a point of ``a`` (T, P, 2) and one of ``b`` (T, Q, 2) at the
+    same step.  The square root of the smallest ``dx^2 + dy^2``: the same number as the
+    smallest of their roots (``np.linalg.norm`` of every pair), without T P Q roots."""
+    best = np.inf
+    for t in range(a.shape[0]):
+        for p in range(a.shape[1]):
+            ax, ay = a[t, p, 0], a[t, p, 1]
+            for q in range(b.shape[1]):
+                dx = ax - b[t, q, 0]
+                dy = ay - b[t, q, 1]
+                d = dx * dx + dy * dy
+                if d < best:
+                    best = d
+    return math.sqrt(best)
+
+
 #: Longest expert rollout (control steps) used to check a draw's planned path.
 PLAN_HORIZON = 300
 #: Draws tried for a feasible path before giving up (the task's ranges are then wrong).
@@ -228,9 +246,10 @@ MAX_PATH_DRAWS = 100
 def _at_rest(world: VirtualWorld, spec: TaskSpec) -> bool:
     """The rolled-out expert has reached the target's tolerance and (almost) stopped."""
     st = world.state
+    if np.abs(st.task_vel[0]).max() >= 1e-3:  # the cheap test first: moving
+        return False
     pos, ori = pose_errors(st.target[0], st.task_pose[0])
-    return bool(pos < spec.success.position_tolerance and ori < spec.success.orientation_tolerance
-                and np.abs(st.task_vel[0]).max() < 1e-3)
+    return bool(pos < spec.success.position_tolerance and ori < spec.success.orientation_tolerance)
 
 
 def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bool:
@@ -287,8 +306,10 @@ class EpisodeDrawer:
             # the planned path: up to PLAN_HORIZON steps, whatever the episode's max_cycles,
             # cut short once the expert has arrived and come to rest
             steps = ep.failure_step if not spec.randomise.collision_free else max(PLAN_HORIZON, ep.failure_step)
-            path = [w.state.q[0].copy()]
-            poses = [w.state.task_pose[0].copy()]
+            path = np.empty((max(steps, 0) + 1,) + w.state.q.shape[1:])
+            poses = np.empty((max(steps, 0) + 1, 3))
+            path[0], poses[0] = w.state.q[0], w.state.task_pose[0]
+            n = 1
             feasible = True
             for k in range(steps):
                 w.step(zero, planner_torque=True)
@@ -297,14 +318,15 @@ class EpisodeDrawer:
                         feasible = False
                         break
                     w.lock_joints(joint_mask(1, sc.n_arms, sc.max_joints, [(0, *ep.failure_joint)]))
-                path.append(w.state.q[0].copy())
-                poses.append(w.state.task_pose[0].copy())
+                path[n], poses[n] = w.state.q[0], w.state.task_pose[0]
+                n += 1
                 if k + 1 >= ep.failure_step and _at_rest(w, spec):
                     break
+            path, poses = path[:n], poses[:n]
             if feasible and spec.randomise.collision_free:
-                feasible = arm_clearance(sc, np.array(path), np.array(poses)) > CLEARANCE
+                feasible = arm_clearance(sc, path, poses) > CLEARANCE
             if feasible and ep.obstacles:  # the post must stand in the planned path's way
-                feasible = all(obstacle_in_the_way(sc, np.array(poses), poly) for poly in ep.obstacles)
+                feasible = all(obstacle_in_the_way(sc, poses, poly) for poly in ep.obstacles)
             if feasible:
                 return ep
         raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in {MAX_PATH_DRAWS} draws")
