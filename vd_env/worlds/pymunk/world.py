@@ -519,10 +519,9 @@ class PymunkWorld(World):
             period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
                                  s.active[b], h, s.q[b], s.qd[b])
             o = cp.obj
-            pos, vel = o.position, o.velocity
-            s.task_pose[b] = (pos.x, pos.y, o.angle)
-            s.task_vel[b] = (vel.x, vel.y, o.angular_velocity)
-            s.task_pose[b] += h * s.task_vel[b]
+            (px, py), (vx, vy), w = o.position, o.velocity, o.angular_velocity
+            s.task_vel[b] = (vx, vy, w)
+            s.task_pose[b] = (px + h * vx, py + h * vy, o.angle + h * w)  # as below, in Python floats
             return
         for i, chain in enumerate(cp.arm_links):
             prev_a = self._base_angle[i]
