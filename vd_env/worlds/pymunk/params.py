@@ -7,7 +7,7 @@ carrying a 1 kg box in a horizontal plane (no gravity, as in the paper), driven 
 torque-limited joints (30 N m, enough to hold these arms against gravity in a vertical
 plane too).  With them the expert (the planner alone) follows the virtual world's
 task-point path on the four paper cases to within 0.2 mm at the default ``dt`` of 1/500 s
-and runs at well over 1000 control steps per second (see :mod:`vd_env.physics.bench`).
+and runs at well over 1000 control steps per second (``vd-env bench --suite physics``).
 """
 
 from __future__ import annotations

@@ -76,9 +76,19 @@ control period (the plan is made without knowledge of the load and the tracking 
 grows until the next replanning): about +10 % of the load with a 0.05 s period, +0.3 %
 when replanning every physics step.
 
-Speed (``python -m vd_env.physics.bench``): one copy of ``paper_fig5`` at a 0.05 s control
-period runs about 1700 env-style steps/s at the default ``dt`` = 1/500 s and about 1050 at
-1/1000 s, on one core; the bare pymunk loop over the same space is 3-5 times faster.
+Substeps in compiled code
+    A control period's substeps run in one numba call (:mod:`.period`), which calls
+    Chipmunk's C functions through their cffi addresses (:mod:`.native`): read the link
+    bodies, compute the tracker's torques, set them, step the space, read the grasps'
+    impulses, with no Python call per substep.  A grasp that breaks returns to Python (its
+    constraints are removed and the event logged) and the call goes on from the next
+    substep; while a push acts its force is set from Python before each substep (a
+    ``cpVect`` argument is not portable).  The Python loop it replaced is kept
+    (``compiled_substeps=False``, and the fallback where pymunk's internals differ); the
+    two give the same trajectories bit for bit (``tests/test_physics_compiled.py``).
+
+Speed: ``vd-env bench --suite physics`` (the world against a bare pymunk loop over the same
+space) and ``--suite peers`` (the PettingZoo env on ``CarryPhysics`` against gym-pusht).
 """
 
 from __future__ import annotations
