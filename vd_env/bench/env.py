@@ -14,7 +14,8 @@ from ..env.registration import env_id
 from .timing import best_rate
 
 
-def parallel_env_rate(task: str = "Carry", seconds: float = 1.0, world: str = "virtual") -> float:
+def parallel_env_rate(task: str = "Carry", seconds: float = 1.0, world: str | None = None) -> float:
+    """Env steps/s of the PettingZoo env on ``task`` in ``world`` (default: the task's own)."""
     from ..env.parallel import parallel_env
 
     env = parallel_env(task=task, world=world)
