@@ -333,6 +333,14 @@ class PymunkWorld(World):
         self._ref_qdd = np.zeros((B, S, n, M))
         self._ref_lam = np.zeros((B, S, n, 3))
         self._joint_torque = np.zeros((n, M))
+        # per-period scratch of the compiled substeps' grasp tables (every copy has n grasps)
+        self._g_holding = np.zeros(n, dtype=bool)
+        self._g_load = np.zeros(n)
+        self._g_peak = np.zeros(n)
+        self._g_broke = np.zeros(n, dtype=bool)
+        # the object-lost test: each arm's base and its reach plus the box's half diagonal
+        self._lost_bases = [(float(a.base[0]), float(a.base[1]), float(r) + self._half_diag)
+                            for a, r in zip(sc.arms, self._reach)]
         #: external wrench (fx, fy, torque) on each copy's object, world frame, applied at
         #: its centre at every substep (disturbances, tests); zero by default
         self.external_wrench = np.zeros((B, 3))
@@ -575,14 +583,13 @@ class PymunkWorld(World):
                 g.ok = False
                 self.events[b].append({"t": t, "arm": g.arm, "kind": "slip", "load": load, "distance": dist})
         if not cp.lost:
-            pos = cp.obj.position
+            px, py = cp.obj.position
             far = True
-            for i, arm in enumerate(self.scenario.arms):
-                d = math.hypot(pos.x - arm.base[0], pos.y - arm.base[1])
-                if d <= self._reach[i] + self._half_diag:
+            for bx, by, reach in self._lost_bases:
+                if math.hypot(px - bx, py - by) <= reach:
                     far = False
                     break
-            if far or not (math.isfinite(pos.x) and math.isfinite(pos.y)):
+            if far or not (math.isfinite(px) and math.isfinite(py)):
                 cp.lost = True
                 self.events[b].append({"t": t, "arm": -1, "kind": "lost", "load": 0.0})
         if cp.lost or not all(g.ok for g in cp.grasps):
@@ -615,8 +622,10 @@ class PymunkWorld(World):
             self._measure(b)
 
     def step(self, torque, *, planner_torque: bool) -> None:
-        torque = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), self.state.q.shape))
-        if not np.all(np.isfinite(torque)):
+        torque = np.asarray(torque, dtype=float)
+        if torque.shape != self.state.q.shape or not torque.flags.c_contiguous:
+            torque = np.ascontiguousarray(np.broadcast_to(torque, self.state.q.shape))
+        if not np.isfinite(torque).all():
             raise ValueError("torque contains NaN or inf")
         B, P, S = self.batch_size, self.planner_steps, self.substeps
         s, plan = self.state, self._plan
@@ -630,9 +639,9 @@ class PymunkWorld(World):
             self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
         share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
         squeeze = np.zeros((B, self.n_arms, 2))
-        for b, cp in enumerate(self._copies):
+        for b, (cp, mode) in enumerate(zip(self._copies, s.mode.tolist())):
             for g in cp.grasps:
-                if not g.ok or s.mode[b, g.arm] != COUPLED:  # a free arm only tracks its own motion
+                if not g.ok or mode[g.arm] != COUPLED:  # a free arm only tracks its own motion
                     continue
                 if g.kind == "rigid":
                     share[b, g.arm] = control.SHARE_RIGID
@@ -640,6 +649,10 @@ class PymunkWorld(World):
                     share[b, g.arm] = control.SHARE_POINT
                 if g.kind == "friction":
                     squeeze[b, g.arm] = (self.params.squeeze * g.normal[0], self.params.squeeze * g.normal[1])
+        # fresh arrays every period: a one-copy world records them in its history as they are
+        n, M = self.n_arms, self.max_joints
+        self._ref_q, self._ref_qd, self._ref_qdd = (np.empty((B, S, n, M)) for _ in range(3))
+        self._ref_lam = np.empty((B, S, n, 3))
         control.reference_period(
             self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
             self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
@@ -647,11 +660,12 @@ class PymunkWorld(World):
         )
         # 3. physics substeps, copy by copy
         joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
+        any_joined = joined.any(axis=1).tolist()
         for b in range(B):
             self._run_copy(b)
             s.t[b] += self.control_period
             self._measure(b)
-            if not joined[b].any():
+            if not any_joined[b]:
                 self._check_grasps(b)
                 continue
             # the physical end point must be on its grasp too: a pivot closing a centimetre at once
@@ -669,8 +683,10 @@ class PymunkWorld(World):
         reruns a recorded period on a rebuilt copy ``cp`` (no events, nothing recorded)."""
         if replay is None:
             cp = self._copies[b]
-            inputs = (self._ref_q[b].copy(), self._ref_qd[b].copy(), self._ref_qdd[b].copy(), self._ref_lam[b].copy(),
-                      np.ascontiguousarray(self.state.active[b]).copy(), self.external_wrench[b].copy())
+            refs = (self._ref_q[b], self._ref_qd[b], self._ref_qdd[b], self._ref_lam[b])
+            if self.batch_size > 1:  # a view would keep every copy's reference alive
+                refs = tuple(r.copy() for r in refs)
+            inputs = refs + (self.state.active[b].copy(), self.external_wrench[b].copy())
             self._history[b].periods.append(inputs)
             events = self.events[b]
         else:
@@ -693,14 +709,14 @@ class PymunkWorld(World):
         p = self.params
         ptrs = self._grasp_tables(cp)
         ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
-        fx, fy, tz = (float(v) for v in wrench)
+        fx, fy, tz = wrench.tolist()
         push = fx != 0.0 or fy != 0.0 or tz != 0.0
-        G = len(cp.grasps)
-        holding = np.array([g.ok and bool(g.constraints) for g in cp.grasps], dtype=bool)
-        held = holding.copy()
-        load = np.array([g.load for g in cp.grasps], dtype=float)
-        peak = np.zeros(G)
-        broke = np.zeros(G, dtype=bool)
+        grasps = cp.grasps
+        held = [g.ok and bool(g.constraints) for g in grasps]
+        holding, load, peak, broke = self._g_holding, self._g_load, self._g_peak, self._g_broke
+        holding[:] = held
+        peak[:] = 0.0
+        broke[:] = False
         fns, S, dt = native.functions(), self.substeps, self.dt
         j = 0
         while j < S:
@@ -713,18 +729,17 @@ class PymunkWorld(World):
                 p.tracking_frequency, p.tracking_damping, p.joint_damping, self._limit,
                 ptrs.cons, ptrs.inv, holding, load, peak, broke, self._joint_torque)
             if last < end:  # grasps broke in substep `last`: remove them, then go on
-                for r in np.flatnonzero(broke):
-                    g = cp.grasps[r]
-                    g.load, g.peak = float(load[r]), float(peak[r])
+                for r in np.flatnonzero(broke).tolist():
+                    g = grasps[r]
                     g.release(cp.space)
                     events.append({"t": t0 + (last + 1) * dt, "arm": g.arm, "kind": "break", "load": float(load[r])})
                 broke[:] = False
                 j = last + 1
             else:
                 j = end
-        for r in np.flatnonzero(held):
-            g = cp.grasps[r]
-            g.load, g.peak = float(load[r]), float(peak[r])
+        for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist()):
+            if h:
+                g.load, g.peak = ld, pk
 
     def _substeps_python(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
         """The period's substeps in a Python loop (the compiled loop's reference)."""
