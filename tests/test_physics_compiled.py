@@ -25,11 +25,6 @@ def _same_world(a: PymunkWorld, b: PymunkWorld) -> None:
     assert a.events == b.events
 
 
-def _python_loop(env) -> None:
-    """Make ``env``'s world run its substeps in Python from its next reset on."""
-    env.core.world._native = False
-
-
 def test_compiled_path_is_available_and_used(paper):
     assert native.available()
     w = PymunkWorld(paper["fig5"], 1, 0.05)
@@ -49,8 +44,8 @@ def test_compiled_path_is_available_and_used(paper):
     ("CarryHandover", "residual", 120),    # an arm joins, another leaves
 ])
 def test_compiled_substeps_equal_the_python_loop(task, action_mode, steps):
-    envs = [parallel_env(task=task, world="pymunk", action_mode=action_mode) for _ in range(2)]
-    _python_loop(envs[1])
+    envs = [parallel_env(task=task, world="pymunk", action_mode=action_mode, world_options={"compiled_substeps": c})
+            for c in (True, False)]
     rng = np.random.default_rng(1)
     broke = 0
     for seed in (3, 4):
