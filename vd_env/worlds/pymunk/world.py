@@ -639,7 +639,8 @@ class PymunkWorld(World):
             self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
         share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
         squeeze = np.zeros((B, self.n_arms, 2))
-        for b, (cp, mode) in enumerate(zip(self._copies, s.mode.tolist())):
+        modes = s.mode.tolist()
+        for b, (cp, mode) in enumerate(zip(self._copies, modes)):
             for g in cp.grasps:
                 if not g.ok or mode[g.arm] != COUPLED:  # a free arm only tracks its own motion
                     continue
@@ -659,8 +660,11 @@ class PymunkWorld(World):
             self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
         )
         # 3. physics substeps, copy by copy
-        joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
-        any_joined = joined.any(axis=1).tolist()
+        if all(m == COUPLED for mode in modes for m in mode):  # nobody can join (the common case)
+            any_joined = [False] * B
+        else:
+            joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
+            any_joined = joined.any(axis=1).tolist()
         for b in range(B):
             self._run_copy(b)
             s.t[b] += self.control_period
