@@ -76,9 +76,19 @@ control period (the plan is made without knowledge of the load and the tracking 
 grows until the next replanning): about +10 % of the load with a 0.05 s period, +0.3 %
 when replanning every physics step.
 
-Speed (``python -m vd_env.physics.bench``): one copy of ``paper_fig5`` at a 0.05 s control
-period runs about 1700 env-style steps/s at the default ``dt`` = 1/500 s and about 1050 at
-1/1000 s, on one core; the bare pymunk loop over the same space is 3-5 times faster.
+Substeps in compiled code
+    A control period's substeps run in one numba call (:mod:`.period`), which calls
+    Chipmunk's C functions through their cffi addresses (:mod:`.native`): read the link
+    bodies, compute the tracker's torques, set them, step the space, read the grasps'
+    impulses, with no Python call per substep.  A grasp that breaks returns to Python (its
+    constraints are removed and the event logged) and the call goes on from the next
+    substep; while a push acts its force is set from Python before each substep (a
+    ``cpVect`` argument is not portable).  The Python loop it replaced is kept
+    (``compiled_substeps=False``, and the fallback where pymunk's internals differ); the
+    two give the same trajectories bit for bit (``tests/test_physics_compiled.py``).
+
+Speed: ``vd-env bench --suite physics`` (the world against a bare pymunk loop over the same
+space) and ``--suite peers`` (the PettingZoo env on ``CarryPhysics`` against gym-pusht).
 """
 
 from __future__ import annotations
@@ -95,7 +105,7 @@ from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
 from ..base import World, WorldSnapshot
 from ..virtual import substeps_for
-from . import control
+from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
 
@@ -184,7 +194,20 @@ class _Copy:
     grasps: list
     locks: dict = field(default_factory=dict)
     lost: bool = False
-    io: "_BodyIO | None" = None
+    io: "_BodyIO | None" = None          # the Python substep loop's body access
+    ptrs: "_Pointers | None" = None      # the compiled substep loop's C pointers
+
+
+@dataclass
+class _Pointers:
+    """One copy's C pointers for :mod:`.period`: its space, link bodies and object, and the
+    grasp tables (built on first use, dropped when a grasp is made or removed)."""
+
+    space: int
+    links: np.ndarray
+    obj: int
+    cons: "np.ndarray | None" = None
+    inv: "np.ndarray | None" = None
 
 
 #: A joining arm's grasp is made once its physical end point is this close to it (m, rad, m/s).
@@ -244,14 +267,19 @@ class PymunkWorld(World):
             (``None`` entries keep it): ``"rigid"``, ``"point"`` or ``"friction"`` for
             holding arms; relative arms stay ``"relative"``.  The planner still plans with
             the scenario's contact.
+        compiled_substeps: run each control period's substeps in one compiled call
+            (:mod:`.period`, default) rather than a Python loop; both give the same
+            trajectories bit for bit (the Python loop is the reference the tests pin the
+            compiled one to, and the fallback where pymunk's internals differ).
     """
 
     name = "pymunk"
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
-                 grasp_types: Sequence[str | None] | None = None):
+                 grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True):
         super().__init__(scenario, batch_size, control_period)
+        self._native = bool(compiled_substeps) and native.available()
         if not isinstance(params, PhysicsParams):
             raise TypeError(f"params must be a PhysicsParams, got {type(params).__name__}")
         self.params = params
@@ -305,6 +333,14 @@ class PymunkWorld(World):
         self._ref_qdd = np.zeros((B, S, n, M))
         self._ref_lam = np.zeros((B, S, n, 3))
         self._joint_torque = np.zeros((n, M))
+        # per-period scratch of the compiled substeps' grasp tables (every copy has n grasps)
+        self._g_holding = np.zeros(n, dtype=bool)
+        self._g_load = np.zeros(n)
+        self._g_peak = np.zeros(n)
+        self._g_broke = np.zeros(n, dtype=bool)
+        # the object-lost test: each arm's base and its reach plus the box's half diagonal
+        self._lost_bases = [(float(a.base[0]), float(a.base[1]), float(r) + self._half_diag)
+                            for a, r in zip(sc.arms, self._reach)]
         #: external wrench (fx, fy, torque) on each copy's object, world frame, applied at
         #: its centre at every substep (disturbances, tests); zero by default
         self.external_wrench = np.zeros((B, 3))
@@ -415,8 +451,30 @@ class PymunkWorld(World):
                     self._lock(cp, i, k)
         for con in space.constraints:
             con.error_bias = self._error_bias
-        cp.io = _BodyIO(space, links)
+        if self._native:
+            cp.ptrs = _Pointers(native.space_pointer(space),
+                                np.array([native.body_pointer(body) for body in links], dtype=np.uint64),
+                                native.body_pointer(obj))
+        else:
+            cp.io = _BodyIO(space, links)
         return cp
+
+    def _grasp_tables(self, cp: _Copy) -> _Pointers:
+        """The copy's pointers with its grasp tables (see :mod:`.period`) up to date."""
+        ptrs = cp.ptrs
+        if ptrs.cons is None:
+            native.prepare(cp.space)  # a relative grasp's slider may have joined the bodies
+            G = len(cp.grasps)
+            ptrs.cons, ptrs.inv = np.zeros((G, 2), dtype=np.uint64), np.zeros((G, 2))
+            inv_f, inv_t = 1.0 / (self.dt * self.params.grip_strength), 1.0 / (self.dt * self._grip_torque)
+            for r, g in enumerate(cp.grasps):
+                if not g.constraints:
+                    continue
+                ptrs.cons[r, 0], ptrs.inv[r, 0] = native.constraint_pointer(g.constraints[0]), inv_f
+                if g.kind in ("rigid", "relative"):  # the weld's gear (a moment) or the slider's pivot
+                    ptrs.cons[r, 1] = native.constraint_pointer(g.constraints[1])
+                    ptrs.inv[r, 1] = inv_t if g.kind == "rigid" else inv_f
+        return ptrs
 
     def _couple(self, cp: _Copy, i: int) -> None:
         """Make arm ``i``'s grasp in ``cp`` (it joins): the weld or pin at its grasp point, the
@@ -431,6 +489,8 @@ class PymunkWorld(World):
             con.error_bias = self._error_bias
             con.max_bias = JOIN_MAX_BIAS  # close the last millimetres gently, not in one substep
         cp.grasps[i] = g
+        if cp.ptrs is not None:
+            cp.ptrs.cons = None
 
     def _uncouple(self, cp: _Copy, i: int) -> None:
         """Remove arm ``i``'s grasp from ``cp`` (it leaves); unlike a break, not a failure."""
@@ -441,6 +501,8 @@ class PymunkWorld(World):
         if g.fingertip is not None and g.fingertip in cp.space.shapes:
             cp.space.remove(g.fingertip)
         cp.grasps[i] = Grasp(arm=i, kind=g.kind, ok=g.ok)
+        if cp.ptrs is not None:
+            cp.ptrs.cons = None
 
     def coupling(self) -> np.ndarray:
         return self.state.mode.copy()
@@ -470,6 +532,15 @@ class PymunkWorld(World):
         """Write copy b's measured state (body angles and velocities) into ``self.state``."""
         cp = self._copies[b]
         s = self.state
+        h = 0.5 * self.dt
+        if cp.ptrs is not None:
+            period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
+                                 s.active[b], h, s.q[b], s.qd[b])
+            o = cp.obj
+            (px, py), (vx, vy), w = o.position, o.velocity, o.angular_velocity
+            s.task_vel[b] = (vx, vy, w)
+            s.task_pose[b] = (px + h * vx, py + h * vy, o.angle + h * w)  # as below, in Python floats
+            return
         for i, chain in enumerate(cp.arm_links):
             prev_a = self._base_angle[i]
             prev_w = 0.0
@@ -487,7 +558,6 @@ class PymunkWorld(World):
         # velocities, so after a step the body angles and positions lag the velocities by
         # half a step; advancing them by half a step gives a second-order estimate of the
         # state at time t (what the planner's state means, and what the virtual world reports)
-        h = 0.5 * self.dt
         s.q[b] += h * s.qd[b]
         s.task_pose[b] += h * s.task_vel[b]
 
@@ -513,14 +583,13 @@ class PymunkWorld(World):
                 g.ok = False
                 self.events[b].append({"t": t, "arm": g.arm, "kind": "slip", "load": load, "distance": dist})
         if not cp.lost:
-            pos = cp.obj.position
+            px, py = cp.obj.position
             far = True
-            for i, arm in enumerate(self.scenario.arms):
-                d = math.hypot(pos.x - arm.base[0], pos.y - arm.base[1])
-                if d <= self._reach[i] + self._half_diag:
+            for bx, by, reach in self._lost_bases:
+                if math.hypot(px - bx, py - by) <= reach:
                     far = False
                     break
-            if far or not (math.isfinite(pos.x) and math.isfinite(pos.y)):
+            if far or not (math.isfinite(px) and math.isfinite(py)):
                 cp.lost = True
                 self.events[b].append({"t": t, "arm": -1, "kind": "lost", "load": 0.0})
         if cp.lost or not all(g.ok for g in cp.grasps):
@@ -553,8 +622,10 @@ class PymunkWorld(World):
             self._measure(b)
 
     def step(self, torque, *, planner_torque: bool) -> None:
-        torque = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), self.state.q.shape))
-        if not np.all(np.isfinite(torque)):
+        torque = np.asarray(torque, dtype=float)
+        if torque.shape != self.state.q.shape or not torque.flags.c_contiguous:
+            torque = np.ascontiguousarray(np.broadcast_to(torque, self.state.q.shape))
+        if not np.isfinite(torque).all():
             raise ValueError("torque contains NaN or inf")
         B, P, S = self.batch_size, self.planner_steps, self.substeps
         s, plan = self.state, self._plan
@@ -568,9 +639,10 @@ class PymunkWorld(World):
             self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
         share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
         squeeze = np.zeros((B, self.n_arms, 2))
-        for b, cp in enumerate(self._copies):
+        modes = s.mode.tolist()
+        for b, (cp, mode) in enumerate(zip(self._copies, modes)):
             for g in cp.grasps:
-                if not g.ok or s.mode[b, g.arm] != COUPLED:  # a free arm only tracks its own motion
+                if not g.ok or mode[g.arm] != COUPLED:  # a free arm only tracks its own motion
                     continue
                 if g.kind == "rigid":
                     share[b, g.arm] = control.SHARE_RIGID
@@ -578,18 +650,26 @@ class PymunkWorld(World):
                     share[b, g.arm] = control.SHARE_POINT
                 if g.kind == "friction":
                     squeeze[b, g.arm] = (self.params.squeeze * g.normal[0], self.params.squeeze * g.normal[1])
+        # fresh arrays every period: a one-copy world records them in its history as they are
+        n, M = self.n_arms, self.max_joints
+        self._ref_q, self._ref_qd, self._ref_qdd = (np.empty((B, S, n, M)) for _ in range(3))
+        self._ref_lam = np.empty((B, S, n, 3))
         control.reference_period(
             self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
             self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
             self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
         )
         # 3. physics substeps, copy by copy
-        joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
+        if all(m == COUPLED for mode in modes for m in mode):  # nobody can join (the common case)
+            any_joined = [False] * B
+        else:
+            joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
+            any_joined = joined.any(axis=1).tolist()
         for b in range(B):
             self._run_copy(b)
             s.t[b] += self.control_period
             self._measure(b)
-            if not joined[b].any():
+            if not any_joined[b]:
                 self._check_grasps(b)
                 continue
             # the physical end point must be on its grasp too: a pivot closing a centimetre at once
@@ -607,13 +687,66 @@ class PymunkWorld(World):
         reruns a recorded period on a rebuilt copy ``cp`` (no events, nothing recorded)."""
         if replay is None:
             cp = self._copies[b]
-            inputs = (self._ref_q[b].copy(), self._ref_qd[b].copy(), self._ref_qdd[b].copy(), self._ref_lam[b].copy(),
-                      np.ascontiguousarray(self.state.active[b]).copy(), self.external_wrench[b].copy())
+            refs = (self._ref_q[b], self._ref_qd[b], self._ref_qdd[b], self._ref_lam[b])
+            if self.batch_size > 1:  # a view would keep every copy's reference alive
+                refs = tuple(r.copy() for r in refs)
+            inputs = refs + (self.state.active[b].copy(), self.external_wrench[b].copy())
             self._history[b].periods.append(inputs)
             events = self.events[b]
         else:
             cp, inputs = replay
             events = []
+        for g in cp.grasps:
+            if g.constraints:
+                g.peak = 0.0
+        t0 = float(self.state.t[b])
+        if cp.ptrs is not None:
+            self._substeps_compiled(cp, inputs, events, t0)
+        else:
+            self._substeps_python(cp, inputs, events, t0)
+        if replay is None:
+            self.applied_torque[b] = self._joint_torque
+
+    def _substeps_compiled(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
+        """The period's substeps in compiled calls (:mod:`.period`): one, plus one more after
+        each substep in which a grasp broke; one per substep while a push acts."""
+        p = self.params
+        ptrs = self._grasp_tables(cp)
+        ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
+        fx, fy, tz = wrench.tolist()
+        push = fx != 0.0 or fy != 0.0 or tz != 0.0
+        grasps = cp.grasps
+        held = [g.ok and bool(g.constraints) for g in grasps]
+        holding, load, peak, broke = self._g_holding, self._g_load, self._g_peak, self._g_broke
+        holding[:] = held
+        peak[:] = 0.0
+        broke[:] = False
+        fns, S, dt = native.functions(), self.substeps, self.dt
+        j = 0
+        while j < S:
+            end = j + 1 if push else S
+            if push:  # a cpVect argument cannot be passed portably from compiled code
+                cp.obj.force = (fx, fy)
+            last = period.run_substeps(
+                fns, ptrs.space, ptrs.links, ptrs.obj, j, end, dt, push, tz, ref_q, ref_qd, ref_qdd, ref_lam, active,
+                self._base_angle, self._offsets, self._n_joints, self._links, self._mass, self._moment, self._gravity,
+                p.tracking_frequency, p.tracking_damping, p.joint_damping, self._limit,
+                ptrs.cons, ptrs.inv, holding, load, peak, broke, self._joint_torque)
+            if last < end:  # grasps broke in substep `last`: remove them, then go on
+                for r in np.flatnonzero(broke).tolist():
+                    g = grasps[r]
+                    g.release(cp.space)
+                    events.append({"t": t0 + (last + 1) * dt, "arm": g.arm, "kind": "break", "load": float(load[r])})
+                broke[:] = False
+                j = last + 1
+            else:
+                j = end
+        for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist()):
+            if h:
+                g.load, g.peak = ld, pk
+
+    def _substeps_python(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
+        """The period's substeps in a Python loop (the compiled loop's reference)."""
         p = self.params
         dt, S = self.dt, self.substeps
         space = cp.space
@@ -631,11 +764,7 @@ class PymunkWorld(World):
         fx, fy, tz = (float(v) for v in wrench)
         push = fx != 0.0 or fy != 0.0 or tz != 0.0
         holding = [g for g in cp.grasps if g.ok and g.constraints]
-        for g in cp.grasps:
-            if g.constraints:
-                g.peak = 0.0
         inv_f, inv_t = 1.0 / (dt * p.grip_strength), 1.0 / (dt * self._grip_torque)
-        t0 = float(self.state.t[b])
         for j in range(S):
             torques(read(), stride, off_a, off_w, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active,
                     base_angle, offsets, n_joints, links_len, mass, moment, gravity, omega, zeta, damping, limit,
@@ -667,8 +796,6 @@ class PymunkWorld(World):
                         events.append({"t": t0 + (j + 1) * dt, "arm": g.arm, "kind": "break", "load": load})
                 if broke:
                     holding = [g for g in holding if g.ok]
-        if replay is None:
-            self.applied_torque[b] = out_joint
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
@@ -720,6 +847,7 @@ class PymunkWorld(World):
     def __setstate__(self, state: dict) -> None:
         flags = state.pop("_copies")
         self.__dict__.update(state)
+        self._native = state.get("_native", False) and native.available()  # this process's pymunk
         self._copies = [None] * self.batch_size
         for b, (hist, flag) in enumerate(zip(self._history, flags)):
             if hist is None or flag is None:
