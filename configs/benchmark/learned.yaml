@@ -20,7 +20,7 @@ rows:
     name: residual PPO
     trainer: sb3
     config: configs/train/ppo_residual_physics.yaml
-    tasks: [CarryPointContact, CarryPhysics, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
+    tasks: [CarryPointContact, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
     budget: {CarryPointContact: 1000000, default: 500000}
     configs: {CarryPointContact: configs/train/ppo_residual_pointcontact.yaml}
   - id: ppo_scratch
