@@ -29,6 +29,12 @@ Arms that leave and join (task ``handover``, design doc §12): :attr:`MultiArmCo
 times (the release not before the join), a free arm ignores its action, and success counts
 only once the schedule is done (the hold time runs from then).
 
+Two paths compute all this: for the virtual world one compiled call per step over the whole
+batch (:mod:`vd_env.env.compiled`, through :class:`vd_env.env.fast.CompiledStep`), for any
+other world the numpy code below around the world's ``step`` and ``snapshot``.  They give the
+same bits (``tests/test_compiled_step.py``); ``compiled=False`` or :data:`COMPILED` picks the
+numpy code everywhere.
+
 Nothing non-finite leaves: a copy any of whose observed quantities (pose, velocities, joints,
 forces, torques, errors, energy) is not finite or exceeds :data:`STATE_LIMIT` in magnitude
 is failed ("diverged") and observed as zeros, and the task's scales are bounded
@@ -44,7 +50,9 @@ import numpy as np
 from ..geometry import pose_errors, wrap_angle
 from ..kinematics import joint_positions
 from ..tasks import Episode, EpisodeDrawer, TaskSpec, joint_mask
-from ..worlds import WORLD_NAMES, WorldSnapshot, world_class
+from ..worlds import WORLD_NAMES, VirtualWorld, WorldSnapshot, world_class
+from .compiled import first_bad_action as _first_bad_action
+from .fast import CompiledStep
 
 #: Contact types in the one-hot of the observation, in this order.
 CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative", "friction")
@@ -57,6 +65,8 @@ ANGULAR_VELOCITY_SCALE = 0.5  # rad/s
 FORCE_SCALE = 50.0  # N, lambda
 BASE_SCALE = 1.0  # m, the arm's base relative to the task point
 ACTION_MODES = ("residual", "absolute")
+#: Default of ``MultiArmCore(compiled=None)``: the compiled step for the virtual world.
+COMPILED = True
 #: info keys with one entry per arm: (B, n) in :meth:`MultiArmCore.info_arrays`, the agent's
 #: own entry in the parallel env's ``infos[agent]``
 PER_ARM_INFO = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
@@ -133,10 +143,12 @@ class MultiArmCore:
         world: ``"virtual"`` or ``"pymunk"``; default the task's ``world``.
         action_mode: ``"residual"`` (default) or ``"absolute"``.
         world_options: extra keyword arguments of the world class.
+        compiled: step the virtual world in one compiled call (:mod:`vd_env.env.compiled`);
+            default :data:`COMPILED`.  Other worlds always take the generic path.
     """
 
     def __init__(self, task: TaskSpec, batch_size: int = 1, *, world: str | None = None, action_mode: str = "residual",
-                 world_options: dict | None = None):
+                 world_options: dict | None = None, compiled: bool | None = None):
         world = task.world if world is None else world
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
@@ -183,7 +195,8 @@ class MultiArmCore:
         self.time_to_target = np.full(B, np.nan)
         self.clipped_total = np.zeros((B, n), dtype=np.int64)
         self.episodes: list[Episode | None] = [None] * B
-        self.snap: WorldSnapshot | None = None
+        self._snap: WorldSnapshot | None = None
+        self._ready = False  # reset() has run
         self._diverged = np.zeros(B, dtype=bool)
         self._chain_broken = np.zeros(B, dtype=bool)
         self._overspeed = np.zeros(B, dtype=bool)
@@ -197,6 +210,21 @@ class MultiArmCore:
         self.coupling_events: list[list[dict]] = [[] for _ in range(B)]
         self._joined = np.zeros(B, dtype=bool)
         self._left = np.zeros(B, dtype=bool)
+        compiled = COMPILED if compiled is None else bool(compiled)
+        #: the compiled step (virtual world only), or None for the generic path
+        self.fast: CompiledStep | None = CompiledStep(self) if compiled and type(self.world) is VirtualWorld else None
+
+    @property
+    def snap(self) -> WorldSnapshot | None:
+        """The world's snapshot after the last reset or step (None before the first reset); on
+        the compiled path built from its buffers when first asked for."""
+        if self._snap is None and self._ready and self.fast is not None:
+            self._snap = self.fast.snapshot()
+        return self._snap
+
+    @snap.setter
+    def snap(self, value: WorldSnapshot | None) -> None:
+        self._snap = value
 
     def reset(self, index, rngs: list[np.random.Generator]) -> None:
         """Start new episodes in the copies ``index``, drawing copy ``index[k]``'s episode
@@ -209,6 +237,8 @@ class MultiArmCore:
             self._rngs[b] = rngs[k]
             self.obstacles[b] = eps[k].obstacles
         self.world.set_obstacles(index, [e.obstacles for e in eps])
+        if self.fast is not None:
+            self.fast.set_obstacles(index, [e.obstacles for e in eps])
         self._push_left[index] = 0.0
         for b in index:
             self._step_events[b] = []
@@ -229,13 +259,22 @@ class MultiArmCore:
         self._left[index] = False
         for b in index:
             self.coupling_events[b] = []
+        self._ready = True
+        if self.fast is not None:
+            self._snap = None
+            if not self.fast.reset(index):
+                raise ValueError(self._bad_draw())
+            return
         self.snap = self.world.snapshot()
         if self._out_of_range(self.snap)[index].any():
-            raise ValueError(f"task {self.task.name}: the drawn initial state is not finite or beyond {STATE_LIMIT:g} "
-                             f"in magnitude; check the scenario's and the task's numbers")
+            raise ValueError(self._bad_draw())
         self._errors = pos, ori = pose_errors(self.snap.target, self.snap.task_pose)
         self.prev_error[index] = self._error(pos[index], ori[index])
         self.initial_error[index] = self.prev_error[index]
+
+    def _bad_draw(self) -> str:
+        return (f"task {self.task.name}: the drawn initial state is not finite or beyond {STATE_LIMIT:g} "
+                f"in magnitude; check the scenario's and the task's numbers")
 
     def _error(self, pos: np.ndarray, ori: np.ndarray) -> np.ndarray:
         """The reward's dimensionless pose error ``e`` from position and orientation errors."""
@@ -245,18 +284,25 @@ class MultiArmCore:
     # ------------------------------------------------------------------ stepping
     def check_actions(self, actions) -> np.ndarray:
         """Actions as a (B, n, M) float array; NaN or inf raises naming the agent."""
-        if self.snap is None:
-            raise RuntimeError("step() called before reset(); call reset() first")
-        shape = (self.batch_size, self.n_agents, self.max_joints)
-        a = action_array(actions, "actions (copies, agents, joints)", shape)
+        a = self._action_array(actions)
         bad = ~np.isfinite(a)
         if bad.any():
-            b, i, j = np.argwhere(bad)[0]
-            where = f" in copy {b}" if self.batch_size > 1 else ""
-            raise ValueError(f"action of agent {self.agents[i]!r}{where} is not finite (joint {j}: {a[b, i, j]})")
+            self._refuse_action(a, np.argwhere(bad)[0])
         return a
 
+    def _action_array(self, actions) -> np.ndarray:
+        if not self._ready:
+            raise RuntimeError("step() called before reset(); call reset() first")
+        return action_array(actions, "actions (copies, agents, joints)", (self.batch_size, self.n_agents, self.max_joints))
+
+    def _refuse_action(self, a: np.ndarray, where) -> None:
+        b, i, j = where
+        copy = f" in copy {b}" if self.batch_size > 1 else ""
+        raise ValueError(f"action of agent {self.agents[i]!r}{copy} is not finite (joint {j}: {a[b, i, j]})")
+
     def step(self, actions) -> StepResult:
+        if self.fast is not None:
+            return self._compiled_step(actions)
         a = self.check_actions(actions)
         active = (self.snap.active > 0) & self.coupled[..., None]  # a free arm follows its own dynamics (§12)
         a = np.where(active, a, 0.0)
@@ -320,6 +366,24 @@ class MultiArmCore:
         truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
         return StepResult(reward, terminated, truncated, success, failed, clipped)
 
+    def _compiled_step(self, actions) -> StepResult:
+        """:meth:`step` in one compiled call (:mod:`vd_env.env.compiled`); the same results."""
+        a = np.ascontiguousarray(self._action_array(actions))
+        mode_before = self.world.state.mode
+        if self.handover is not None:  # the schedule moves arms before the step: check the actions first
+            bad = _first_bad_action(a)
+            if bad >= 0:
+                self._refuse_action(a, np.unravel_index(bad, a.shape))
+            mode_before = mode_before.copy()
+            self._schedule()
+        bad = self.fast.step(a, mode_before)
+        if bad >= 0:
+            self._refuse_action(a, np.unravel_index(bad, a.shape))
+        self._snap = None
+        if self.handover is not None:
+            self._record_coupling(mode_before)  # the events (the kernel has set the flags)
+        return StepResult(*self.fast.result())
+
     # ------------------------------------------------------------------ arms that leave and join (§12)
     @property
     def handover_done(self) -> np.ndarray:
@@ -354,7 +418,7 @@ class MultiArmCore:
 
     def _record_coupling(self, mode_before: np.ndarray) -> None:
         mode = self.world.coupling()
-        self.coupled = mode == 0
+        self.coupled[:] = mode == 0  # in place: the compiled step holds this array
         changed = (mode_before == 0) != (mode == 0)
         for b, i in zip(*np.nonzero(changed)):
             kind = "join" if mode[b, i] == 0 else "leave"
@@ -400,11 +464,14 @@ class MultiArmCore:
         """Copies whose episode has failed: a grasp broke (physics), the closed chain opened
         past ``max_constraint_error``, a joint exceeded ``max_joint_speed``, or the state
         diverged (B,)."""
-        return self.snap.failed | self._diverged | self._chain_broken | self._overspeed
+        world_failed = self.fast.world_failed if self.fast is not None else self.snap.failed
+        return world_failed | self._diverged | self._chain_broken | self._overspeed
 
     # ------------------------------------------------------------------ observing
     def observations(self) -> np.ndarray:
         """Every agent's observation, (B, n, obs_size) float32 (see :func:`observation_layout`)."""
+        if self.fast is not None:
+            return self.fast.observations()
         s = self.snap
         B, n = self.batch_size, self.n_agents
         exists = self._joint_exists[None]
@@ -452,6 +519,8 @@ class MultiArmCore:
         seed tests: ``data_equivalence``) never take NaN as equal to NaN.  Grasp events are
         flags *on the step they happen*: ``grasp_broke`` / ``grasp_slipped`` (per arm) and
         ``object_lost``; the full log with substep times is ``world.events[b]``."""
+        if self.fast is not None:
+            return self.fast.info_arrays()
         s = self.snap
         pos, ori = self._errors  # of this snapshot, computed once by reset / step
         B, n = self.batch_size, self.n_agents
@@ -484,8 +553,19 @@ class MultiArmCore:
     def infos(self, b: int) -> dict:
         """The diagnostics of copy ``b``: :meth:`info_arrays` at ``b`` as Python scalars
         (``float``, ``bool``, ``int``) and bool arrays (n,) for :data:`PER_ARM_INFO`."""
+        if self.fast is not None:
+            return self.fast.infos(b)
         return {key: value[b].copy() if key in PER_ARM_INFO else value[b].item()
                 for key, value in self.info_arrays().items()}
+
+    def agent_infos(self, b: int, clipped) -> list[dict]:
+        """Each agent's ``infos`` of copy ``b`` (the parallel env's): :meth:`infos` with the agent's
+        own entries of :data:`PER_ARM_INFO` as bools and its ``clipped`` count (``clipped`` (n,))."""
+        if self.fast is not None:
+            return self.fast.agent_infos(b, clipped)
+        base = self.infos(b)
+        return [{**base, **{key: bool(base[key][i]) for key in PER_ARM_INFO}, "clipped": int(clipped[i])}
+                for i in range(self.n_agents)]
 
     # ------------------------------------------------------------------ drawing
     def scene(self, b: int, trail: np.ndarray):

@@ -115,7 +115,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from ..tasks import TaskSpec, make_task
-from .core import PER_ARM_INFO, MultiArmCore, action_array
+from .core import MultiArmCore, action_array
 from .view import RENDER_FPS, CopyView
 
 
@@ -244,9 +244,8 @@ class MultiArmParallelEnv(ParallelEnv):
 
     def _infos(self, clipped, keys=None) -> dict:
         keys = self.agents if keys is None else keys
-        base = self.core.infos(0)
-        return {a: {**base, **{key: bool(base[key][i]) for key in PER_ARM_INFO}, "clipped": int(clipped[i])}
-                for i, a in enumerate(self.possible_agents) if a in keys}
+        per_agent = self.core.agent_infos(0, clipped)
+        return {a: per_agent[i] for i, a in enumerate(self.possible_agents) if a in keys}
 
 
 def parallel_env(task: str | TaskSpec = "Carry", world: str | None = None, render_mode: str | None = None,

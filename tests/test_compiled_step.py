@@ -1,0 +1,148 @@
+"""The compiled env step of the virtual world (vd_env.env.compiled) against the generic numpy
+path it replaces, side by side over whole episodes: every observation, reward, termination,
+truncation and info must be the same bits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vd_env.env.core as core_module
+from vd_env.env import compiled
+from vd_env.env.core import MultiArmCore
+from vd_env.env.gym import MultiArmVectorEnv
+from vd_env.env.parallel import parallel_env
+
+TASKS = ["Carry", "CarryFourArm", "CarryLockedJoint", "CarryJointFailure", "CarryHandover", "CarryOnTime",
+         "CarryPointContact", "CarrySlide"]
+
+
+def same(x, y) -> bool:
+    """Equal bit for bit (floats by their bytes, so -0.0 != 0.0 and NaN == NaN)."""
+    x, y = np.asarray(x), np.asarray(y)
+    return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+
+
+def assert_same_tree(x, y, where):
+    if isinstance(x, dict):
+        assert isinstance(y, dict) and list(x) == list(y), where
+        for key in x:
+            assert_same_tree(x[key], y[key], f"{where}[{key!r}]")
+    else:
+        assert type(x) is type(y), f"{where}: {type(x).__name__} vs {type(y).__name__}"
+        assert same(x, y), f"{where}: {x!r} vs {y!r}"
+
+
+def generic_env(monkeypatch, **kwargs):
+    with monkeypatch.context() as m:
+        m.setattr(core_module, "COMPILED", False)
+        env = parallel_env(**kwargs)
+    assert env.core.fast is None
+    return env
+
+
+def _policy(kind: str, rng):
+    if kind == "expert":
+        return lambda agents, M: {a: np.zeros(M, np.float32) for a in agents}
+    # "noisy": small residuals; "random": the whole box and beyond it (clipping, failed episodes)
+    scale = 0.3 if kind == "noisy" else 1.0
+    return lambda agents, M: {a: (rng.uniform(-1.3, 1.3, M) * scale).astype(np.float32) for a in agents}
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("policy", ["expert", "noisy", "random"])
+def test_parallel_env_compiled_equals_generic(task, policy, monkeypatch):
+    fast, slow = parallel_env(task=task), generic_env(monkeypatch, task=task)
+    assert fast.core.fast is not None
+    M = fast.core.max_joints
+    for seed in range(2):
+        out_f, out_s = fast.reset(seed=seed), slow.reset(seed=seed)
+        assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"{task} reset {seed}")
+        act = _policy(policy, np.random.default_rng(seed))
+        steps = 0
+        while slow.agents:
+            assert fast.agents == slow.agents
+            actions = act(slow.agents, M)
+            out_f, out_s = fast.step(actions), slow.step(actions)
+            assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"{task} {policy} seed {seed} step {steps}")
+            assert same(fast.state(), slow.state())
+            steps += 1
+        assert not fast.agents
+        for name in ("t", "task_pose", "task_vel", "target", "q", "qd", "active", "lam", "tau", "end_pose", "pose_error",
+                     "constraint_error", "energy", "grasp_ok", "grip_load", "failed"):
+            assert same(getattr(fast.core.snap, name), getattr(slow.core.snap, name)), name
+        assert fast.core.coupling_events == slow.core.coupling_events
+
+
+@pytest.mark.parametrize("overrides", [{"max_joint_speed": 0.3}, {"max_constraint_error": 1e-15}])
+def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
+    """Failures (overspeed, chain broken) with their penalty and refund."""
+    fast, slow = parallel_env(task="CarryFourArm", **overrides), generic_env(monkeypatch, task="CarryFourArm", **overrides)
+    rng = np.random.default_rng(0)
+    failed = 0
+    for seed in range(3):
+        assert_same_tree(dict(enumerate(fast.reset(seed=seed))), dict(enumerate(slow.reset(seed=seed))), "reset")
+        while slow.agents:
+            actions = {a: rng.uniform(-1, 1, fast.core.max_joints).astype(np.float32) for a in slow.agents}
+            out_f, out_s = fast.step(actions), slow.step(actions)
+            assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"{overrides} seed {seed}")
+        failed += next(iter(out_s[4].values()))["failed"]
+    assert failed == 3
+
+
+@pytest.mark.parametrize("task", ["Carry", "CarryJointFailure", "CarryHandover"])
+def test_vector_env_compiled_equals_generic(task, monkeypatch):
+    """Four copies with autoresets, random actions; absolute mode for one task."""
+    mode = "absolute" if task == "Carry" else "residual"
+    fast = MultiArmVectorEnv(4, task=task, action_mode=mode, max_cycles=60)
+    with monkeypatch.context() as m:
+        m.setattr(core_module, "COMPILED", False)
+        slow = MultiArmVectorEnv(4, task=task, action_mode=mode, max_cycles=60)
+    assert fast.core.fast is not None and slow.core.fast is None
+    rng = np.random.default_rng(1)
+    assert_same_tree(dict(enumerate(fast.reset(seed=3))), dict(enumerate(slow.reset(seed=3))), "reset")
+    for step in range(150):
+        a = rng.uniform(-1.2, 1.2, fast.action_space.shape) * (0.2 if step < 60 else 1.0)
+        assert_same_tree(dict(enumerate(fast.step(a))), dict(enumerate(slow.step(a))), f"{task} step {step}")
+
+
+def test_a_diverged_copy_is_handled_alike():
+    """A state beyond the divergence guard: failed, observed as the zeroed state, in both paths."""
+    from vd_env.tasks import make_task
+
+    task = make_task("Carry")
+    cores = [MultiArmCore(task, 2, compiled=c) for c in (True, False)]
+    for c in cores:
+        c.reset(np.arange(2), [np.random.default_rng(s) for s in (0, 1)])
+        c.world.state.qd[1, 0, 0] = 1e13
+    results = [c.step(np.zeros((2, 3, 4))) for c in cores]
+    for name in ("reward", "terminated", "truncated", "success", "failed", "clipped"):
+        assert same(getattr(results[0], name), getattr(results[1], name)), name
+    assert results[0].failed[1] and not results[0].failed[0]
+    assert same(cores[0].observations(), cores[1].observations())
+    assert_same_tree(cores[0].info_arrays(), cores[1].info_arrays(), "infos")
+
+
+def test_a_non_finite_action_is_refused_before_anything_moves():
+    from vd_env.tasks import make_task
+
+    core = MultiArmCore(make_task("Carry"), 2)
+    core.reset(np.arange(2), [np.random.default_rng(s) for s in (0, 1)])
+    before = core.world.state.copy()
+    a = np.zeros((2, 3, 4))
+    a[1, 2, 3] = np.nan
+    with pytest.raises(ValueError, match="agent 'arm_2' in copy 1 is not finite"):
+        core.step(a)
+    assert same(core.world.state.q, before.q) and same(core.steps, np.zeros(2, np.int64))
+
+
+def test_the_kernels_scales_are_the_cores():
+    assert compiled.STATE_LIMIT == core_module.STATE_LIMIT
+    assert (compiled.OFFSET_SCALE, compiled.ERROR_SCALE, compiled.VELOCITY_SCALE, compiled.ANGULAR_VELOCITY_SCALE,
+            compiled.FORCE_SCALE, compiled.BASE_SCALE, compiled.QD_SCALE) == (
+        core_module.OFFSET_SCALE, core_module.ERROR_SCALE, core_module.VELOCITY_SCALE,
+        core_module.ANGULAR_VELOCITY_SCALE, core_module.FORCE_SCALE, core_module.BASE_SCALE, core_module.QD_SCALE)
+    assert compiled.INFO_FLOAT + compiled.INFO_BOOL  # every info key the kernel tables hold is an info key
+    core = MultiArmCore(__import__("vd_env.tasks", fromlist=["make_task"]).make_task("Carry"), 1)
+    core.reset(np.arange(1), [np.random.default_rng(0)])
+    assert set(compiled.INFO_FLOAT + compiled.INFO_BOOL) <= set(core.info_arrays())

@@ -1,0 +1,523 @@
+"""The virtual world's environment step in one compiled call (numba).
+
+:class:`~vd_env.env.core.MultiArmCore` has two paths: a generic one over any
+:class:`~vd_env.worlds.World` (numpy around the world's ``step`` and ``snapshot``), and, for the
+virtual world, this one: actions -> torques -> RK4 with the chain projection (design doc §5,
+§7) -> joint failures (§8) and joins (§12) -> sensing -> observation, reward, termination and
+info arrays, for the whole batch in :func:`step_batch`, writing into arrays the core allocates
+once (:class:`~vd_env.env.fast.FastBuffers`).
+
+It is the generic path's arithmetic, operation for operation, so that both give the same bits:
+
+* the state advances through the planner's own :func:`~vd_env.planner.kernel._rk4_copy`,
+  :func:`~vd_env.planner.kernel.project_copy` and :func:`~vd_env.planner.kernel._evaluate_copy`;
+* numpy's reductions are replayed in numpy's order: :func:`_np_sum` is numpy's pairwise sum
+  of a contiguous run (eight accumulators from eight entries on), :func:`_np_wrap` its
+  ``mod``-based :func:`~vd_env.geometry.wrap_angle`, :func:`_np_round9` ``np.round(x, 9)``;
+* products keep Python's left-to-right grouping (``a * b * c`` is ``(a * b) * c``).
+
+``tests/test_compiled_step.py`` runs both paths side by side over whole episodes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..planner.kernel import APPROACHING, COUPLED, POINT, _evaluate_copy, _rk4_copy, project_copy
+
+#: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
+(CF_SCALE, CF_PLANNER_WEIGHT, CF_POS_TOL, CF_ORI_TOL, CF_MAX_CERR, CF_MAX_SPEED, CF_POS_SCALE, CF_ORI_SCALE,
+ CF_PROGRESS, CF_EFFORT, CF_BONUS, CF_PENALTY, CF_REFUND, CF_PERIOD, CF_WIN_LO, CF_WIN_HI, CF_ABS_SCALE, CF_DT,
+ CF_JOIN_POS, CF_JOIN_ORI, CF_JOIN_SPEED, CF_SIZE) = range(22)
+#: Layout of the int configuration vector ``ci``.
+(CI_HOLD, CI_MAX_CYCLES, CI_SUBSTEPS, CI_WINDOW, CI_PRESENCE, CI_HANDOVER, CI_HAS_JOIN, CI_HAS_LEAVE, CI_PROJECT,
+ CI_LAW_PAPER, CI_SIZE) = range(11)
+#: Columns of the float and bool info tables (what ``infos`` reports, in its order).
+INFO_FLOAT = ("position_error", "orientation_error", "constraint_error", "energy", "time_to_target")
+INFO_BOOL = ("success", "failed", "chain_broken", "overspeed", "joint_failed", "object_lost")
+
+STATE_LIMIT = 1e12  # = vd_env.env.core.STATE_LIMIT (not imported: core imports this module)
+OFFSET_SCALE, ERROR_SCALE, VELOCITY_SCALE, ANGULAR_VELOCITY_SCALE, FORCE_SCALE, BASE_SCALE, QD_SCALE = (
+    0.5, 0.2, 0.2, 0.5, 50.0, 1.0, 2.0)  # = core's observation scales (checked by the tests)
+
+
+# ---------------------------------------------------------------------------- numpy's arithmetic
+@njit(cache=True, inline="always")
+def _np_sum(a, start, n):
+    """``np.sum`` of ``a[start:start + n]`` (contiguous, n <= 128) in numpy's own order: a plain
+    loop below eight entries, else eight interleaved accumulators combined pairwise, then the rest."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[start + i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    stop = n - n % 8
+    while i < stop:
+        j = start + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True, inline="always")
+def _np_wrap(angle):
+    """:func:`vd_env.geometry.wrap_angle` of a float, bit for bit: ``np.mod(angle + pi, 2 pi) - pi``
+    (numpy's ``mod``: C ``fmod`` moved onto the divisor's sign), with -pi reported as pi."""
+    b = 2.0 * np.pi
+    m = np.fmod(angle + np.pi, b)
+    if m != 0.0:
+        if (b < 0.0) != (m < 0.0):
+            m += b
+    else:
+        m = math.copysign(0.0, b)
+    w = m - np.pi
+    return np.pi if w == -np.pi else w
+
+
+@njit(cache=True, inline="always")
+def _np_round9(x):
+    """``np.round(x, 9)``: ``rint(x * 1e9) / 1e9``."""
+    return np.rint(x * 1e9) / 1e9
+
+
+@njit(cache=True, inline="always")
+def _np_max(m, v):
+    """``np.maximum(m, v)`` (NaN-propagating)."""
+    return m if (m >= v or m != m) else v
+
+
+@njit(cache=True, inline="always")
+def _out_of_range(x):
+    return not (abs(x) <= STATE_LIMIT)
+
+
+# ---------------------------------------------------------------------------- arms that join (§12)
+@njit(cache=True)
+def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out):
+    """:meth:`Planner.arrived` of copy ``b`` into ``out`` (n,) bool: approaching arms within the
+    join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
+    n_joints, links, base, contact, grasp = P[0], P[1], P[2], P[5], P[6]
+    Xb = X[b]
+    Vb = V[b]
+    c = math.cos(Xb[2])
+    s_ = math.sin(Xb[2])
+    any_arrived = False
+    for i in range(n_joints.shape[0]):
+        out[i] = False
+        if mode[b, i] != APPROACHING:
+            continue
+        m = n_joints[i]
+        cq = 0.0
+        cw = 0.0
+        th_last = 0.0
+        for k in range(m):  # flat: L cos th, L sin th, L w sin th, L w cos th
+            cq += q[b, i, k]
+            cw += qd[b, i, k]
+            th = base[i, 2] + cq
+            L = links[i, k]
+            ct = math.cos(th)
+            st = math.sin(th)
+            flat[k] = L * ct
+            flat[m + k] = L * st
+            flat[2 * m + k] = L * cw * st
+            flat[3 * m + k] = L * cw * ct
+            th_last = th
+        px = base[i, 0] + _np_sum(flat, 0, m)
+        py = base[i, 1] + _np_sum(flat, m, m)
+        vx = -_np_sum(flat, 2 * m, m)
+        vy = _np_sum(flat, 3 * m, m)
+        rx = c * grasp[i, 0] - s_ * grasp[i, 1]
+        ry = s_ * grasp[i, 0] + c * grasp[i, 1]
+        pos = math.hypot(Xb[0] + rx - px, Xb[1] + ry - py)
+        ori = abs(_np_wrap(Xb[2] + grasp[i, 2] - th_last)) if contact[i] != POINT else 0.0
+        speed = math.hypot(Vb[0] + Vb[2] * -ry - vx, Vb[1] + Vb[2] * rx - vy)
+        if pos < join_pos and ori < join_ori and speed < join_speed:
+            out[i] = True
+            any_arrived = True
+    return any_arrived
+
+
+@njit(cache=True)
+def _project_one(b, t, X, V, q, qd, active, mode, P, ws):
+    """:func:`~vd_env.planner.kernel.project_batch` on copy ``b`` alone (same scratch layout)."""
+    n = P[0].shape[0]
+    M = P[1].shape[1]
+    nm = n * M
+    w = ws[b]
+    o = 6 * nm
+    Jx = w[o:o + nm].reshape((n, M)); o += nm
+    Jy = w[o:o + nm].reshape((n, M)); o += nm
+    o += nm
+    cvel = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    cpos = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
+    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    project_copy(t[b], X[b], V[b], q[b], qd[b], active[b], mode[b], P, Jx, Jy, wsym, cpos, cvel, lever)
+
+
+# ---------------------------------------------------------------------------- sensing and observing
+@njit(cache=True)
+def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+    """The world's snapshot of copy ``b`` (:meth:`VirtualWorld.snapshot` and :meth:`Planner.sense`):
+    the planner's ``lambda``, ``tau`` and end poses at the state with no residual, the pose error,
+    the closed-chain error and the energy; the state copied beside them.  Returns whether any
+    observed quantity is out of range (the divergence guard)."""
+    t, X, V, q, qd, target, active, mode, start, arrival = S
+    (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
+     cerr, energy, task_acc, qdd, diag, zero_extra, inertia, gain_arm) = O
+    n_joints = P[0]
+    n = n_joints.shape[0]
+    M = P[1].shape[1]
+    _evaluate_copy(b, t, X, V, q, qd, target, active, mode, zero_extra, 1.0, start, arrival, P, ws,
+                   task_acc, qdd, lam, tau, diag)
+    snap_t[b] = t[b]
+    for j in range(3):
+        snap_pose[b, j] = X[b, j]
+        snap_vel[b, j] = V[b, j]
+        snap_target[b, j] = target[b, j]
+    for i in range(n):
+        for k in range(M):
+            snap_q[b, i, k] = q[b, i, k]
+            snap_qd[b, i, k] = qd[b, i, k]
+            snap_active[b, i, k] = active[b, i, k]
+    pe0 = target[b, 0] - X[b, 0]
+    pe1 = target[b, 1] - X[b, 1]
+    pe2 = _np_wrap(target[b, 2] - X[b, 2])
+    pose_error[b, 0] = pe0
+    pose_error[b, 1] = pe1
+    pose_error[b, 2] = pe2
+    # kinetic: 0.5 sum(inertia Xdot^2) + 0.5 sum(qdot^2) (numpy's pairwise order over the (n, M) block)
+    for j in range(3):
+        scratch[j] = inertia[j] * (V[b, j] * V[b, j])
+    kin_task = _np_sum(scratch, 0, 3)
+    for i in range(n):
+        for k in range(M):
+            v = qd[b, i, k]
+            scratch[i * M + k] = v * v
+    kinetic = 0.5 * kin_task + 0.5 * _np_sum(scratch, 0, n * M)
+    if ci[CI_LAW_PAPER]:  # 0.5 sum_j (sum_i K^i_j [coupled]) e_j^2
+        for j in range(3):
+            g = 0.0
+            for i in range(n):
+                g += gain_arm[i, j] * (1.0 if mode[b, i] == COUPLED else 0.0)
+            e = (pe0, pe1, pe2)[j]
+            scratch[j] = g * (e * e)
+        potential = 0.5 * _np_sum(scratch, 0, 3)
+    else:  # 0.5 sum_ij K^i_j [coupled] s_ij^2
+        for i in range(n):
+            for j in range(3):
+                sv = diag[b, i, 6 + j]
+                scratch[i * 3 + j] = gain_arm[i, j] * (1.0 if mode[b, i] == COUPLED else 0.0) * (sv * sv)
+        potential = 0.5 * _np_sum(scratch, 0, 3 * n)
+    energy[b] = potential + kinetic
+    worst = 0.0
+    for i in range(n):
+        cpl = 1.0 if mode[b, i] == COUPLED else 0.0
+        o0 = (diag[b, i, 3] - diag[b, i, 0]) * cpl
+        o1 = (diag[b, i, 4] - diag[b, i, 1]) * cpl
+        d = math.sqrt(0.0 + o0 * o0 + o1 * o1)
+        worst = d if i == 0 else _np_max(worst, d)
+        for j in range(3):
+            end_pose[b, i, j] = diag[b, i, j]
+    cerr[b] = worst
+    # the divergence guard (core._OBSERVED; grip_load is zero here)
+    bad = _out_of_range(energy[b]) or _out_of_range(worst)
+    for j in range(3):
+        bad = bad or _out_of_range(X[b, j]) or _out_of_range(V[b, j]) or _out_of_range(pose_error[b, j])
+    for i in range(n):
+        for j in range(3):
+            bad = bad or _out_of_range(lam[b, i, j]) or _out_of_range(end_pose[b, i, j])
+        for k in range(M):
+            bad = bad or _out_of_range(q[b, i, k]) or _out_of_range(qd[b, i, k]) or _out_of_range(tau[b, i, k])
+    return bad
+
+
+@njit(cache=True)
+def _zero_observed(b, O):
+    """Zero copy ``b``'s observed quantities in the snapshot (a diverged copy observes zeros)."""
+    (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
+     cerr, energy, task_acc, qdd, diag, zero_extra, inertia, gain_arm) = O
+    snap_pose[b, :] = 0.0
+    snap_vel[b, :] = 0.0
+    snap_q[b, :, :] = 0.0
+    snap_qd[b, :, :] = 0.0
+    lam[b, :, :] = 0.0
+    tau[b, :, :] = 0.0
+    end_pose[b, :, :] = 0.0
+    pose_error[b, :] = 0.0
+    cerr[b] = 0.0
+    energy[b] = 0.0
+
+
+@njit(cache=True)
+def _errors_copy(b, O, cf, pos_err, ori_err):
+    """:func:`~vd_env.geometry.pose_errors` of the snapshot and the reward's error ``e``."""
+    snap_pose, snap_target = O[1], O[3]
+    d0 = snap_target[b, 0] - snap_pose[b, 0]
+    d1 = snap_target[b, 1] - snap_pose[b, 1]
+    pos = math.hypot(d0, d1)
+    ori = abs(_np_wrap(snap_target[b, 2] - snap_pose[b, 2]))
+    pos_err[b] = pos
+    ori_err[b] = ori
+    return pos / cf[CF_POS_SCALE] + ori / cf[CF_ORI_SCALE]
+
+
+@njit(cache=True)
+def _observe_copy(b, O, ci, cf, static, coupled, obs):
+    """:meth:`MultiArmCore.observations` of copy ``b`` (see :func:`vd_env.env.core.observation_layout`),
+    float32; returns False if any entry is not finite (then the copy observes zeros)."""
+    snap_pose, snap_vel, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error = (
+        O[1], O[2], O[4], O[5], O[6], O[7], O[8], O[9], O[10])
+    exists, base, contact, obstacle = static
+    n, M = exists.shape
+    D = obs.shape[2]
+    abs_scale = cf[CF_ABS_SCALE]
+    presence = ci[CI_PRESENCE] != 0
+    px, py, pphi = snap_pose[b, 0], snap_pose[b, 1], snap_pose[b, 2]
+    e0, e1, e2 = pose_error[b, 0] / ERROR_SCALE, pose_error[b, 1] / ERROR_SCALE, pose_error[b, 2] / np.pi
+    v0, v1 = snap_vel[b, 0] / VELOCITY_SCALE, snap_vel[b, 1] / VELOCITY_SCALE
+    v2 = snap_vel[b, 2] / ANGULAR_VELOCITY_SCALE
+    if obstacle[b, 2] != 0.0:
+        ob0 = (obstacle[b, 0] - px) / OFFSET_SCALE
+        ob1 = (obstacle[b, 1] - py) / OFFSET_SCALE
+        ob2 = 1.0
+    else:
+        ob0 = ob1 = ob2 = 0.0
+    finite = True
+    for i in range(n):
+        row = obs[b, i]
+        f = 1.0 if (not presence or coupled[b, i]) else 0.0
+        for k in range(M):
+            ex = exists[i, k]
+            row[k] = (math.sin(snap_q[b, i, k]) if ex else 0.0) * f
+            row[M + k] = (math.cos(snap_q[b, i, k]) if ex else 0.0) * f
+            row[2 * M + k] = snap_qd[b, i, k] / QD_SCALE * f
+            row[3 * M + k] = snap_active[b, i, k] * f
+            row[4 * M + k] = tau[b, i, k] / abs_scale * f
+        o = 5 * M
+        row[o] = (end_pose[b, i, 0] - px) / OFFSET_SCALE * f
+        row[o + 1] = (end_pose[b, i, 1] - py) / OFFSET_SCALE * f
+        row[o + 2] = _np_wrap(end_pose[b, i, 2] - pphi) / np.pi * f
+        row[o + 3] = e0 * f
+        row[o + 4] = e1 * f
+        row[o + 5] = e2 * f
+        row[o + 6] = v0 * f
+        row[o + 7] = v1 * f
+        row[o + 8] = v2 * f
+        row[o + 9] = lam[b, i, 0] / FORCE_SCALE * f
+        row[o + 10] = lam[b, i, 1] / FORCE_SCALE * f
+        row[o + 11] = lam[b, i, 2] / FORCE_SCALE * f
+        row[o + 12] = (base[i, 0] - px) / BASE_SCALE * f
+        row[o + 13] = (base[i, 1] - py) / BASE_SCALE * f
+        row[o + 14] = ob0 * f
+        row[o + 15] = ob1 * f
+        row[o + 16] = ob2 * f
+        for j in range(4):
+            row[o + 17 + j] = contact[i, j] * f
+        if presence:
+            row[o + 21] = f
+        if finite:
+            for k in range(D):
+                if not np.isfinite(row[k]):
+                    finite = False
+    if not finite:
+        obs[b, :, :] = 0.0
+    return finite
+
+
+@njit(cache=True)
+def _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b):
+    """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`)."""
+    cerr, energy = O[11], O[12]
+    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
+     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
+    info_f[b, 0] = pos_err[b]
+    info_f[b, 1] = ori_err[b]
+    info_f[b, 2] = cerr[b]
+    info_f[b, 3] = energy[b]
+    ttt = time_to_target[b]
+    info_f[b, 4] = np.inf if ttt != ttt else ttt
+    info_b[b, 0] = success[b]
+    info_b[b, 1] = world_failed[b] or diverged[b] or chain_broken[b] or overspeed[b]
+    info_b[b, 2] = chain_broken[b]
+    info_b[b, 3] = overspeed[b]
+    info_b[b, 4] = failure_step[b] >= 0 and steps[b] >= failure_step[b]
+    info_b[b, 5] = False  # the virtual world loses no object
+    for i in range(coupled.shape[1]):
+        arm_b[b, i, 0] = True  # grasp_ok: nothing slips or breaks here
+        arm_b[b, i, 1] = False
+        arm_b[b, i, 2] = False
+        arm_b[b, i, 3] = coupled[b, i]
+
+
+# ---------------------------------------------------------------------------- the step
+@njit(cache=True)
+def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+    t, X, V, q, qd, target, active, mode, start, arrival = S
+    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
+     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
+    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
+    n, M = P[1].shape
+    scale = cf[CF_SCALE]
+    # actions -> torques: locked joints, padding and free arms ignore theirs (§12); clip, count
+    n_active = 0
+    for i in range(n):
+        cnt = 0
+        for k in range(M):
+            on = active[b, i, k] > 0.0 and coupled[b, i]
+            a = actions[b, i, k] if on else 0.0
+            if a > 1.0 or a < -1.0:
+                cnt += 1
+            a = min(max(a, -1.0), 1.0)
+            if on:
+                n_active += 1
+            scratch[i * M + k] = a * a
+            torque[b, i, k] = scale * a
+        clipped[b, i] = cnt
+        clipped_total[b, i] += cnt
+    effort = _np_sum(scratch, 0, n * M) / max(n_active, 1)
+    # the world's step: RK4 with the projection; an approaching arm joins at the end of the step it arrives in
+    substeps = ci[CI_SUBSTEPS]
+    project = ci[CI_PROJECT] != 0
+    approaching = False
+    for i in range(n):
+        if mode[b, i] == APPROACHING:
+            approaching = True
+    diag_dummy = O[13]  # a float (., 3) array RK4 never writes (no diagnostics inside it)
+    if not approaching:
+        _rk4_copy(b, substeps, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
+                  arrival, P, project, ws, diag_dummy)
+    else:
+        for _ in range(substeps):
+            _rk4_copy(b, 1, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
+                      arrival, P, project, ws, diag_dummy)
+            if _arrived(b, X, V, q, qd, mode, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
+                for i in range(n):
+                    if arrived[i]:
+                        mode[b, i] = COUPLED
+                if project:
+                    for _ in range(3):
+                        _project_one(b, t, X, V, q, qd, active, mode, P, ws)
+    steps[b] += 1
+    if ci[CI_HANDOVER]:  # who holds the object now (the events are logged by the caller)
+        for i in range(n):
+            now = mode[b, i] == COUPLED
+            if now != (mode_before[b, i] == COUPLED):
+                if now:
+                    joined[b] = True
+                else:
+                    left[b] = True
+            coupled[b, i] = now
+    # a scheduled joint failure: lock it, and project the impulse onto the chains twice (§8)
+    if steps[b] == failure_step[b]:
+        i, k = failure_joint[b, 0], failure_joint[b, 1]
+        active[b, i, k] = 0.0
+        qd[b, i, k] = 0.0
+        if project:
+            for _ in range(2):
+                _project_one(b, t, X, V, q, qd, active, mode, P, ws)
+    # sensing, the divergence guard
+    if _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+        diverged[b] = True
+        _zero_observed(b, O)
+    error = _errors_copy(b, O, cf, pos_err, ori_err)
+    # success: held for hold_time (after the handover), begun inside the arrival window
+    done = True
+    if ci[CI_HAS_JOIN]:
+        done = done and joined[b]
+    if ci[CI_HAS_LEAVE]:
+        done = done and left[b]
+    inside = pos_err[b] < cf[CF_POS_TOL] and ori_err[b] < cf[CF_ORI_TOL] and done
+    within[b] = within[b] + 1 if inside else 0
+    hold = ci[CI_HOLD]
+    ok = within[b] >= hold
+    if ci[CI_WINDOW]:
+        begun = _np_round9(float(steps[b] - within[b] + 1) * cf[CF_PERIOD])
+        ok = ok and begun >= cf[CF_WIN_LO] and begun <= cf[CF_WIN_HI]
+    if ok and not success[b]:
+        time_to_target[b] = _np_round9(float(steps[b] - hold + 1) * cf[CF_PERIOD])
+    success[b] = success[b] or ok
+    if O[11][b] > cf[CF_MAX_CERR]:
+        chain_broken[b] = True
+    fastest = abs(O[5][b, 0, 0])
+    for i in range(n):
+        for k in range(M):
+            fastest = _np_max(fastest, abs(O[5][b, i, k]))
+    if fastest > cf[CF_MAX_SPEED]:
+        overspeed[b] = True
+    failed = world_failed[b] or diverged[b] or chain_broken[b] or overspeed[b]
+    # reward (core.MultiArmCore.step's formula, grouped as there)
+    progress = 0.0 if diverged[b] else prev_error[b] - error
+    r = cf[CF_PROGRESS] * progress - cf[CF_EFFORT] * effort
+    r = r + cf[CF_BONUS] * (1.0 if ok else 0.0) - cf[CF_PENALTY] * (1.0 if failed else 0.0)
+    paid = initial_error[b] - prev_error[b] + progress
+    r = r - cf[CF_REFUND] * cf[CF_PROGRESS] * paid * (1.0 if failed else 0.0)
+    prev_error[b] = error
+    reward[b] = r
+    terminated[b] = ok or failed
+    step_success[b] = ok
+    step_failed[b] = failed
+    truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
+    if not _observe_copy(b, O, ci, cf, static, coupled, obs):
+        diverged[b] = True  # the last net (unreachable with the bounds above)
+    _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b)
+
+
+@njit(cache=True)
+def first_bad_action(actions):
+    """Flat index of the first non-finite action, or -1."""
+    flat = actions.reshape(-1)
+    for j in range(flat.shape[0]):
+        if not np.isfinite(flat[j]):
+            return j
+    return -1
+
+
+@njit(cache=True)
+def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+    """One environment step of every copy (see the module docstring); returns the flat index
+    of the first non-finite action (then nothing has moved), else -1."""
+    bad = first_bad_action(actions)
+    if bad >= 0:
+        return bad
+    for b in range(actions.shape[0]):
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived)
+    return -1
+
+
+@njit(cache=True)
+def reset_batch(index, S, P, cf, ci, ws, O, E, static, R, scratch):
+    """The snapshot, errors, observation and infos of the copies ``index`` just reset; the
+    initial error ``e_0`` is written to ``prev_error`` and ``initial_error``.  Returns the
+    number of those copies whose state is out of range (the caller refuses the draw)."""
+    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
+     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
+    pos_err, ori_err, info_f, info_b, arm_b, obs = R[7], R[8], R[9], R[10], R[11], R[12]
+    n_bad = 0
+    for b in index:
+        if _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+            n_bad += 1
+        e = _errors_copy(b, O, cf, pos_err, ori_err)
+        prev_error[b] = e
+        initial_error[b] = e
+        if not _observe_copy(b, O, ci, cf, static, coupled, obs):
+            diverged[b] = True
+        _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b)
+    return n_bad

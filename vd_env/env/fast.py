@@ -1,0 +1,158 @@
+"""The buffers and Python glue of the compiled step (:mod:`vd_env.env.compiled`).
+
+A :class:`CompiledStep` belongs to a :class:`~vd_env.env.core.MultiArmCore` over the virtual
+world.  It allocates every array the kernel writes once, calls
+:func:`~vd_env.env.compiled.step_batch` (one numba call per env step for the whole batch) and
+:func:`~vd_env.env.compiled.reset_batch`, and turns the kernel's tables into what the core
+returns: fresh arrays for the vector env, Python scalars for the PettingZoo and Gymnasium
+infos.  The core's snapshot is built from the buffers only when something asks for it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..worlds import WorldSnapshot
+from . import compiled as K
+
+#: Every agent's info keys, in the order the generic path gives them.
+AGENT_INFO_KEYS = ("position_error", "orientation_error", "constraint_error", "energy", "success", "failed",
+                   "chain_broken", "overspeed", "time_to_target", "steps", "joint_failed", "grasp_ok", "grasp_broke",
+                   "grasp_slipped", "coupled", "object_lost", "clipped")
+_ARM_INFO = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
+
+
+class CompiledStep:
+    """The compiled step of ``core`` (a core over a :class:`~vd_env.worlds.virtual.VirtualWorld`)."""
+
+    def __init__(self, core):
+        self.core = core
+        world = core.world
+        planner = world.planner
+        B, n, M, D = core.batch_size, core.n_agents, core.max_joints, core.obs_size
+        task = core.task
+        s, r, tm = task.success, task.reward, task.timing
+        cf = np.zeros(K.CF_SIZE)
+        cf[K.CF_SCALE] = core.scale
+        cf[K.CF_PLANNER_WEIGHT] = 1.0 if core.action_mode == "residual" else 0.0
+        cf[K.CF_POS_TOL], cf[K.CF_ORI_TOL] = s.position_tolerance, s.orientation_tolerance
+        cf[K.CF_MAX_CERR], cf[K.CF_MAX_SPEED] = s.max_constraint_error, s.max_joint_speed
+        cf[K.CF_POS_SCALE], cf[K.CF_ORI_SCALE] = r.position_scale, r.orientation_scale
+        cf[K.CF_PROGRESS], cf[K.CF_EFFORT] = r.progress, r.effort
+        cf[K.CF_BONUS], cf[K.CF_PENALTY], cf[K.CF_REFUND] = r.success_bonus, r.failure_penalty, r.failure_refund
+        cf[K.CF_PERIOD] = tm.control_period
+        if s.arrival_window is not None:
+            cf[K.CF_WIN_LO], cf[K.CF_WIN_HI] = s.arrival_window
+        cf[K.CF_ABS_SCALE] = task.action.absolute_scale
+        cf[K.CF_DT] = planner.dt
+        cf[K.CF_JOIN_POS], cf[K.CF_JOIN_ORI], cf[K.CF_JOIN_SPEED] = planner.join_tolerance
+        ci = np.zeros(K.CI_SIZE, dtype=np.int64)
+        ci[K.CI_HOLD] = core._hold_steps
+        ci[K.CI_SUBSTEPS] = world.substeps
+        ci[K.CI_WINDOW] = s.arrival_window is not None
+        ci[K.CI_PRESENCE] = core.has_presence
+        h = core.handover
+        ci[K.CI_HANDOVER] = h is not None
+        ci[K.CI_HAS_JOIN] = h is not None and h.join is not None
+        ci[K.CI_HAS_LEAVE] = h is not None and h.leave is not None
+        ci[K.CI_PROJECT] = planner.projection
+        ci[K.CI_LAW_PAPER] = planner.law == "paper"
+        self.cf, self.ci = cf, ci
+        # the snapshot and sensing (O), the outputs (R), static observation parts
+        f = lambda *shape: np.zeros(shape)  # noqa: E731
+        self.O = (f(B), f(B, 3), f(B, 3), f(B, 3), f(B, n, M), f(B, n, M), f(B, n, M),  # t, pose, vel, target, q, qd, active
+                  f(B, n, 3), f(B, n, M), f(B, n, 3), f(B, 3), f(B), f(B),  # lam, tau, end_pose, pose_error, cerr, energy
+                  f(B, 3), f(B, n, M), f(B, n, 12), f(B, n, M),  # task_acc, qdd, diag, zero torque (scratch)
+                  np.asarray(planner._inertia, float).copy(), np.ascontiguousarray(planner._holding_gain_per_arm, float))
+        world._torque = np.zeros((B, n, M))
+        self.R = (f(B), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool),
+                  np.zeros((B, n), np.int64), world._torque, f(B), f(B),  # reward .. clipped, torque, pos, ori errors
+                  f(B, len(K.INFO_FLOAT)), np.zeros((B, len(K.INFO_BOOL)), bool), np.zeros((B, n, 4), bool),
+                  np.zeros((B, n, D), np.float32))
+        self.obstacle = f(B, 3)  # centre of the first obstacle and a flag, per copy
+        self.static = (np.ascontiguousarray(core._joint_exists), np.ascontiguousarray(core._base, float),
+                       np.ascontiguousarray(core._contact, float), self.obstacle)
+        self.world_failed = np.zeros(B, bool)
+        self.scratch = f(4 * n * M + 16)
+        self.arrived = np.zeros(n, bool)
+        self._ws = planner._workspace(B)
+        self._params = planner._params
+
+    # ------------------------------------------------------------------ kernel calls
+    def _state(self):
+        s = self.core.world.state
+        return (s.t, s.task_pose, s.task_vel, s.q, s.qd, s.target, s.active, s.mode, s.start, s.arrival)
+
+    def _book(self):
+        c = self.core
+        return (c.steps, c.within, c.success, c.time_to_target, c.failure_step, c.failure_joint, c.clipped_total,
+                c._diverged, c._chain_broken, c._overspeed, c.prev_error, c.initial_error, c.coupled, c._joined,
+                c._left, self.world_failed)
+
+    def set_obstacles(self, index, obstacles) -> None:
+        for b, obs in zip(index, obstacles):
+            self.obstacle[b] = 0.0
+            if obs:  # the first obstacle's centre, as the generic path computes it
+                self.obstacle[b, :2] = obs[0].mean(axis=0)
+                self.obstacle[b, 2] = 1.0
+
+    def reset(self, index: np.ndarray) -> bool:
+        """Sense and observe the copies ``index`` after the core reset them; False if any drawn
+        state is out of range."""
+        bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
+                            self.static, self.R, self.scratch)
+        return bad == 0
+
+    def step(self, a: np.ndarray, mode_before: np.ndarray) -> int:
+        """One step of every copy with actions ``a`` (B, n, M) float64, C order; returns the flat
+        index of the first non-finite action (nothing moved) or -1."""
+        self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
+        return K.step_batch(a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
+                            self.static, self.R, self.scratch, mode_before, self.arrived)
+
+    # ------------------------------------------------------------------ what the core returns
+    def result(self):
+        """(reward, terminated, truncated, success, failed, clipped) of the last step, fresh arrays."""
+        R = self.R
+        return R[0].copy(), R[1].copy(), R[2].copy(), R[3].copy(), R[4].copy(), R[5].copy()
+
+    def snapshot(self) -> WorldSnapshot:
+        O = self.O
+        B, n = self.core.batch_size, self.core.n_agents
+        return WorldSnapshot(t=O[0].copy(), task_pose=O[1].copy(), task_vel=O[2].copy(), target=O[3].copy(),
+                             q=O[4].copy(), qd=O[5].copy(), active=O[6].copy(), lam=O[7].copy(), tau=O[8].copy(),
+                             end_pose=O[9].copy(), pose_error=O[10].copy(), constraint_error=O[11].copy(),
+                             energy=O[12].copy(), grasp_ok=np.ones((B, n), dtype=bool), grip_load=np.zeros((B, n)),
+                             failed=self.world_failed.copy())
+
+    def errors(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.R[7].copy(), self.R[8].copy()
+
+    def observations(self) -> np.ndarray:
+        return self.R[12].copy()
+
+    def info_arrays(self) -> dict[str, np.ndarray]:
+        f, bo, arm = self.R[9], self.R[10], self.R[11]
+        out = {key: f[:, j].copy() for j, key in enumerate(K.INFO_FLOAT[:4])}
+        out.update((key, bo[:, j].copy()) for j, key in enumerate(K.INFO_BOOL[:4]))
+        out["time_to_target"] = f[:, 4].copy()
+        out["steps"] = self.core.steps.copy()
+        out["joint_failed"] = bo[:, 4].copy()
+        out.update((key, arm[:, :, j].copy()) for j, key in enumerate(_ARM_INFO))
+        out["object_lost"] = bo[:, 5].copy()
+        return out
+
+    def _shared(self, b: int) -> list:
+        f, bo = self.R[9][b].tolist(), self.R[10][b].tolist()
+        return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], bo[5]
+
+    def infos(self, b: int) -> dict:
+        head, lost = self._shared(b)
+        arm = self.R[11][b]
+        return dict(zip(AGENT_INFO_KEYS, head + [arm[:, j].copy() for j in range(4)] + [lost]))
+
+    def agent_infos(self, b: int, clipped) -> list[dict]:
+        head, lost = self._shared(b)
+        rows = self.R[11][b].tolist()
+        counts = np.asarray(clipped).tolist()
+        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + [lost, counts[i]])) for i in range(len(rows))]
