@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from ..planner.kernel import APPROACHING, COUPLED, POINT, _evaluate_copy, _rk4_copy, project_copy
+from ..planner.kernel import APPROACHING, COUPLED, DIAG_POSES, POINT, _evaluate_copy, _rk4_copy, project_copy
 
 #: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
 (CF_SCALE, CF_PLANNER_WEIGHT, CF_POS_TOL, CF_ORI_TOL, CF_MAX_CERR, CF_MAX_SPEED, CF_POS_SCALE, CF_ORI_SCALE,
@@ -186,7 +186,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     n = n_joints.shape[0]
     M = P[1].shape[1]
     _evaluate_copy(b, t, X, V, q, qd, target, active, mode, zero_extra, 1.0, start, arrival, P, ws,
-                   task_acc, qdd, lam, tau, diag)
+                   task_acc, qdd, lam, tau, diag, DIAG_POSES)
     snap_t[b] = t[b]
     for j in range(3):
         snap_pose[b, j] = X[b, j]
@@ -490,15 +490,20 @@ def first_bad_action(actions):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
     """One environment step of every copy (see the module docstring); returns the flat index
-    of the first non-finite action (then nothing has moved), else -1."""
+    of the first non-finite action (then nothing has moved), else -1.
+
+    A ``prange`` loop even on one thread: numba compiles the planner's per-copy integrator
+    about twice as fast inside a parallel loop's body as inside a plain loop (measured: 5.0
+    against 10-12 us per copy and step on Carry).  Copies share nothing but read-only
+    parameters (``scratch`` and ``arrived`` have a row per copy)."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
-    for b in range(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived)
+    for b in prange(actions.shape[0]):
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
     return -1
 
 
@@ -512,7 +517,7 @@ def reset_batch(index, S, P, cf, ci, ws, O, E, static, R, scratch):
     pos_err, ori_err, info_f, info_b, arm_b, obs = R[7], R[8], R[9], R[10], R[11], R[12]
     n_bad = 0
     for b in index:
-        if _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]):
             n_bad += 1
         e = _errors_copy(b, O, cf, pos_err, ori_err)
         prev_error[b] = e

@@ -73,8 +73,8 @@ class CompiledStep:
         self.static = (np.ascontiguousarray(core._joint_exists), np.ascontiguousarray(core._base, float),
                        np.ascontiguousarray(core._contact, float), self.obstacle)
         self.world_failed = np.zeros(B, bool)
-        self.scratch = f(4 * n * M + 16)
-        self.arrived = np.zeros(n, bool)
+        self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
+        self.arrived = np.zeros((B, n), bool)
         self._ws = planner._workspace(B)
         self._params = planner._params
 

@@ -40,6 +40,14 @@ PROFILE_BANG_BANG, PROFILE_QUINTIC = 0, 1
 #: Coupling states of an arm (design doc §12): in the reduce, released (joint spring to its
 #: home posture), approaching its grasp on the object.  Free arms have lambda = 0, qddot = tau.
 COUPLED, RELEASED, APPROACHING = 0, 1, 2
+#: What :func:`derivatives` reports besides the accelerations: nothing (inside RK4), everything
+#: (:meth:`Planner.diagnostics`), or the poses and springs alone (the env's sensing: no eigen-solve
+#: where the posture is far enough from singular that its damping is certainly zero).
+DIAG_NONE, DIAG_FULL, DIAG_POSES = 0, 1, 2
+#: DIAG_POSES solves for the eigenvalues where ``det`` is below this many times the damping test's
+#: bound: beyond it ``lambda_min >= det / (tr / 2)^2 > 4 threshold^2``, so even with the rounding of
+#: the eigen-solve ``sqrt(lambda_min) > threshold`` and the damping (and every bit) equals DIAG_FULL's.
+POSES_EIG_MARGIN = 4.0
 
 TWO_PI = 2.0 * math.pi
 
@@ -229,9 +237,10 @@ def derivatives(
     task point (one reduce over arms, a 3x3 solve, one broadcast back).
 
     Writes ``task_acc`` (3), ``qdd`` (n, M), ``lam`` (n, 3), ``tau`` (n, M).  With
-    ``want_diag`` it also writes, per arm, into ``diag_arm`` (n, 12): end point (3),
+    ``want_diag`` :data:`DIAG_FULL` it also writes, per arm, into ``diag_arm`` (n, 12): end point (3),
     desired end point on the object (3), spring error ``X*^i - X^i`` (3), sigma_min of
-    ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used.
+    ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used;
+    :data:`DIAG_POSES` all but sigma_min and the condition number (the same bits otherwise).
     """
     n = n_joints.shape[0]
     c = math.cos(X[2])
@@ -385,10 +394,11 @@ def derivatives(
         if kind == POINT:
             det = a00 * a11 - a01 * a01
             tr = a00 + a11
-            if want_diag or det <= sing_threshold * sing_threshold * tr:  # <=: a fully locked arm has A = 0
-                lmin, lmax = sym2_eig_min_max(a00, a01, a11)
+            bound = sing_threshold * sing_threshold * tr
+            if want_diag == DIAG_FULL or det <= bound or (want_diag == DIAG_POSES and det <= bound * POSES_EIG_MARGIN):
+                lmin, lmax = sym2_eig_min_max(a00, a01, a11)  # <=: a fully locked arm has A = 0
                 mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
-                if want_diag:
+                if want_diag == DIAG_FULL:
                     diag_arm[i, 9] = math.sqrt(lmin)
                     diag_arm[i, 10] = lmax / lmin if lmin > 0.0 else np.inf
                 if mu2 > 0.0:
@@ -405,10 +415,11 @@ def derivatives(
             c00, c01, c02, c11, c12, c22, det = sym3_cofactors(a00, a01, a02, a11, a12, a22)
             tr = a00 + a11 + a22
             # lambda_min >= det / (tr/2)^2, so the eigen-solve runs only near singularities
-            if want_diag or det <= sing_threshold * sing_threshold * 0.25 * tr * tr:  # <=: A = 0 when fully locked
-                lmin, lmax = sym3_eig_min_max(a00, a01, a02, a11, a12, a22)
+            bound = sing_threshold * sing_threshold * 0.25 * tr * tr
+            if want_diag == DIAG_FULL or det <= bound or (want_diag == DIAG_POSES and det <= bound * POSES_EIG_MARGIN):
+                lmin, lmax = sym3_eig_min_max(a00, a01, a02, a11, a12, a22)  # <=: A = 0 when fully locked
                 mu2 = _damped_mu2(lmin, sing_threshold, sing_damping)
-                if want_diag:
+                if want_diag == DIAG_FULL:
                     diag_arm[i, 9] = math.sqrt(lmin)
                     diag_arm[i, 10] = lmax / lmin if lmin > 0.0 else np.inf
                 if mu2 > 0.0:
@@ -452,7 +463,7 @@ def derivatives(
         if fm != COUPLED:  # a free arm leaves the reduce: lambda^i = 0, qddot = tau
             for j in range(6):
                 wsym[i, j] = 0.0
-        if want_diag:
+        if want_diag != DIAG_NONE:
             diag_arm[i, 0] = px
             diag_arm[i, 1] = py
             diag_arm[i, 2] = th
@@ -797,7 +808,7 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
                     n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end,
                     rel_t0, rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold,
                     sing_damping, home, free_gain, Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta,
-                    False, diag_dummy,
+                    DIAG_NONE, diag_dummy,
                 )
                 # accumulate k_stage and form the next stage's state
                 hn = 0.5 * h_step if stage < 2 else h_step
@@ -873,7 +884,7 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
 
 @njit(cache=True)
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
-                   out_task_acc, out_qdd, out_lam, out_tau, out_diag):
+                   out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
     (
         n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
@@ -895,7 +906,7 @@ def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_w
         n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
         rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
         Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b],
-        out_task_acc[b], True, out_diag[b],
+        out_task_acc[b], diag_mode, out_diag[b],
     )
 
 
@@ -905,7 +916,7 @@ def evaluate_batch(t, X, V, q, qd, target, active, mode, tau_extra, planner_weig
     """Evaluate the dynamics of every copy at its current state, with diagnostics (one core)."""
     for b in range(X.shape[0]):
         _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
-                       out_task_acc, out_qdd, out_lam, out_tau, out_diag)
+                       out_task_acc, out_qdd, out_lam, out_tau, out_diag, DIAG_FULL)
 
 
 @njit(cache=True, parallel=True)
@@ -914,4 +925,4 @@ def evaluate_batch_parallel(t, X, V, q, qd, target, active, mode, tau_extra, pla
     """As :func:`evaluate_batch`, with the copies spread over all cores."""
     for b in prange(X.shape[0]):
         _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
-                       out_task_acc, out_qdd, out_lam, out_tau, out_diag)
+                       out_task_acc, out_qdd, out_lam, out_tau, out_diag, DIAG_FULL)
