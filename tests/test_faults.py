@@ -96,20 +96,29 @@ def test_gym_env_refuses_a_step_after_the_end():
     env.step(np.zeros(env.action_space.shape))
 
 
-def test_the_guard_covers_everything_observed(monkeypatch):
-    """A copy whose velocity (not only pose, q or lambda) blows up is failed and observed as zeros."""
+@pytest.mark.parametrize("compiled", [False, True])
+def test_the_guard_covers_everything_observed(monkeypatch, compiled):
+    """A copy whose velocity (not only pose, q or lambda) blows up is failed and observed as zeros
+    (the generic path through the world's snapshot, the compiled one through the state it senses)."""
+    import vd_env.env.core as core_module
+
+    monkeypatch.setattr(core_module, "COMPILED", compiled)
     env = MultiArmGymEnv()
     env.reset(seed=0)
     world = env.core.world
-    real = world.snapshot
+    assert (env.core.fast is not None) == compiled
+    if compiled:
+        world.state.qd[:] = 1e300 * world.state.active
+    else:
+        real = world.snapshot
 
-    def exploding():
-        snap = real()
-        snap.qd[:] = 1e300
-        snap.tau[:] = np.inf
-        return snap
+        def exploding():
+            snap = real()
+            snap.qd[:] = 1e300
+            snap.tau[:] = np.inf
+            return snap
 
-    monkeypatch.setattr(world, "snapshot", exploding)
+        monkeypatch.setattr(world, "snapshot", exploding)
     obs, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
     assert obs.dtype == np.float32 and np.isfinite(obs).all()
     assert math.isfinite(reward) and terminated and info["failed"]

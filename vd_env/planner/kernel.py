@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange, set_num_threads
 
 from ..geometry import sym3_cofactors
 
@@ -844,14 +844,21 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
 # Two entry points over the same per-copy integrator.  They must be distinct top-level
 # functions: numba's on-disk cache keys on the qualified name and source line, so two
 # closures from one factory would share (and overwrite) one cache entry.
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project, ws):
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
-    with ``project`` each step ends with :func:`project_copy`."""
+    with ``project`` each step ends with :func:`project_copy`.
+
+    A ``prange`` loop capped at one thread, not a plain loop: numba compiles the per-copy
+    integrator about twice as fast inside a parallel loop's body (the same bits; measured on
+    the paper's scenario, 5 against 10-12 us per copy and step, projection on)."""
     diag_dummy = np.zeros((1, 1))
-    for b in range(X.shape[0]):
+    before = get_num_threads()
+    set_num_threads(1)
+    for b in prange(X.shape[0]):
         _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
                   ws, diag_dummy)
+    set_num_threads(before)
 
 
 @njit(cache=True, parallel=True)
