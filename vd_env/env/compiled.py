@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import get_num_threads, njit, prange, set_num_threads
+from numba import njit, prange
 
 from ..planner.kernel import APPROACHING, COUPLED, DIAG_POSES, POINT, _evaluate_copy, _rk4_copy, project_copy
 
@@ -491,11 +491,11 @@ def first_bad_action(actions):
 
 
 @njit(cache=True, parallel=True)
-def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived, threads):
+def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
     """One environment step of every copy (see the module docstring); returns the flat index
-    of the first non-finite action (then nothing has moved), else -1.  ``threads`` > 0 caps the
-    threads for this call (the caller gives 1 for small batches, where waking threads costs
-    more than it saves: ~50 us against ~17 ms per call at batch 1 beside busy processes).
+    of the first non-finite action (then nothing has moved), else -1.  The caller runs small
+    batches on one thread (:func:`vd_env.planner.planner.on_one_thread`: at batch 1, ~50 us
+    against ~17 ms per call with threads woken beside busy processes).
 
     A ``prange`` loop even on one thread: numba compiles the planner's per-copy integrator
     about twice as fast inside a parallel loop's body as inside a plain loop (measured: 5.0
@@ -504,12 +504,8 @@ def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before,
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
-    before = get_num_threads()
-    if threads > 0:
-        set_num_threads(min(threads, before))
     for b in prange(actions.shape[0]):
         _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
-    set_num_threads(before)
     return -1
 
 

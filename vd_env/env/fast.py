@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planner.planner import PARALLEL_MIN_BATCH
+from ..planner.planner import PARALLEL_MIN_BATCH, on_one_thread
 from ..worlds import WorldSnapshot
 from . import compiled as K
 
@@ -77,7 +77,7 @@ class CompiledStep:
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
         self.arrived = np.zeros((B, n), bool)
         self._ws = planner._workspace(B)
-        self._threads = 1 if B < PARALLEL_MIN_BATCH else 0  # the planner's rule: threads only for big batches
+        self._parallel = B >= PARALLEL_MIN_BATCH  # the planner's rule: threads only for big batches
         self._params = planner._params
 
     # ------------------------------------------------------------------ kernel calls
@@ -109,8 +109,9 @@ class CompiledStep:
         """One step of every copy with actions ``a`` (B, n, M) float64, C order; returns the flat
         index of the first non-finite action (nothing moved) or -1."""
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        return K.step_batch(a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                            self.static, self.R, self.scratch, mode_before, self.arrived, self._threads)
+        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
+                self.scratch, mode_before, self.arrived)
+        return K.step_batch(*args) if self._parallel else on_one_thread(K.step_batch, *args)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):

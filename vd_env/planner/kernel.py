@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import get_num_threads, njit, prange, set_num_threads
+from numba import njit, prange
 
 from ..geometry import sym3_cofactors
 
@@ -844,21 +844,18 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
 # Two entry points over the same per-copy integrator.  They must be distinct top-level
 # functions: numba's on-disk cache keys on the qualified name and source line, so two
 # closures from one factory would share (and overwrite) one cache entry.
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project, ws):
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
     with ``project`` each step ends with :func:`project_copy`.
 
-    A ``prange`` loop capped at one thread, not a plain loop: numba compiles the per-copy
-    integrator about twice as fast inside a parallel loop's body (the same bits; measured on
-    the paper's scenario, 5 against 10-12 us per copy and step, projection on)."""
+    About half as fast per copy as :func:`rk4_steps_parallel` on one thread (numba compiles the
+    integrator better inside a parallel loop's body); :meth:`Planner.step` uses that one, on one
+    thread for small batches (:func:`vd_env.planner.planner.on_one_thread`)."""
     diag_dummy = np.zeros((1, 1))
-    before = get_num_threads()
-    set_num_threads(1)
-    for b in prange(X.shape[0]):
+    for b in range(X.shape[0]):
         _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
                   ws, diag_dummy)
-    set_num_threads(before)
 
 
 @njit(cache=True, parallel=True)
