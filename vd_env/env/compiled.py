@@ -4,7 +4,7 @@
 :class:`~vd_env.worlds.World` (numpy around the world's ``step`` and ``snapshot``), and, for the
 virtual world, this one: actions -> torques -> RK4 with the chain projection (design doc §5,
 §7) -> joint failures (§8) and joins (§12) -> sensing -> observation, reward, termination and
-info arrays, for the whole batch in :func:`step_batch`, writing into arrays the core allocates
+info arrays, for the whole batch in :func:`step_batch_serial` (or ``_parallel``), writing into arrays the core allocates
 once (:class:`~vd_env.env.fast.FastBuffers`).
 
 It is the generic path's arithmetic, operation for operation, so that both give the same bits:
@@ -491,20 +491,32 @@ def first_bad_action(actions):
 
 
 @njit(cache=True, parallel=True)
-def step_batch(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
-    """One environment step of every copy (see the module docstring); returns the flat index
-    of the first non-finite action (then nothing has moved), else -1.  The caller runs small
-    batches on one thread (:func:`vd_env.planner.planner.on_one_thread`: at batch 1, ~50 us
-    against ~17 ms per call with threads woken beside busy processes).
+def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+    """One environment step of every copy (see the module docstring), the copies spread over
+    numba's threads; returns the flat index of the first non-finite action (then nothing has
+    moved), else -1.  Copies share nothing but read-only parameters (``scratch`` and
+    ``arrived`` have a row per copy).
 
-    A ``prange`` loop even on one thread: numba compiles the planner's per-copy integrator
-    about twice as fast inside a parallel loop's body as inside a plain loop (measured: 5.0
-    against 10-12 us per copy and step on Carry).  Copies share nothing but read-only
-    parameters (``scratch`` and ``arrived`` have a row per copy)."""
+    Even on one thread this is about twice as fast per copy as :func:`step_batch_serial`
+    (numba compiles the planner's per-copy integrator better inside a parallel loop's body:
+    5.0 against 10-12 us per copy for its RK4 step on Carry); the caller keeps it for big
+    batches all the same, as the planner does, because it starts the threading layer (slow to
+    wake for one copy beside busy processes, and GNU OpenMP's does not survive ``fork()``)."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
     for b in prange(actions.shape[0]):
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
+    return -1
+
+
+@njit(cache=True)
+def step_batch_serial(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+    """:func:`step_batch_parallel` in a plain loop (small batches)."""
+    bad = first_bad_action(actions)
+    if bad >= 0:
+        return bad
+    for b in range(actions.shape[0]):
         _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
     return -1
 

@@ -2,7 +2,7 @@
 
 A :class:`CompiledStep` belongs to a :class:`~vd_env.env.core.MultiArmCore` over the virtual
 world.  It allocates every array the kernel writes once, calls
-:func:`~vd_env.env.compiled.step_batch` (one numba call per env step for the whole batch) and
+:func:`~vd_env.env.compiled.step_batch_serial` or ``_parallel`` (one numba call per env step for the whole batch) and
 :func:`~vd_env.env.compiled.reset_batch`, and turns the kernel's tables into what the core
 returns: fresh arrays for the vector env, Python scalars for the PettingZoo and Gymnasium
 infos.  The core's snapshot is built from the buffers only when something asks for it.
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planner.planner import PARALLEL_MIN_BATCH, on_one_thread
+from ..planner.planner import PARALLEL_MIN_BATCH
 from ..worlds import WorldSnapshot
 from . import compiled as K
 
@@ -111,7 +111,7 @@ class CompiledStep:
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
                 self.scratch, mode_before, self.arrived)
-        return K.step_batch(*args) if self._parallel else on_one_thread(K.step_batch, *args)
+        return (K.step_batch_parallel if self._parallel else K.step_batch_serial)(*args)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):

@@ -33,6 +33,8 @@ class CopyView:
         self.record()
 
     def record(self) -> None:
+        if self.render_mode is None:  # nothing will draw the trail (and the compiled step builds no snapshot)
+            return
         self._trail.append(self.core.snap.task_pose[self.index, :2].copy())
 
     def render(self):

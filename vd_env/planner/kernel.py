@@ -849,9 +849,10 @@ def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extr
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
     with ``project`` each step ends with :func:`project_copy`.
 
-    About half as fast per copy as :func:`rk4_steps_parallel` on one thread (numba compiles the
-    integrator better inside a parallel loop's body); :meth:`Planner.step` uses that one, on one
-    thread for small batches (:func:`vd_env.planner.planner.on_one_thread`)."""
+    Measured about half as fast per copy as :func:`rk4_steps_parallel` on one thread (numba
+    compiles the integrator better inside a parallel loop's body; the same bits), but it never
+    starts numba's threading layer: GNU OpenMP's does not survive ``fork()`` (the worker
+    processes of Gymnasium's ``AsyncVectorEnv``)."""
     diag_dummy = np.zeros((1, 1))
     for b in range(X.shape[0]):
         _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,

@@ -16,11 +16,9 @@ Example::
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, fields
 from typing import Literal
 
-import numba
 import numpy as np
 
 from ..geometry import wrap_angle
@@ -31,27 +29,9 @@ Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
 _CONTACT_CODE = {"rigid": kernel.RIGID, "point": kernel.POINT, "relative": kernel.RELATIVE}
 
-#: Batches at least this large are spread over all cores; smaller ones run on one thread,
+#: Batches at least this large are spread over all cores; smaller ones run serially,
 #: where thread start-up would cost more than it saves.
 PARALLEL_MIN_BATCH = 16
-
-
-def on_one_thread(fn, *args):
-    """``fn(*args)`` with numba's threads capped at one (restored after).
-
-    Small batches take the ``prange`` kernels this way rather than the plain-loop ones: numba
-    compiles the per-copy integrator about twice as fast inside a parallel loop's body, even on
-    one thread (the same bits), while waking threads for one copy costs up to milliseconds
-    beside busy processes.  Set from Python: ``set_num_threads`` inside a kernel would keep
-    numba from caching it."""
-    before = numba.get_num_threads()
-    if before == 1:
-        return fn(*args)
-    numba.set_num_threads(1)
-    try:
-        return fn(*args)
-    finally:
-        numba.set_num_threads(before)
 
 #: Coupling states of :attr:`PlannerState.mode` (design doc §12).
 COUPLED, RELEASED, APPROACHING = kernel.COUPLED, kernel.RELEASED, kernel.APPROACHING
@@ -475,8 +455,7 @@ class Planner:
                 is ``torque_extra`` alone.
         """
         B = state.batch_size
-        fn = kernel.rk4_steps_parallel
-        run = fn if B >= PARALLEL_MIN_BATCH else functools.partial(on_one_thread, fn)
+        run = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
         args = self._kernel_args(state, torque_extra, planner_torque)
         if not (state.mode == APPROACHING).any():
             run(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
