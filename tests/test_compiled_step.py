@@ -90,14 +90,18 @@ def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
     assert failed == 3
 
 
-@pytest.mark.parametrize("task", ["Carry", "CarryJointFailure", "CarryHandover"])
-def test_vector_env_compiled_equals_generic(task, monkeypatch):
-    """Four copies with autoresets, random actions; absolute mode for one task."""
+@pytest.mark.parametrize("task,copies", [("Carry", 4), ("CarryJointFailure", 4), ("CarryHandover", 4), ("CarryFourArm", 20)])
+def test_vector_env_compiled_equals_generic(task, copies, monkeypatch):
+    """Copies with autoresets, random actions; absolute mode for Carry; 20 copies take the
+    parallel kernels of both paths (PARALLEL_MIN_BATCH)."""
+    from vd_env.planner.planner import PARALLEL_MIN_BATCH
+
+    assert (copies >= PARALLEL_MIN_BATCH) == (copies == 20)
     mode = "absolute" if task == "Carry" else "residual"
-    fast = MultiArmVectorEnv(4, task=task, action_mode=mode, max_cycles=60)
+    fast = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)
     with monkeypatch.context() as m:
         m.setattr(core_module, "COMPILED", False)
-        slow = MultiArmVectorEnv(4, task=task, action_mode=mode, max_cycles=60)
+        slow = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)
     assert fast.core.fast is not None and slow.core.fast is None
     rng = np.random.default_rng(1)
     assert_same_tree(dict(enumerate(fast.reset(seed=3))), dict(enumerate(slow.reset(seed=3))), "reset")
@@ -146,3 +150,21 @@ def test_the_kernels_scales_are_the_cores():
     core = MultiArmCore(__import__("vd_env.tasks", fromlist=["make_task"]).make_task("Carry"), 1)
     core.reset(np.arange(1), [np.random.default_rng(0)])
     assert set(compiled.INFO_FLOAT + compiled.INFO_BOOL) <= set(core.info_arrays())
+
+
+def test_gymnasium_env_compiled_equals_generic(monkeypatch):
+    from vd_env.env.gym import MultiArmGymEnv
+
+    fast = MultiArmGymEnv(task="CarryLockedJoint")
+    with monkeypatch.context() as m:
+        m.setattr(core_module, "COMPILED", False)
+        slow = MultiArmGymEnv(task="CarryLockedJoint")
+    rng = np.random.default_rng(2)
+    for seed in range(2):
+        assert_same_tree(dict(enumerate(fast.reset(seed=seed))), dict(enumerate(slow.reset(seed=seed))), "reset")
+        done = False
+        while not done:
+            a = rng.uniform(-1.2, 1.2, fast.action_space.shape).astype(np.float32)
+            out_f, out_s = fast.step(a), slow.step(a)
+            assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"seed {seed}")
+            done = out_s[2] or out_s[3]
