@@ -182,6 +182,16 @@ def _ik_batch(base, links, want, q_start, free, position_only, tol, max_iter, ou
         out_residual[b] = res
 
 
+def _rows(x, k: int, m: int) -> np.ndarray:
+    """``x`` ((m,) or (k, m)) as a C-ordered float (k, m) array for :func:`_ik_batch`, which only
+    reads it.  One pose (every episode draw's case) is a reshape: ``np.broadcast_to`` cost
+    about half of a draw's IK time."""
+    x = np.asarray(x, dtype=float)
+    if k == 1 and x.shape == (m,):
+        return x.reshape(1, m)
+    return np.ascontiguousarray(np.broadcast_to(x, (k, m)))
+
+
 def ik_batch(arm, want, q_start, *, free=None, position_only: bool | None = None,
              tol: float = 1e-10, max_iter: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """Joints of ``arm`` reaching each pose in ``want`` (k, 3), from ``q_start`` (k, m).
@@ -200,8 +210,8 @@ def ik_batch(arm, want, q_start, *, free=None, position_only: bool | None = None
     """
     want = np.ascontiguousarray(np.atleast_2d(want), dtype=float)
     k, m = want.shape[0], arm.n_joints
-    q_start = np.ascontiguousarray(np.broadcast_to(np.asarray(q_start, dtype=float), (k, m)))
-    free = np.ascontiguousarray(np.broadcast_to(np.ones(m) if free is None else np.asarray(free, dtype=float), (k, m)))
+    q_start = _rows(q_start, k, m)
+    free = _rows(np.ones(m) if free is None else free, k, m)
     if position_only is None:
         position_only = arm.contact == "point"
     q = np.zeros((k, m))
