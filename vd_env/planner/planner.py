@@ -455,13 +455,13 @@ class Planner:
                 is ``torque_extra`` alone.
         """
         B = state.batch_size
-        run = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
+        fn = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
         args = self._kernel_args(state, torque_extra, planner_torque)
         if not (state.mode == APPROACHING).any():
-            run(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
+            fn(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
             return
         for _ in range(int(n_steps)):  # an approaching arm joins at the end of the step it arrives in
-            run(1, self.dt, *args[:-1], self.projection, args[-1])
+            fn(1, self.dt, *args[:-1], self.projection, args[-1])
             self.join(state, self.arrived(state))
 
     # ------------------------------------------------------------------ sensing (fast path)
