@@ -93,10 +93,11 @@ def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
 @pytest.mark.parametrize("task,copies", [("Carry", 4), ("CarryJointFailure", 4), ("CarryHandover", 4), ("CarryFourArm", 20)])
 def test_vector_env_compiled_equals_generic(task, copies, monkeypatch):
     """Copies with autoresets, random actions; absolute mode for Carry; 20 copies take the
-    parallel kernels of both paths (PARALLEL_MIN_BATCH)."""
-    from vd_env.planner.planner import PARALLEL_MIN_BATCH
+    parallel kernels of both paths (one thread per 8 copies here; with numba's threads)."""
+    from vd_env import threads
 
-    assert (copies >= PARALLEL_MIN_BATCH) == (copies == 20)
+    monkeypatch.setattr(threads, "MIN_COPIES_PER_THREAD", 8)
+    assert (threads.threads_for(copies) > 1) == (copies == 20 and threads.get_num_threads() > 1)
     mode = "absolute" if task == "Carry" else "residual"
     fast = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)
     with monkeypatch.context() as m:

@@ -213,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--frame", type=_whole("--frame", 0), default=40,
                      help="for .png: which step's frame (default 40; past the end: the last)")
     ren.set_defaults(func=cmd_render)
-    bench.add_argument("--suite", default="all", help="comma-separated: planner, env, physics, peers (default: all = the first three; peers needs the peer venvs, see vd_env.bench.peers)")
+    bench.add_argument("--suite", default="all", help="comma-separated: planner, env, physics, machine, peers (default: all = the first four; peers needs the peer venvs, see vd_env.bench.peers)")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -75,10 +75,16 @@ def threads_for(batch: int, num_threads: int | None = None) -> int:
 
 @contextmanager
 def parallel_region(threads: int):
-    """Run numba's parallel kernels inside with ``threads`` threads and dynamic chunks."""
+    """Run numba's parallel kernels inside with ``threads`` threads and dynamic chunks.  One
+    thread touches nothing: asking numba about threads starts its threading layer, and GNU
+    OpenMP's (numba's pick when libgomp is present) breaks a later ``fork()`` (process pools,
+    ``AsyncVectorEnv``), so a process that only ever runs small batches never starts it."""
+    if threads <= 1:
+        yield
+        return
     before_threads = numba.get_num_threads()
     before_chunk = numba.get_parallel_chunksize()
-    numba.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     numba.set_parallel_chunksize(CHUNK_COPIES)
     try:
         yield

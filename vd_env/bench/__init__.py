@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 #: suite name -> module (under vd_env.bench) with ``run_<suite>_bench`` and ``markdown``
-SUITES: tuple[str, ...] = ("planner", "env", "physics", "peers")
+SUITES: tuple[str, ...] = ("planner", "env", "physics", "machine", "peers")
 
 
 def run(suites, *, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> tuple[dict, list[str]]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planner.planner import PARALLEL_MIN_BATCH
+from .. import threads
 from ..worlds import WorldSnapshot
 from . import compiled as K
 
@@ -77,7 +77,7 @@ class CompiledStep:
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
         self.arrived = np.zeros((B, n), bool)
         self._ws = planner._workspace(B)
-        self._parallel = B >= PARALLEL_MIN_BATCH  # the planner's rule: threads only for big batches
+        self._planner = planner
         self._params = planner._params
 
     # ------------------------------------------------------------------ kernel calls
@@ -111,7 +111,11 @@ class CompiledStep:
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
                 self.scratch, mode_before, self.arrived)
-        return (K.step_batch_parallel if self._parallel else K.step_batch_serial)(*args)
+        n_threads = threads.threads_for(self.core.batch_size, self._planner.num_threads)  # the planner's rule
+        if n_threads == 1:  # never wakes numba's threading layer (GNU OpenMP's breaks a later fork())
+            return K.step_batch_serial(*args)
+        with threads.parallel_region(n_threads):
+            return K.step_batch_parallel(*args)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):

@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 
+from .. import threads
 from ..geometry import wrap_angle
 from ..scenario import PROFILES, Scenario, stable_dt
 from . import kernel
@@ -28,10 +29,6 @@ from . import kernel
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
 _CONTACT_CODE = {"rigid": kernel.RIGID, "point": kernel.POINT, "relative": kernel.RELATIVE}
-
-#: Batches at least this large are spread over all cores; smaller ones run serially,
-#: where thread start-up would cost more than it saves.
-PARALLEL_MIN_BATCH = 16
 
 #: Coupling states of :attr:`PlannerState.mode` (design doc §12).
 COUPLED, RELEASED, APPROACHING = kernel.COUPLED, kernel.RELEASED, kernel.APPROACHING
@@ -185,8 +182,10 @@ class Planner:
 
     def __init__(self, scenario: Scenario, *, law: Law = "paper", dt: float | None = None, projection: bool = True,
                  approach_gain=(100.0, 100.0, 30.0), approach_damping=(5.0, 5.0, 1.0), retreat_gain: float = 20.0,
-                 join_tolerance=(0.01, 0.05, 0.05)):
+                 join_tolerance=(0.01, 0.05, 0.05), num_threads: int | None = None):
         self.scenario = scenario
+        #: ceiling on the kernels' threads (None: :func:`vd_env.threads.get_num_threads`)
+        self.num_threads = threads.check_num_threads(num_threads)
         self.law = _check_choice("law", law, LAWS)
         self.dt = float(scenario.dt if dt is None else dt)
         if not np.isfinite(self.dt) or self.dt <= 0:
@@ -454,15 +453,16 @@ class Planner:
             planner_torque: if False the planner's ``tau^i`` is dropped and the joint torque
                 is ``torque_extra`` alone.
         """
-        B = state.batch_size
-        fn = kernel.rk4_steps_parallel if B >= PARALLEL_MIN_BATCH else kernel.rk4_steps_serial
+        n_threads = threads.threads_for(state.batch_size, self.num_threads)
+        fn = kernel.rk4_steps_parallel if n_threads > 1 else kernel.rk4_steps_serial
         args = self._kernel_args(state, torque_extra, planner_torque)
-        if not (state.mode == APPROACHING).any():
-            fn(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
-            return
-        for _ in range(int(n_steps)):  # an approaching arm joins at the end of the step it arrives in
-            fn(1, self.dt, *args[:-1], self.projection, args[-1])
-            self.join(state, self.arrived(state))
+        with threads.parallel_region(n_threads):
+            if not (state.mode == APPROACHING).any():
+                fn(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
+                return
+            for _ in range(int(n_steps)):  # an approaching arm joins at the end of the step it arrives in
+                fn(1, self.dt, *args[:-1], self.projection, args[-1])
+                self.join(state, self.arrived(state))
 
     # ------------------------------------------------------------------ sensing (fast path)
     def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":
@@ -478,8 +478,10 @@ class Planner:
             buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
-        evaluate = kernel.evaluate_batch_parallel if B >= PARALLEL_MIN_BATCH else kernel.evaluate_batch
-        evaluate(*self._kernel_args(state, torque_extra, planner_torque), task_acc, qdd, lam, tau, diag)
+        n_threads = threads.threads_for(B, self.num_threads)
+        evaluate = kernel.evaluate_batch_parallel if n_threads > 1 else kernel.evaluate_batch
+        with threads.parallel_region(n_threads):
+            evaluate(*self._kernel_args(state, torque_extra, planner_torque), task_acc, qdd, lam, tau, diag)
         pose_error = state.target - state.task_pose
         pose_error[:, 2] = wrap_angle(pose_error[:, 2])
         kinetic = 0.5 * (self._inertia * state.task_vel**2).sum(axis=1) + 0.5 * (state.qd**2).sum(axis=(1, 2))

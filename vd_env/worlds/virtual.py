@@ -35,15 +35,17 @@ class VirtualWorld(World):
         control_period: seconds per :meth:`step`.
         planner_dt: RK4 step; ``control_period`` must be a whole multiple of it.
         law: passed to :class:`~vd_env.planner.Planner`.
+        num_threads: ceiling on the planner kernels' threads (:mod:`vd_env.threads`; None: the
+            process-wide default).
     """
 
     name = "virtual"
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *, planner_dt: float,
-                 law: str = "paper"):
+                 law: str = "paper", num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
         self.substeps = substeps_for(control_period, planner_dt)
-        self.planner = Planner(scenario, law=law, dt=planner_dt)
+        self.planner = Planner(scenario, law=law, dt=planner_dt, num_threads=num_threads)
         self.state: PlannerState = self.planner.initial_state(self.batch_size)
         self._torque = np.zeros_like(self.state.q)
         self._initial_mode = self.state.mode[0].copy()

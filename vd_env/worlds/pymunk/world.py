@@ -271,13 +271,15 @@ class PymunkWorld(World):
             (:mod:`.period`, default) rather than a Python loop; both give the same
             trajectories bit for bit (the Python loop is the reference the tests pin the
             compiled one to, and the fallback where pymunk's internals differ).
+        num_threads: ceiling on the planner kernels' threads (:mod:`vd_env.threads`).
     """
 
     name = "pymunk"
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
-                 grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True):
+                 grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True,
+                 num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
         self._native = bool(compiled_substeps) and native.available()
         if not isinstance(params, PhysicsParams):
@@ -297,7 +299,7 @@ class PymunkWorld(World):
         self.grasp_types = _resolve_grasp_types(scenario, grasp_types)
         # no closed-chain projection: this planner restarts from the measured state every
         # step, so nothing drifts, and snapping its knots onto the object would hide a slip
-        self.planner = Planner(scenario, law=law, dt=self.planner_dt, projection=False)
+        self.planner = Planner(scenario, law=law, dt=self.planner_dt, projection=False, num_threads=num_threads)
         B, n, M = self.batch_size, self.n_arms, self.max_joints
         sc = scenario
 
