@@ -431,11 +431,12 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         cfg = validate_config(cfg, "config")
     if cfg["torch_threads"] is not None:
         th.set_num_threads(cfg["torch_threads"])
-        # the planner's parallel kernel would otherwise contend with torch for the same
-        # cores (training fell from ~17,000 to ~1,500 steps/s on 2 shared cores)
-        import numba
+        # the planner's kernels would otherwise contend with torch for the same cores
+        # (training fell from ~17,000 to ~1,500 steps/s on 2 shared cores); vd_env.threads
+        # sets the ceiling without starting numba's threading layer
+        from vd_env import threads
 
-        numba.set_num_threads(min(cfg["torch_threads"], numba.config.NUMBA_NUM_THREADS))
+        threads.set_num_threads(cfg["torch_threads"])
     run_dir = Path(cfg["log_dir"]) / cfg["run_name"]
     if resume is None and run_dir.exists() and any(run_dir.iterdir()) and not overwrite:
         raise FileExistsError(f"{run_dir} is not empty: pass --overwrite, --resume CHECKPOINT, or another run_name")

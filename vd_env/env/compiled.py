@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..planner.kernel import APPROACHING, COUPLED, DIAG_POSES, POINT, _evaluate_copy, _rk4_copy, project_copy
+from ..planner.kernel import APPROACHING, COUPLED, DIAG_POSES, POINT, _evaluate_copy, _rk4_copy, project_one
 
 #: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
 (CF_SCALE, CF_PLANNER_WEIGHT, CF_POS_TOL, CF_ORI_TOL, CF_MAX_CERR, CF_MAX_SPEED, CF_POS_SCALE, CF_ORI_SCALE,
@@ -152,24 +152,6 @@ def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out)
             out[i] = True
             any_arrived = True
     return any_arrived
-
-
-@njit(cache=True)
-def _project_one(b, t, X, V, q, qd, active, mode, P, ws):
-    """:func:`~vd_env.planner.kernel.project_batch` on copy ``b`` alone (same scratch layout)."""
-    n = P[0].shape[0]
-    M = P[1].shape[1]
-    nm = n * M
-    w = ws[b]
-    o = 6 * nm
-    Jx = w[o:o + nm].reshape((n, M)); o += nm
-    Jy = w[o:o + nm].reshape((n, M)); o += nm
-    o += nm
-    cvel = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    cpos = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    project_copy(t[b], X[b], V[b], q[b], qd[b], active[b], mode[b], P, Jx, Jy, wsym, cpos, cvel, lever)
 
 
 # ---------------------------------------------------------------------------- sensing and observing
@@ -414,7 +396,7 @@ def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_befo
                         mode[b, i] = COUPLED
                 if project:
                     for _ in range(3):
-                        _project_one(b, t, X, V, q, qd, active, mode, P, ws)
+                        project_one(b, t, X, V, q, qd, active, mode, P, ws)
     steps[b] += 1
     if ci[CI_HANDOVER]:  # who holds the object now (the events are logged by the caller)
         for i in range(n):
@@ -432,7 +414,7 @@ def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_befo
         qd[b, i, k] = 0.0
         if project:
             for _ in range(2):
-                _project_one(b, t, X, V, q, qd, active, mode, P, ws)
+                project_one(b, t, X, V, q, qd, active, mode, P, ws)
     # sensing, the divergence guard
     if _sense_copy(b, S, P, cf, ci, ws, O, scratch):
         diverged[b] = True

@@ -869,22 +869,28 @@ def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_ex
 
 
 @njit(cache=True)
-def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
-    """:func:`project_copy` on the copies ``copies`` of the batch (indices), in place."""
+def project_one(b, t, X, V, q, qd, active, mode, P, ws):
+    """:func:`project_copy` on copy ``b`` of the batch, in place (its scratch row of ``ws``)."""
     n = P[0].shape[0]
     M = P[1].shape[1]
     nm = n * M
+    w = ws[b]
+    o = 6 * nm
+    Jx = w[o:o + nm].reshape((n, M)); o += nm
+    Jy = w[o:o + nm].reshape((n, M)); o += nm
+    o += nm
+    cvel = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    cpos = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
+    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    project_copy(t[b], X[b], V[b], q[b], qd[b], active[b], mode[b], P, Jx, Jy, wsym, cpos, cvel, lever)
+
+
+@njit(cache=True)
+def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
+    """:func:`project_copy` on the copies ``copies`` of the batch (indices), in place."""
     for b in copies:
-        w = ws[b]
-        o = 6 * nm
-        Jx = w[o:o + nm].reshape((n, M)); o += nm
-        Jy = w[o:o + nm].reshape((n, M)); o += nm
-        o += nm
-        cvel = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-        cpos = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-        wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-        lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-        project_copy(t[b], X[b], V[b], q[b], qd[b], active[b], mode[b], P, Jx, Jy, wsym, cpos, cvel, lever)
+        project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
 @njit(cache=True)
