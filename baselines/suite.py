@@ -363,12 +363,37 @@ def evaluate_learned(suite: Suite, runs: Path, *, python: str, benchmarl_python:
     return rows
 
 
-def evaluate_builtins(suite: Suite, tasks: list[str], log=print) -> list[dict]:
+def code_fingerprint() -> str:
+    """A digest of the env's code and shipped configs: a built-in policy's row depends on nothing else."""
+    import hashlib
+
+    import vd_env
+    from vd_env.resources import CONFIG_DIR
+
+    h = hashlib.sha1()
+    root = Path(vd_env.__file__).parent
+    for path in sorted([*root.rglob("*.py"), *CONFIG_DIR.rglob("*.yaml")]):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def evaluate_builtins(suite: Suite, tasks: list[str], runs: Path | None = None, log=print) -> list[dict]:
+    """The built-in policies' rows, cached under ``runs/builtins`` while the env's code
+    (:func:`code_fingerprint`) and the episodes are unchanged."""
     rows = []
+    key = {"episodes": suite.episodes, "episode_seed": suite.episode_seed, "code": code_fingerprint()}
     for task in tasks:
         for name in suite.builtins:
-            r = evaluate_row(builtin_spec(name), task, suite.episodes, suite.episode_seed)
-            r.pop("torque_rms_per_episode", None)
+            cache = runs / "builtins" / f"{task}_{name}.json" if runs is not None else None
+            if cache is not None and cache.exists() and json.loads(cache.read_text()).get("key") == key:
+                r = json.loads(cache.read_text())["row"]
+            else:
+                r = evaluate_row(builtin_spec(name), task, suite.episodes, suite.episode_seed)
+                if cache is not None:
+                    cache.parent.mkdir(parents=True, exist_ok=True)
+                    cache.write_text(json.dumps(_clean({"key": key, "row": r})) + "\n")
+                    r = json.loads(cache.read_text())["row"]
             rows.append(r)
             log(f"{task:18s} {name:22s} success {100 * r['success_rate']:5.1f}%")
     return rows
@@ -520,7 +545,7 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    builtin_rows = [] if args.no_builtins else evaluate_builtins(suite, list(TASK_NAMES))
+    builtin_rows = [] if args.no_builtins else evaluate_builtins(suite, list(TASK_NAMES), runs)
     rows = merge_rows(builtin_rows, learned)
     given = argv if argv is not None else sys.argv[1:]
     command = "python -m baselines.suite " + " ".join(shlex.quote(a) for a in given)
