@@ -364,7 +364,8 @@ def evaluate_learned(suite: Suite, runs: Path, *, python: str, benchmarl_python:
 
 
 def code_fingerprint() -> str:
-    """A digest of the env's code and shipped configs: a built-in policy's row depends on nothing else."""
+    """A digest of the env's code, scenarios and tasks: a built-in policy's row depends on nothing else
+    (not on the training configs or this suite file)."""
     import hashlib
 
     import vd_env
@@ -372,7 +373,7 @@ def code_fingerprint() -> str:
 
     h = hashlib.sha1()
     root = Path(vd_env.__file__).parent
-    for path in sorted([*root.rglob("*.py"), *CONFIG_DIR.rglob("*.yaml")]):
+    for path in sorted([*root.rglob("*.py"), *CONFIG_DIR.glob("*.yaml"), *(CONFIG_DIR / "tasks").glob("*.yaml")]):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]

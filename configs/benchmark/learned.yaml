@@ -34,11 +34,11 @@ rows:
     name: MAPPO (BenchMARL)
     trainer: benchmarl
     algorithm: mappo
-    tasks: [CarryPointContact, CarryPhysics, Carry]
-    budget: {CarryPointContact: 1000000, CarryPhysics: 200000, Carry: 500000}
+    tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
+    budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
   - id: ippo
     name: IPPO (BenchMARL)
     trainer: benchmarl
     algorithm: ippo
-    tasks: [CarryPointContact, CarryPhysics, Carry]
-    budget: {CarryPointContact: 1000000, CarryPhysics: 200000, Carry: 500000}
+    tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
+    budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
