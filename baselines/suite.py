@@ -386,7 +386,7 @@ def evaluate_builtins(suite: Suite, tasks: list[str], runs: Path | None = None, 
     key = {"episodes": suite.episodes, "episode_seed": suite.episode_seed, "code": code_fingerprint()}
     for task in tasks:
         for name in suite.builtins:
-            cache = runs / "builtins" / f"{task}_{name}.json" if runs is not None else None
+            cache = runs / "builtins" / f"{task}_{name}_{suite.episodes}x{suite.episode_seed}.json" if runs else None
             if cache is not None and cache.exists() and json.loads(cache.read_text()).get("key") == key:
                 r = json.loads(cache.read_text())["row"]
             else:
@@ -405,6 +405,31 @@ def merge_rows(builtin_rows: list[dict], learned_rows: list[dict]) -> list[dict]
     order = {t: k for k, t in enumerate(TASK_NAMES)}
     rows = builtin_rows + learned_rows
     return sorted(rows, key=lambda r: (order.get(r["task"], len(order)), r["kind"] != "builtin"))
+
+
+def headline(rows: list[dict]) -> str:
+    """The learned rows beside the expert on their tasks, as Markdown (success mean [interval]
+    (per seed), time to target, failures, torque RMS, budget)."""
+    from .benchmark import _budget
+
+    tasks = list(dict.fromkeys(r["task"] for r in rows if r.get("seeds")))
+    lines = ["| task | policy | budget x seeds | success [95% CI] (per seed) | time to target (s) | failed | torque RMS (N m) |",
+             "|---|---|---|---|---|---|---|"]
+    for task in tasks:
+        for r in rows:
+            if r["task"] != task or not (r.get("seeds") or r["policy"] in ("expert", "expert_absolute")):
+                continue
+            lo, hi = r["success_ci"]
+            succ = f"{100 * r['success_rate']:.0f}% [{100 * lo:.0f}-{100 * hi:.0f}]"
+            if r.get("success_per_seed"):
+                succ += " (" + "/".join(f"{100 * x:.0f}" for x in r["success_per_seed"]) + ")"
+            t = r.get("training") or {}
+            budget = f"{_budget(t['budget'], t.get('budget_unit', ''))} x {len(r['seeds'])}" if r.get("seeds") else "-"
+            ttt = "-" if r["time_to_target_mean"] is None else f"{r['time_to_target_mean']:.2f}"
+            name = {"expert": "expert (residual 0)", "expert_absolute": "expert, absolute mode"}.get(r["policy"], r["policy"])
+            lines.append(f"| {task} | {name} | {budget} | {succ} | {ttt} | {r['failures']} / {r['episodes']} | "
+                         f"{r['torque_rms_mean']:.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 def write_training(learned: list[dict], out: Path) -> Path:
@@ -553,6 +578,8 @@ def main(argv: list[str] | None = None) -> int:
     md, js = write_table(rows, out, command, suite.episode_seed)
     print(f"wrote {md} and {js} ({len(rows)} rows, {time.perf_counter() - t0:.0f} s)")
     print(f"wrote {write_training(learned, out)}")
+    (out / "headline.md").write_text(headline(rows))
+    print(f"wrote {out / 'headline.md'}")
     expert = {r["task"]: r["success_rate"] for r in builtin_rows if r["policy"] == "expert"}
     write_seed_curves(suite, runs, out, expert)
     return 0
