@@ -184,3 +184,16 @@ def test_an_exported_actor_is_a_table_model(tmp_path):
     assert row["initial_obs_digest"] == expert["initial_obs_digest"]
     assert row["time_to_target_mean"] == expert["time_to_target_mean"]
     assert json.dumps(row["model"])
+
+
+def test_headline_puts_each_learned_row_beside_the_expert():
+    from baselines.suite import headline
+
+    learned = aggregate_seeds([_fake_row(0, [True] * 4), _fake_row(1, [False] * 4), _fake_row(2, [True, True, False, False])])
+    learned["training"] = {"budget": 500_000, "budget_unit": "SB3 timesteps (arm steps)"}
+    expert = {**learned, "policy": "expert", "seeds": None, "success_per_seed": None, "success_rate": 1.0,
+              "success_ci": [0.9, 1.0]}
+    text = headline([expert, learned])
+    rows = [line for line in text.splitlines() if line.startswith("| Carry")]
+    assert rows[0].startswith("| Carry | expert (residual 0) | - | 100% [90-100] |")
+    assert "| p | 0.5 M steps x 3 | 50% [" in rows[1] and "(100/0/50)" in rows[1]
