@@ -309,7 +309,10 @@ def _training_wall(trainer: str, path: Path) -> float | None:
     """Seconds the run trained (SB3's time_elapsed, BenchMARL's run, BC: unknown)."""
     if trainer == "benchmarl":
         result = path / "result.json"
-        return json.loads(result.read_text()).get("wall_s") if result.exists() else None
+        if result.exists():
+            return json.loads(result.read_text()).get("wall_s")
+        timers = sorted(path.glob("*/*/scalars/timers_total_time.csv"))  # BenchMARL's own clock
+        return float(np.loadtxt(timers[-1], delimiter=",", ndmin=2)[-1, 1]) if timers else None
     if trainer == "sb3":
         from .benchmark import read_run
 
@@ -441,8 +444,8 @@ def write_training(learned: list[dict], out: Path) -> Path:
     summary = []
     for r in learned:
         t = r["training"]
-        walls = [w for w in t["wall_s_per_seed"] if w is not None]
-        wall = "/".join(f"{w:.0f}" for w in walls) if walls else "–"
+        walls = t["wall_s_per_seed"]
+        wall = "/".join("?" if w is None else f"{w:.0f}" for w in walls)
         budget = f"{t['budget']:,} {t['budget_unit']}" if t.get("budget") else t["budget_unit"]
         first = [c for c in t["commands"] if "baselines.collect_demos" not in c][0]
         lines.append(f"| {r['task']} | {r['policy']} | {t['trainer']} | {budget} | {', '.join(map(str, r['seeds']))} | "
