@@ -61,12 +61,13 @@ def test_the_env_takes_the_knob_through_world_options():
 
 
 def test_threads_do_not_change_a_single_bit(monkeypatch):
-    """The same copies stepped on one thread and on every thread (small chunks, so the copies
-    are dealt out unevenly) give the same bits."""
+    """The same copies stepped by the plain-loop entry, the prange entry on one thread and on
+    every thread (small chunks, so the copies are dealt out unevenly) give the same bits."""
     monkeypatch.setattr(threads, "MIN_COPIES_PER_THREAD", 4)
     monkeypatch.setattr(threads, "CHUNK_COPIES", 3)
     runs = []
-    for n in (1, None):
+    for n, entry_from in ((1, 10**9), (1, 16), (None, 16)):
+        monkeypatch.setattr(threads, "PARALLEL_MIN_BATCH", entry_from)
         env = MultiArmVectorEnv(24, task="CarryFourArm", world_options={"num_threads": n})
         obs, _ = env.reset(seed=5)
         rng = np.random.default_rng(0)
@@ -75,8 +76,9 @@ def test_threads_do_not_change_a_single_bit(monkeypatch):
             obs, reward, term, trunc, _ = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape))
             trace += [obs, reward, term, trunc]
         runs.append(trace)
-    for a, b in zip(*runs):
-        np.testing.assert_array_equal(a, b)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_one_thread_never_starts_numbas_threading_layer():

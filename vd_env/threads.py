@@ -6,8 +6,11 @@ equal share per core, so one thread on a core that another process is using hold
 step (measured: the vector env at 64 copies kept 0.35x of its idle rate beside one busy
 process).  So:
 
-* a batch gets at most one thread per :data:`MIN_COPIES_PER_THREAD` copies (a 64-copy batch
-  runs serially; a 1024-copy batch may use 16);
+* a batch smaller than :data:`PARALLEL_MIN_BATCH` takes the kernels' plain-loop entry and
+  never starts numba's threading layer; a bigger one takes the ``prange`` entry (numba
+  compiles the per-copy integrator about twice as fast there, even on one thread) with at
+  most one thread per :data:`MIN_COPIES_PER_THREAD` copies (a 64-copy batch runs on one
+  thread, so a busy core cannot hold it up; a 1024-copy batch may use 16);
 * the copies are handed out in chunks of :data:`CHUNK_COPIES` (numba's parallel chunk size),
   so a thread that is slowed down takes fewer chunks instead of holding up the step;
 * the ceiling is yours: :func:`set_num_threads` (process-wide), ``VD_ENV_NUM_THREADS`` (the
@@ -24,6 +27,8 @@ from contextlib import contextmanager
 
 import numba
 
+#: Batches below this take the plain-loop entry (no threading layer at all).
+PARALLEL_MIN_BATCH = 16
 #: Fewest copies worth one more thread.
 MIN_COPIES_PER_THREAD = 64
 #: Copies per work item handed to a thread (dynamic chunking; 0 would be numba's static split).
@@ -73,18 +78,21 @@ def threads_for(batch: int, num_threads: int | None = None) -> int:
     return max(1, min(ceiling, int(batch) // MIN_COPIES_PER_THREAD))
 
 
+def use_parallel_entry(batch: int) -> bool:
+    """Whether a batch of ``batch`` copies takes the kernels' ``prange`` entry."""
+    return int(batch) >= PARALLEL_MIN_BATCH
+
+
 @contextmanager
 def parallel_region(threads: int):
-    """Run numba's parallel kernels inside with ``threads`` threads and dynamic chunks.  One
-    thread touches nothing: asking numba about threads starts its threading layer, and GNU
-    OpenMP's (numba's pick when libgomp is present) breaks a later ``fork()`` (process pools,
-    ``AsyncVectorEnv``), so a process that only ever runs small batches never starts it."""
-    if threads <= 1:
-        yield
-        return
+    """Run numba's ``prange`` kernels inside with ``threads`` threads and dynamic chunks.  Only
+    for batches of :func:`use_parallel_entry`: asking numba about threads starts its
+    threading layer, and GNU OpenMP's (numba's pick when libgomp is present) breaks a later
+    ``fork()`` (process pools, ``AsyncVectorEnv``), so a process that only ever runs small
+    batches never starts it."""
     before_threads = numba.get_num_threads()
     before_chunk = numba.get_parallel_chunksize()
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     numba.set_parallel_chunksize(CHUNK_COPIES)
     try:
         yield

@@ -111,10 +111,10 @@ class CompiledStep:
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
                 self.scratch, mode_before, self.arrived)
-        n_threads = threads.threads_for(self.core.batch_size, self._planner.num_threads)  # the planner's rule
-        if n_threads == 1:  # never wakes numba's threading layer (GNU OpenMP's breaks a later fork())
+        B = self.core.batch_size  # the planner's rule (vd_env.threads)
+        if not threads.use_parallel_entry(B):  # never starts numba's threading layer
             return K.step_batch_serial(*args)
-        with threads.parallel_region(n_threads):
+        with threads.parallel_region(threads.threads_for(B, self._planner.num_threads)):
             return K.step_batch_parallel(*args)
 
     # ------------------------------------------------------------------ what the core returns

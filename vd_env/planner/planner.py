@@ -16,6 +16,7 @@ Example::
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, fields
 from typing import Literal
 
@@ -453,10 +454,11 @@ class Planner:
             planner_torque: if False the planner's ``tau^i`` is dropped and the joint torque
                 is ``torque_extra`` alone.
         """
-        n_threads = threads.threads_for(state.batch_size, self.num_threads)
-        fn = kernel.rk4_steps_parallel if n_threads > 1 else kernel.rk4_steps_serial
+        parallel = threads.use_parallel_entry(state.batch_size)
+        fn = kernel.rk4_steps_parallel if parallel else kernel.rk4_steps_serial
         args = self._kernel_args(state, torque_extra, planner_torque)
-        with threads.parallel_region(n_threads):
+        region = threads.parallel_region(threads.threads_for(state.batch_size, self.num_threads)) if parallel else nullcontext()
+        with region:
             if not (state.mode == APPROACHING).any():
                 fn(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
                 return
@@ -478,9 +480,9 @@ class Planner:
             buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
-        n_threads = threads.threads_for(B, self.num_threads)
-        evaluate = kernel.evaluate_batch_parallel if n_threads > 1 else kernel.evaluate_batch
-        with threads.parallel_region(n_threads):
+        parallel = threads.use_parallel_entry(B)
+        evaluate = kernel.evaluate_batch_parallel if parallel else kernel.evaluate_batch
+        with threads.parallel_region(threads.threads_for(B, self.num_threads)) if parallel else nullcontext():
             evaluate(*self._kernel_args(state, torque_extra, planner_torque), task_acc, qdd, lam, tau, diag)
         pose_error = state.target - state.task_pose
         pose_error[:, 2] = wrap_angle(pose_error[:, 2])
