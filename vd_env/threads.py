@@ -99,3 +99,15 @@ def parallel_region(threads: int):
     finally:
         numba.set_parallel_chunksize(before_chunk)
         numba.set_num_threads(before_threads)
+
+
+@contextmanager
+def kernel_region(batch: int, num_threads: int | None = None):
+    """The one rule every batched kernel call follows: yields whether to call the ``prange``
+    entry (:func:`use_parallel_entry`), inside :func:`parallel_region` with
+    :func:`threads_for` threads when it is; a small batch touches nothing."""
+    if not use_parallel_entry(batch):
+        yield False
+        return
+    with parallel_region(threads_for(batch, num_threads)):
+        yield True

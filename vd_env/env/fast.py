@@ -111,11 +111,8 @@ class CompiledStep:
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
                 self.scratch, mode_before, self.arrived)
-        B = self.core.batch_size  # the planner's rule (vd_env.threads)
-        if not threads.use_parallel_entry(B):  # never starts numba's threading layer
-            return K.step_batch_serial(*args)
-        with threads.parallel_region(threads.threads_for(B, self._planner.num_threads)):
-            return K.step_batch_parallel(*args)
+        with threads.kernel_region(self.core.batch_size, self._planner.num_threads) as parallel:  # the planner's rule
+            return (K.step_batch_parallel if parallel else K.step_batch_serial)(*args)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):

@@ -16,7 +16,6 @@ Example::
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from dataclasses import dataclass, fields
 from typing import Literal
 
@@ -454,11 +453,9 @@ class Planner:
             planner_torque: if False the planner's ``tau^i`` is dropped and the joint torque
                 is ``torque_extra`` alone.
         """
-        parallel = threads.use_parallel_entry(state.batch_size)
-        fn = kernel.rk4_steps_parallel if parallel else kernel.rk4_steps_serial
         args = self._kernel_args(state, torque_extra, planner_torque)
-        region = threads.parallel_region(threads.threads_for(state.batch_size, self.num_threads)) if parallel else nullcontext()
-        with region:
+        with threads.kernel_region(state.batch_size, self.num_threads) as parallel:
+            fn = kernel.rk4_steps_parallel if parallel else kernel.rk4_steps_serial
             if not (state.mode == APPROACHING).any():
                 fn(int(n_steps), self.dt, *args[:-1], self.projection, args[-1])
                 return
@@ -480,9 +477,8 @@ class Planner:
             buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
-        parallel = threads.use_parallel_entry(B)
-        evaluate = kernel.evaluate_batch_parallel if parallel else kernel.evaluate_batch
-        with threads.parallel_region(threads.threads_for(B, self.num_threads)) if parallel else nullcontext():
+        with threads.kernel_region(B, self.num_threads) as parallel:
+            evaluate = kernel.evaluate_batch_parallel if parallel else kernel.evaluate_batch
             evaluate(*self._kernel_args(state, torque_extra, planner_torque), task_acc, qdd, lam, tau, diag)
         pose_error = state.target - state.task_pose
         pose_error[:, 2] = wrap_angle(pose_error[:, 2])
