@@ -168,7 +168,8 @@ def train(task: str, algorithm: str, frames: int, out: str | Path, *, seed: int 
         raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    world = world or load_task(task).world
+    spec = load_task(task)
+    world = world or spec.world
     env_config = {"world": world, "action_mode": action_mode}
     if max_cycles is not None:
         env_config["max_cycles"] = max_cycles
@@ -207,19 +208,20 @@ def train(task: str, algorithm: str, frames: int, out: str | Path, *, seed: int 
 
     wall = time.perf_counter() - t0
     meta = {"algo": f"benchmarl-{algorithm}", "task": task, "world": world, "action_mode": action_mode,
-            "agents": list(load_task(task).scenario.arm_names), "team": False,
+            "agents": list(spec.scenario.arm_names), "team": False,
             "trained_timesteps": int(experiment.total_frames), "seed": seed, "wall_s": wall,
             "benchmarl": {"frames_per_batch": batch, "n_envs": n_envs, "initial_std": initial_std}}
     actor_path = export_actor(experiment.policy, out / "actor.npz", meta)
 
     from vd_env import multi_arm_v0
 
-    from .evaluation import run_episodes
+    from .evaluation import run_episodes, summarize
     from .policies import MLPPolicy
 
     env = multi_arm_v0.parallel_env(task=task, world=world, action_mode=action_mode, max_cycles=max_cycles)
     results = run_episodes(env, MLPPolicy.load(actor_path).act, eval_episodes, seed=seed + 1_000_000)
     env.close()
+    summary = summarize(results)
     result = {
         "algorithm": algorithm,
         "task": task,
@@ -228,8 +230,8 @@ def train(task: str, algorithm: str, frames: int, out: str | Path, *, seed: int 
         "frames": int(experiment.total_frames),
         "seed": seed,
         "wall_s": wall,
-        "success_rate": float(sum(r.success for r in results) / len(results)),
-        "mean_return": float(sum(r.episode_return for r in results) / len(results)),
+        "success_rate": float(summary["success_rate"]),
+        "mean_return": float(summary["return_mean"]),
         "eval_episodes": eval_episodes,
         "actor": str(actor_path),
         "experiment_folder": str(experiment.folder_name),

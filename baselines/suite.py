@@ -175,16 +175,17 @@ def load_suite(path: str | Path) -> Suite:
 
 
 # ----------------------------------------------------------------------------- training
-def run_dir(runs: Path, row: LearnedRow, task: str, seed: int) -> Path:
-    return runs / f"{row.id}_{task}_s{seed}"
+def run_dir(runs: Path, row: LearnedRow | str, task: str, seed: int) -> Path:
+    """``<runs>/<row id>_<task>_s<seed>`` (``row`` a row or its id)."""
+    return runs / f"{row if isinstance(row, str) else row.id}_{task}_s{seed}"
 
 
 def demos_path(runs: Path, task: str) -> Path:
     return runs / "demos" / f"{task}_expert_absolute.npz"
 
 
-def train_commands(row: LearnedRow, task: str, seed: int, runs: Path, *, python: str, benchmarl_python: str,
-                   suite: Suite | None = None) -> list[list[str]]:
+def train_commands(row: LearnedRow, task: str, seed: int, runs: Path, *, python: str,
+                   benchmarl_python: str) -> list[list[str]]:
     """The commands that train seed ``seed`` of ``row`` on ``task`` (in order)."""
     out = run_dir(runs, row, task, seed)
     if row.trainer == "sb3":
@@ -193,9 +194,7 @@ def train_commands(row: LearnedRow, task: str, seed: int, runs: Path, *, python:
                "--set", f"run_name={out.name}", "--set", f"log_dir={runs}", "--set", "progress_bar=false",
                "--set", "tensorboard=false", "--overwrite"]
         if row.init_from is not None:
-            parent = next(r for r in suite.rows if r.id == row.init_from) if suite else None
-            init_dir = run_dir(runs, parent, task, seed) if parent else runs / f"{row.init_from}_{task}_s{seed}"
-            cmd += ["--set", f"init_from={init_dir / ARTIFACT['bc']}"]
+            cmd += ["--set", f"init_from={run_dir(runs, row.init_from, task, seed) / ARTIFACT['bc']}"]
         return [cmd]
     if row.trainer == "bc":
         cmds = []
@@ -224,15 +223,15 @@ def train_missing(suite: Suite, runs: Path, *, python: str, benchmarl_python: st
     for row in _order(suite):
         for task in row.tasks:
             for seed in row.seeds:
-                if (run_dir(runs, row, task, seed) / ARTIFACT[row.trainer]).exists():
+                out = run_dir(runs, row, task, seed)
+                if (out / ARTIFACT[row.trainer]).exists():
                     continue
-                for cmd in train_commands(row, task, seed, runs, python=python, benchmarl_python=benchmarl_python,
-                                          suite=suite):
+                for cmd in train_commands(row, task, seed, runs, python=python, benchmarl_python=benchmarl_python):
                     done.append(cmd)
                     log(" ".join(shlex.quote(c) for c in cmd))
                     if not dry_run:
                         runs.mkdir(parents=True, exist_ok=True)
-                        log_file = runs / f"{run_dir(runs, row, task, seed).name}.log"
+                        log_file = runs / f"{out.name}.log"
                         with log_file.open("a") as fh:
                             subprocess.run(cmd, check=True, stdout=fh, stderr=subprocess.STDOUT, env=env)
     return done
@@ -338,7 +337,7 @@ def _evaluate_seed(row: LearnedRow, task: str, seed: int, path: Path, suite: Sui
     return json.loads(cache.read_text())["row"]  # the same (JSON-clean) values whether cached or not
 
 
-def evaluate_learned(suite: Suite, runs: Path, *, python: str, benchmarl_python: str, log=print) -> list[dict]:
+def evaluate_learned(suite: Suite, runs: Path, *, benchmarl_python: str, log=print) -> list[dict]:
     """The learned rows, every seed evaluated and aggregated (in the suite's order)."""
     rows = []
     for row in suite.rows:
@@ -357,7 +356,7 @@ def evaluate_learned(suite: Suite, runs: Path, *, python: str, benchmarl_python:
                 "machine": machine(), "threads": 1,
                 "commands": [" ".join(shlex.quote(c) for c in cmd) for s in row.seeds
                              for cmd in train_commands(row, task, s, runs, python="python",
-                                                       benchmarl_python=benchmarl_python, suite=suite)],
+                                                       benchmarl_python=benchmarl_python)],
             }
             rows.append(agg)
             per = "/".join(f"{100 * s:.0f}" for s in agg["success_per_seed"])
@@ -390,8 +389,9 @@ def evaluate_builtins(suite: Suite, tasks: list[str], runs: Path | None = None, 
     for task in tasks:
         for name in suite.builtins:
             cache = runs / "builtins" / f"{task}_{name}_{suite.episodes}x{suite.episode_seed}.json" if runs else None
-            if cache is not None and cache.exists() and json.loads(cache.read_text()).get("key") == key:
-                r = json.loads(cache.read_text())["row"]
+            cached = json.loads(cache.read_text()) if cache is not None and cache.exists() else {}
+            if cached.get("key") == key:
+                r = cached["row"]
             else:
                 r = evaluate_row(builtin_spec(name), task, suite.episodes, suite.episode_seed)
                 if cache is not None:
@@ -570,7 +570,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
     t0 = time.perf_counter()
     try:
-        learned = evaluate_learned(suite, runs, python=sys.executable, benchmarl_python=args.benchmarl_python)
+        learned = evaluate_learned(suite, runs, benchmarl_python=args.benchmarl_python)
     except FileNotFoundError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

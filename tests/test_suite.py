@@ -39,7 +39,7 @@ def test_every_sb3_command_of_the_suite_makes_a_valid_training_config(tmp_path):
         if row.trainer != "sb3":
             continue
         for task in row.tasks:
-            (cmd,) = train_commands(row, task, 2, tmp_path, python="python", benchmarl_python="bm", suite=suite)
+            (cmd,) = train_commands(row, task, 2, tmp_path, python="python", benchmarl_python="bm")
             assert cmd[:3] == ["python", "-m", "baselines.train"]
             sets = [cmd[k + 1] for k, c in enumerate(cmd) if c == "--set"]
             cfg = load_config(cmd[3], sets)
@@ -69,7 +69,7 @@ def test_benchmarl_and_bc_commands(tmp_path):
     bc_row, from_bc = bc_suite.rows
     demos, bc = train_commands(bc_row, "Carry", 0, tmp_path, python="py", benchmarl_python="bm")
     assert demos[2] == "baselines.collect_demos" and bc[2] == "baselines.bc" and bc[-2:] == ["--seed", "0"]
-    (ppo,) = train_commands(from_bc, "Carry", 2, tmp_path, python="py", benchmarl_python="bm", suite=bc_suite)
+    (ppo,) = train_commands(from_bc, "Carry", 2, tmp_path, python="py", benchmarl_python="bm")
     assert ppo[-1] == f"init_from={tmp_path / 'bc_Carry_s2' / 'bc_model.zip'}"
 
 
