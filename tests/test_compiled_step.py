@@ -93,10 +93,12 @@ def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
 @pytest.mark.parametrize("task,copies", [("Carry", 4), ("CarryJointFailure", 4), ("CarryHandover", 4), ("CarryFourArm", 20)])
 def test_vector_env_compiled_equals_generic(task, copies, monkeypatch):
     """Copies with autoresets, random actions; absolute mode for Carry; 20 copies take the
-    parallel (prange) kernels of both paths (one thread per 8 copies here)."""
+    parallel (prange) kernels of both paths (one thread per 8 copies here, and the prange entry
+    even where the ceiling leaves one thread)."""
     from vd_env import threads
 
     monkeypatch.setattr(threads, "MIN_COPIES_PER_THREAD", 8)
+    monkeypatch.setattr(threads, "PARALLEL_MIN_THREADS", 1 if copies == 20 else 10**9)
     assert threads.use_parallel_entry(copies) == (copies == 20)
     mode = "absolute" if task == "Carry" else "residual"
     fast = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)

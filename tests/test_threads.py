@@ -66,8 +66,8 @@ def test_threads_do_not_change_a_single_bit(monkeypatch):
     monkeypatch.setattr(threads, "MIN_COPIES_PER_THREAD", 4)
     monkeypatch.setattr(threads, "CHUNK_COPIES", 3)
     runs = []
-    for n, entry_from in ((1, 10**9), (1, 16), (None, 16)):
-        monkeypatch.setattr(threads, "PARALLEL_MIN_BATCH", entry_from)
+    for n, prange_from in ((1, 10**9), (1, 1), (None, 1)):
+        monkeypatch.setattr(threads, "PARALLEL_MIN_THREADS", prange_from)
         env = MultiArmVectorEnv(24, task="CarryFourArm", world_options={"num_threads": n})
         obs, _ = env.reset(seed=5)
         rng = np.random.default_rng(0)

@@ -120,66 +120,74 @@ def solve_ik(
 
 # ----------------------------------------------------------------------------- batched IK
 @nb.njit(cache=True, fastmath=False)
-def _ik_batch(base, links, want, q_start, free, position_only, tol, max_iter, out_q, out_residual):
-    k = want.shape[0]
-    m = links.shape[0]
+def ik_solve(base, links, m, want0, want1, want2, q, free, position_only, tol, max_iter, J, theta):
+    """Damped Newton IK of one pose: moves the first ``m`` joints ``q`` (in place, from their
+    start) to reach ``(want0, want1, want2)`` from ``base`` with ``links``; joints with ``free``
+    0 stay put.  ``J`` (3, >= m) and ``theta`` (>= m) are scratch.  Returns the residual."""
     rows = 2 if position_only else 3
+    res = np.inf
+    for it in range(max_iter):
+        acc = base[2]
+        x = base[0]
+        y = base[1]
+        for j in range(m):
+            acc += q[j]
+            theta[j] = acc
+            x += links[j] * np.cos(acc)
+            y += links[j] * np.sin(acc)
+        ex = want0 - x
+        ey = want1 - y
+        ep = want2 - theta[m - 1]
+        ep = (ep + np.pi) % (2.0 * np.pi) - np.pi
+        if position_only:
+            ep = 0.0
+        res = np.sqrt(ex * ex + ey * ey + ep * ep)
+        if res < tol:
+            break
+        # Jacobian (section 2 of the design doc): column j = [-sum_{k>=j} L sin, sum_{k>=j} L cos, 1]
+        ts = 0.0
+        tc = 0.0
+        for j in range(m - 1, -1, -1):
+            ts += links[j] * np.sin(theta[j])
+            tc += links[j] * np.cos(theta[j])
+            J[0, j] = -ts * free[j]
+            J[1, j] = tc * free[j]
+            J[2, j] = free[j] if rows == 3 else 0.0
+        # damped least squares: dq = J^T (J J^T + mu I)^-1 e
+        mu = 1e-6 + 1e-3 * min(res, 1.0)
+        a00 = mu; a01 = 0.0; a02 = 0.0; a11 = mu; a12 = 0.0; a22 = mu if rows == 3 else 1.0
+        for j in range(m):
+            a00 += J[0, j] * J[0, j]; a01 += J[0, j] * J[1, j]; a02 += J[0, j] * J[2, j]
+            a11 += J[1, j] * J[1, j]; a12 += J[1, j] * J[2, j]; a22 += J[2, j] * J[2, j]
+        c00, c01, c02, c11, c12, c22, det = sym3_cofactors(a00, a01, a02, a11, a12, a22)
+        y0 = (c00 * ex + c01 * ey + c02 * ep) / det
+        y1 = (c01 * ex + c11 * ey + c12 * ep) / det
+        y2 = (c02 * ex + c12 * ey + c22 * ep) / det
+        norm = 0.0
+        for j in range(m):
+            d = J[0, j] * y0 + J[1, j] * y1 + J[2, j] * y2
+            theta[j] = d  # reuse as the step
+            norm += d * d
+        scale = 1.0
+        norm = np.sqrt(norm)
+        if norm > 0.3:  # bounded steps far from the solution
+            scale = 0.3 / norm
+        for j in range(m):
+            q[j] += scale * theta[j]
+    return res
+
+
+@nb.njit(cache=True, fastmath=False)
+def _ik_batch(base, links, want, q_start, free, position_only, tol, max_iter, out_q, out_residual):
+    m = links.shape[0]
     J = np.zeros((3, m))
     theta = np.zeros(m)
-    for b in range(k):
+    for b in range(want.shape[0]):
         q = out_q[b]
         for j in range(m):
             q[j] = q_start[b, j]
-        res = np.inf
-        for it in range(max_iter):
-            acc = base[2]
-            x = base[0]
-            y = base[1]
-            for j in range(m):
-                acc += q[j]
-                theta[j] = acc
-                x += links[j] * np.cos(acc)
-                y += links[j] * np.sin(acc)
-            ex = want[b, 0] - x
-            ey = want[b, 1] - y
-            ep = want[b, 2] - theta[m - 1]
-            ep = (ep + np.pi) % (2.0 * np.pi) - np.pi
-            if position_only:
-                ep = 0.0
-            res = np.sqrt(ex * ex + ey * ey + ep * ep)
-            if res < tol:
-                break
-            # Jacobian (section 2 of the design doc): column j = [-sum_{k>=j} L sin, sum_{k>=j} L cos, 1]
-            ts = 0.0
-            tc = 0.0
-            for j in range(m - 1, -1, -1):
-                ts += links[j] * np.sin(theta[j])
-                tc += links[j] * np.cos(theta[j])
-                J[0, j] = -ts * free[b, j]
-                J[1, j] = tc * free[b, j]
-                J[2, j] = free[b, j] if rows == 3 else 0.0
-            # damped least squares: dq = J^T (J J^T + mu I)^-1 e
-            mu = 1e-6 + 1e-3 * min(res, 1.0)
-            a00 = mu; a01 = 0.0; a02 = 0.0; a11 = mu; a12 = 0.0; a22 = mu if rows == 3 else 1.0
-            for j in range(m):
-                a00 += J[0, j] * J[0, j]; a01 += J[0, j] * J[1, j]; a02 += J[0, j] * J[2, j]
-                a11 += J[1, j] * J[1, j]; a12 += J[1, j] * J[2, j]; a22 += J[2, j] * J[2, j]
-            c00, c01, c02, c11, c12, c22, det = sym3_cofactors(a00, a01, a02, a11, a12, a22)
-            y0 = (c00 * ex + c01 * ey + c02 * ep) / det
-            y1 = (c01 * ex + c11 * ey + c12 * ep) / det
-            y2 = (c02 * ex + c12 * ey + c22 * ep) / det
-            norm = 0.0
-            for j in range(m):
-                d = J[0, j] * y0 + J[1, j] * y1 + J[2, j] * y2
-                theta[j] = d  # reuse as the step
-                norm += d * d
-            scale = 1.0
-            norm = np.sqrt(norm)
-            if norm > 0.3:  # bounded steps far from the solution
-                scale = 0.3 / norm
-            for j in range(m):
-                q[j] += scale * theta[j]
-        out_residual[b] = res
+        out_residual[b] = ik_solve(base, links, m, want[b, 0], want[b, 1], want[b, 2], q, free[b], position_only, tol,
+                                   max_iter, J, theta)
 
 
 def _rows(x, k: int, m: int) -> np.ndarray:

@@ -6,11 +6,10 @@ equal share per core, so one thread on a core that another process is using hold
 step (measured: the vector env at 64 copies kept 0.35x of its idle rate beside one busy
 process).  So:
 
-* a batch smaller than :data:`PARALLEL_MIN_BATCH` takes the kernels' plain-loop entry and
-  never starts numba's threading layer; a bigger one takes the ``prange`` entry (numba
-  compiles the per-copy integrator about twice as fast there, even on one thread) with at
-  most one thread per :data:`MIN_COPIES_PER_THREAD` copies (a 64-copy batch runs on one
-  thread, so a busy core cannot hold it up; a 1024-copy batch may use 16);
+* a batch takes the kernels' plain-loop entry, which never starts numba's threading layer,
+  unless it is big enough for two threads: at most one thread per :data:`MIN_COPIES_PER_THREAD`
+  copies (a 64-copy batch runs on one thread, so a busy core cannot hold it up; a 1024-copy
+  batch may use 16).  On one thread the plain loop is as fast as the ``prange`` entry;
 * the copies are handed out in chunks of :data:`CHUNK_COPIES` (numba's parallel chunk size),
   so a thread that is slowed down takes fewer chunks instead of holding up the step;
 * the ceiling is yours: :func:`set_num_threads` (process-wide), ``VD_ENV_NUM_THREADS`` (the
@@ -27,8 +26,8 @@ from contextlib import contextmanager
 
 import numba
 
-#: Batches below this take the plain-loop entry (no threading layer at all).
-PARALLEL_MIN_BATCH = 16
+#: Batches given fewer threads than this take the plain-loop entry (no threading layer at all).
+PARALLEL_MIN_THREADS = 2
 #: Fewest copies worth one more thread.
 MIN_COPIES_PER_THREAD = 64
 #: Copies per work item handed to a thread (dynamic chunking; 0 would be numba's static split).
@@ -78,9 +77,12 @@ def threads_for(batch: int, num_threads: int | None = None) -> int:
     return max(1, min(ceiling, int(batch) // MIN_COPIES_PER_THREAD))
 
 
-def use_parallel_entry(batch: int) -> bool:
-    """Whether a batch of ``batch`` copies takes the kernels' ``prange`` entry."""
-    return int(batch) >= PARALLEL_MIN_BATCH
+def use_parallel_entry(batch: int, num_threads: int | None = None) -> bool:
+    """Whether a batch of ``batch`` copies takes the kernels' ``prange`` entry: when it gets
+    :data:`PARALLEL_MIN_THREADS` threads or more (:func:`threads_for`)."""
+    if int(batch) < PARALLEL_MIN_THREADS * MIN_COPIES_PER_THREAD:  # the usual case, decided without the ceiling
+        return False
+    return threads_for(batch, num_threads) >= PARALLEL_MIN_THREADS
 
 
 @contextmanager
@@ -101,13 +103,30 @@ def parallel_region(threads: int):
         numba.set_num_threads(before_threads)
 
 
+class _PlainLoop:
+    """The context of a batch on the plain-loop entry: yields False, touches nothing."""
+
+    def __enter__(self) -> bool:
+        return False
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+
+_PLAIN_LOOP = _PlainLoop()
+
+
 @contextmanager
-def kernel_region(batch: int, num_threads: int | None = None):
-    """The one rule every batched kernel call follows: yields whether to call the ``prange``
-    entry (:func:`use_parallel_entry`), inside :func:`parallel_region` with
-    :func:`threads_for` threads when it is; a small batch touches nothing."""
-    if not use_parallel_entry(batch):
-        yield False
-        return
+def _parallel_entry(batch: int, num_threads: int | None):
     with parallel_region(threads_for(batch, num_threads)):
         yield True
+
+
+def kernel_region(batch: int, num_threads: int | None = None):
+    """The one rule every batched kernel call follows: a context that yields whether to call the
+    ``prange`` entry (:func:`use_parallel_entry`), inside :func:`parallel_region` with
+    :func:`threads_for` threads when it is; a small batch touches nothing (and costs no
+    generator: this runs at every env step)."""
+    if not use_parallel_entry(batch, num_threads):
+        return _PLAIN_LOOP
+    return _parallel_entry(batch, num_threads)

@@ -26,7 +26,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..planner.kernel import APPROACHING, COUPLED, DIAG_POSES, POINT, _evaluate_copy, _rk4_copy, project_one
+from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, NO_REFCOUNT, POINT, _evaluate_copy, _rk4_copy,
+                              project_one)
 
 #: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
 (CF_SCALE, CF_PLANNER_WEIGHT, CF_POS_TOL, CF_ORI_TOL, CF_MAX_CERR, CF_MAX_SPEED, CF_POS_SCALE, CF_ORI_SCALE,
@@ -109,7 +110,7 @@ def _out_of_range(x):
 
 
 # ---------------------------------------------------------------------------- arms that join (§12)
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out):
     """:meth:`Planner.arrived` of copy ``b`` into ``out`` (n,) bool: approaching arms within the
     join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
@@ -155,7 +156,7 @@ def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out)
 
 
 # ---------------------------------------------------------------------------- sensing and observing
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     """The world's snapshot of copy ``b`` (:meth:`VirtualWorld.snapshot` and :meth:`Planner.sense`):
     the planner's ``lambda``, ``tau`` and end poses at the state with no residual, the pose error,
@@ -231,7 +232,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     return bad
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _zero_observed(b, O):
     """Zero copy ``b``'s observed quantities in the snapshot (a diverged copy observes zeros)."""
     (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
@@ -248,7 +249,7 @@ def _zero_observed(b, O):
     energy[b] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _errors_copy(b, O, cf, pos_err, ori_err):
     """:func:`~vd_env.geometry.pose_errors` of the snapshot and the reward's error ``e``."""
     snap_pose, snap_target = O[1], O[3]
@@ -261,7 +262,7 @@ def _errors_copy(b, O, cf, pos_err, ori_err):
     return pos / cf[CF_POS_SCALE] + ori / cf[CF_ORI_SCALE]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _observe_copy(b, O, ci, cf, static, coupled, obs):
     """:meth:`MultiArmCore.observations` of copy ``b`` (see :func:`vd_env.env.core.observation_layout`),
     float32; returns False if any entry is not finite (then the copy observes zeros)."""
@@ -324,7 +325,7 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
     return finite
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b):
     """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`)."""
     cerr, energy = O[11], O[12]
@@ -350,7 +351,7 @@ def _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b):
 
 
 # ---------------------------------------------------------------------------- the step
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
     t, X, V, q, qd, target, active, mode, start, arrival = S
     (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
@@ -479,10 +480,8 @@ def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mod
     moved), else -1.  Copies share nothing but read-only parameters (``scratch`` and
     ``arrived`` have a row per copy).
 
-    Even on one thread this is about twice as fast per copy as :func:`step_batch_serial`
-    (numba compiles the planner's per-copy integrator better inside a parallel loop's body:
-    5.0 against 10-12 us per copy for its RK4 step on Carry); the caller keeps it for big
-    batches all the same, as the planner does, because it starts the threading layer (slow to
+    The caller takes it only for batches big enough for two threads (:mod:`vd_env.threads`): on
+    one thread :func:`step_batch_serial` is as fast, and it never starts the threading layer (slow to
     wake for one copy beside busy processes, and GNU OpenMP's does not survive ``fork()``)."""
     bad = first_bad_action(actions)
     if bad >= 0:

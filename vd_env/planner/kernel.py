@@ -51,22 +51,32 @@ POSES_EIG_MARGIN = 4.0
 
 TWO_PI = 2.0 * math.pi
 
+#: ``_nrt`` of the per-copy functions (numba's reference counting of arrays, off).  They never
+#: allocate or return an array, only take slices of their caller's, whose owners outlive the call;
+#: with counting on, every array argument and slice costs an atomic increment and decrement per
+#: call, which measured 45% of a serial RK4 step (5.7 against 2.0 us per copy-step on Carry, the
+#: same bits).  Nothing is lost: the entry points, which own the arrays, keep counting.
+NO_REFCOUNT = False
+
 #: The projection's damped inverse (see :func:`project_copy`): far lighter than the dynamics'
 #: (``Singularity.damping``, 0.02), so that an arm passing close to a singular posture stays on
 #: the object (the object yields instead); its step is bounded (rad) for a rare large error.
 PROJECTION_DAMPING = 0.002
 PROJECTION_MAX_STEP = 0.1
 
-# Layout of the per-copy float workspace, as multiples of (n, M) blocks and small vectors.
-# Each entry: name -> (rows per arm, columns); see `workspace_size`.
-_NM_BLOCKS = 9  # qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, spare
-_N3_BLOCKS = 5  # lam, cvec, wsym(6 -> stored as two n x 3 blocks), lever+pad
-_VEC3 = 6  # Xs, Vs, acc_X, acc_V, task_acc, spare
+#: The per-copy scratch, as shaped arrays with the batch first (see :func:`make_workspace`): a
+#: copy's blocks are plain slices ``ws[0][b, j]``, never reshapes of one flat row (each reshape
+#: costs a helper call and a reference count per RK4 step).
+WS_NM = 9  # (n, M) blocks: qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, spare
+WS_N3 = 4  # (n, 3) blocks: lam (or the projection's cvel), cvec (cpos), lever, spare
+WS_V3 = 5  # (3,) vectors: Xs, Vs, acc_X, acc_V, task_acc
 
 
-def workspace_size(n_arms: int, max_joints: int) -> int:
-    """Number of float64 scratch entries one copy needs."""
-    return _NM_BLOCKS * n_arms * max_joints + _N3_BLOCKS * n_arms * 3 + 3 * _VEC3
+def make_workspace(batch: int, n_arms: int, max_joints: int) -> tuple:
+    """The kernels' scratch for ``batch`` copies: ``((B, WS_NM, n, M), (B, WS_N3, n, 3), (B, n, 6),
+    (B, WS_V3, 3))`` float64; ``(B, n, 6)`` holds each arm's symmetric ``W``."""
+    return (np.zeros((batch, WS_NM, n_arms, max_joints)), np.zeros((batch, WS_N3, n_arms, 3)),
+            np.zeros((batch, n_arms, 6)), np.zeros((batch, WS_V3, 3)))
 
 
 @njit(cache=True, inline="always")
@@ -183,7 +193,7 @@ def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
     return px, py, th, jdx, jdy
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def derivatives(
     t,
     t_branch,
@@ -554,7 +564,7 @@ def _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold, damping):
     return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, lever):
     """Put one copy back on its closed chains: a Gauss-Newton step on the positions and the
     projection of the velocities, both linearised at the current posture.
@@ -734,7 +744,7 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
     return best
 
 
-@njit(cache=True, parallel=False)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
               ws, diag_dummy):
     (
@@ -742,28 +752,12 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
         rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
     ) = P
     n = n_joints.shape[0]
-    M = links.shape[1]
-    nm = n * M
-    w = ws[b]
-    o = 0
-    qs = w[o:o + nm].reshape((n, M)); o += nm
-    qds = w[o:o + nm].reshape((n, M)); o += nm
-    acc_q = w[o:o + nm].reshape((n, M)); o += nm
-    acc_qd = w[o:o + nm].reshape((n, M)); o += nm
-    qdd = w[o:o + nm].reshape((n, M)); o += nm
-    tau = w[o:o + nm].reshape((n, M)); o += nm
-    Jx = w[o:o + nm].reshape((n, M)); o += nm
-    Jy = w[o:o + nm].reshape((n, M)); o += nm
-    o += nm
-    lam = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    Xs = w[o:o + 3]; o += 3
-    Vs = w[o:o + 3]; o += 3
-    acc_X = w[o:o + 3]; o += 3
-    acc_V = w[o:o + 3]; o += 3
-    ta = w[o:o + 3]; o += 3
+    w_nm, w_n3, w_n6, w_v3 = ws
+    qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy = (w_nm[b, 0], w_nm[b, 1], w_nm[b, 2], w_nm[b, 3], w_nm[b, 4],
+                                                w_nm[b, 5], w_nm[b, 6], w_nm[b, 7])
+    lam, cvec, lever = w_n3[b, 0], w_n3[b, 1], w_n3[b, 2]
+    wsym = w_n6[b]
+    Xs, Vs, acc_X, acc_V, ta = w_v3[b, 0], w_v3[b, 1], w_v3[b, 2], w_v3[b, 3], w_v3[b, 4]
 
     Xb = X[b]
     Vb = V[b]
@@ -849,10 +843,9 @@ def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extr
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
     with ``project`` each step ends with :func:`project_copy`.
 
-    Measured about half as fast per copy as :func:`rk4_steps_parallel` on one thread (numba
-    compiles the integrator better inside a parallel loop's body; the same bits), but it never
-    starts numba's threading layer: GNU OpenMP's does not survive ``fork()`` (the worker
-    processes of Gymnasium's ``AsyncVectorEnv``)."""
+    As fast per copy as :func:`rk4_steps_parallel` on one thread, and it never starts numba's
+    threading layer: GNU OpenMP's does not survive ``fork()`` (the worker processes of
+    Gymnasium's ``AsyncVectorEnv``)."""
     diag_dummy = np.zeros((1, 1))
     for b in range(X.shape[0]):
         _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
@@ -868,21 +861,13 @@ def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_ex
                   ws, diag_dummy)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def project_one(b, t, X, V, q, qd, active, mode, P, ws):
-    """:func:`project_copy` on copy ``b`` of the batch, in place (its scratch row of ``ws``)."""
-    n = P[0].shape[0]
-    M = P[1].shape[1]
-    nm = n * M
-    w = ws[b]
-    o = 6 * nm
-    Jx = w[o:o + nm].reshape((n, M)); o += nm
-    Jy = w[o:o + nm].reshape((n, M)); o += nm
-    o += nm
-    cvel = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    cpos = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    """:func:`project_copy` on copy ``b`` of the batch, in place (its scratch in ``ws``)."""
+    w_nm, w_n3, w_n6 = ws[0], ws[1], ws[2]
+    Jx, Jy = w_nm[b, 6], w_nm[b, 7]
+    cvel, cpos, lever = w_n3[b, 0], w_n3[b, 1], w_n3[b, 2]
+    wsym = w_n6[b]
     project_copy(t[b], X[b], V[b], q[b], qd[b], active[b], mode[b], P, Jx, Jy, wsym, cpos, cvel, lever)
 
 
@@ -893,7 +878,7 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
         project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=NO_REFCOUNT)
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
@@ -901,17 +886,10 @@ def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_w
         n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
         rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
     ) = P
-    n = n_joints.shape[0]
-    M = links.shape[1]
-    nm = n * M
-    w = ws[b]
-    o = 6 * nm
-    Jx = w[o:o + nm].reshape((n, M)); o += nm
-    Jy = w[o:o + nm].reshape((n, M)); o += nm
-    o += nm + 3 * n
-    cvec = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
-    wsym = w[o:o + 6 * n].reshape((n, 6)); o += 6 * n
-    lever = w[o:o + 3 * n].reshape((n, 3)); o += 3 * n
+    w_nm, w_n3, w_n6 = ws[0], ws[1], ws[2]
+    Jx, Jy = w_nm[b, 6], w_nm[b, 7]
+    cvec, lever = w_n3[b, 1], w_n3[b, 2]
+    wsym = w_n6[b]
     derivatives(
         t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight, start[b], arrival[b],
         n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,

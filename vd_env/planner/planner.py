@@ -205,7 +205,7 @@ class Planner:
         self.n_arms = scenario.n_arms
         self.max_joints = scenario.max_joints
         self._params = self._pack(scenario)
-        self._workspaces: dict[int, np.ndarray] = {}
+        self._workspaces: dict[int, tuple] = {}
         self._sense_buffers: dict[int, tuple] = {}
         holding = np.array([a.holds_object for a in scenario.arms])
         gains = np.array([a.K for a in scenario.arms], dtype=float)
@@ -264,10 +264,10 @@ class Planner:
             np.tile(self._free_gain, (n, 1)),
         )
 
-    def _workspace(self, batch: int) -> np.ndarray:
+    def _workspace(self, batch: int) -> tuple:
         ws = self._workspaces.get(batch)
         if ws is None:
-            ws = np.zeros((batch, kernel.workspace_size(self.n_arms, self.max_joints)))
+            ws = kernel.make_workspace(batch, self.n_arms, self.max_joints)
             self._workspaces = {batch: ws}  # keep only the latest size
         return ws
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..geometry import grasp_to_world, in_box_frame, pose_errors
-from ..kinematics import ik_batch, joint_positions
+from ..geometry import in_box_frame, pose_errors
+from ..kinematics import ik_solve, joint_positions
 from ..scenario import Scenario
 from ..worlds import VirtualWorld
 from .spec import TaskSpec
@@ -56,12 +56,6 @@ class Episode:
     obstacles: list = field(default_factory=list)
 
 
-def _uniform(rng: np.random.Generator, ranges) -> np.ndarray:
-    lo = np.array([r[0] for r in ranges])
-    hi = np.array([r[1] for r in ranges])
-    return lo + (hi - lo) * rng.random(3)
-
-
 def _end_pose_in_task(arm) -> tuple:
     """An arm's end pose in the task frame at the start and at rest after its motion."""
     if arm.relative_motion is not None:
@@ -79,34 +73,85 @@ def base_active(scenario: Scenario) -> np.ndarray:
     return active
 
 
-def _reachable(spec: TaskSpec, q: np.ndarray, active: np.ndarray, target: np.ndarray) -> bool:
-    """Every arm reaches its final end pose at ``target`` from ``q`` with locked joints held."""
-    for i, arm in enumerate(spec.scenario.arms):
-        m = arm.n_joints
-        _, final = _end_pose_in_task(arm)
-        want = grasp_to_world(final, target)
-        _, res = ik_batch(arm, want, q[i, :m], free=active[i, :m])
-        if res[0] > REACH_TOLERANCE:
+class DrawPlan:
+    """What drawing episodes of one task needs, packed once (a draw is then a few random
+    numbers and one compiled call per IK check, not a dozen small numpy calls per arm)."""
+
+    def __init__(self, spec: TaskSpec):
+        sc, rnd = spec.scenario, spec.randomise
+        n, M = sc.n_arms, sc.max_joints
+        lo = lambda ranges: np.array([r[0] for r in ranges])  # noqa: E731
+        hi = lambda ranges: np.array([r[1] for r in ranges])  # noqa: E731
+        self.pose_lo, self.pose_span = lo(rnd.initial_pose), hi(rnd.initial_pose) - lo(rnd.initial_pose)
+        self.target_lo, self.target_span = lo(rnd.target), hi(rnd.target) - lo(rnd.target)
+        self.active = base_active(sc)
+        self.q_nominal = np.zeros((n, M))
+        self.links = np.zeros((n, M))
+        for i, arm in enumerate(sc.arms):
+            self.q_nominal[i, : arm.n_joints] = arm.q0
+            self.links[i, : arm.n_joints] = arm.links
+        self.base = np.array([arm.base for arm in sc.arms], dtype=float)
+        self.n_joints = np.array([arm.n_joints for arm in sc.arms], dtype=np.int64)
+        ends = [_end_pose_in_task(arm) for arm in sc.arms]
+        self.start_end = np.array([e[0] for e in ends], dtype=float)
+        self.final_end = np.array([e[1] for e in ends], dtype=float)
+        self.position_only = np.array([arm.contact == "point" for arm in sc.arms])
+        self.starts_free = np.array([arm.start == "free" for arm in sc.arms])
+        self.nobody = np.zeros(n, dtype=bool)
+        self._J, self._theta = np.zeros((3, M)), np.zeros(M)
+
+    def reach(self, pose: np.ndarray, ends: np.ndarray, q_start: np.ndarray, free: np.ndarray, out: np.ndarray,
+              skip: np.ndarray | None = None) -> bool:
+        """Whether every arm (but ``skip``) reaches its end pose ``ends`` (n, 3, task frame) at
+        ``pose`` from ``q_start`` with joints ``free``; their joints are written to ``out``."""
+        return _reach_arms(np.asarray(pose, dtype=float), ends, self.base, self.links, self.n_joints, q_start, free,
+                           self.position_only, self.nobody if skip is None else skip, REACH_TOLERANCE, out, self._J,
+                           self._theta)
+
+
+@njit(cache=True)
+def _reach_arms(pose, ends, base, links, n_joints, q_start, free, position_only, skip, tolerance, out, J, theta):
+    """IK of each arm not in ``skip`` to ``grasp_to_world(ends[i], pose)``; False at the first
+    arm whose residual exceeds ``tolerance`` (its joints and the later arms' are then unset)."""
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    for i in range(n_joints.shape[0]):
+        if skip[i]:
+            continue
+        m = n_joints[i]
+        for j in range(m):
+            out[i, j] = q_start[i, j]
+        g0, g1 = ends[i, 0], ends[i, 1]
+        res = ik_solve(base[i], links[i], m, pose[0] + (c * g0 - s * g1), pose[1] + (s * g0 + c * g1),
+                       pose[2] + ends[i, 2], out[i], free[i], position_only[i], 1e-10, 100, J, theta)
+        if res > tolerance:
             return False
     return True
 
 
-def sample_episode(spec: TaskSpec, rng: np.random.Generator) -> Episode:
-    """Draw a feasible episode of ``spec`` from ``rng`` (the only randomness used).
+def _reachable(spec: TaskSpec, q: np.ndarray, active: np.ndarray, target: np.ndarray,
+               plan: DrawPlan | None = None) -> bool:
+    """Every arm reaches its final end pose at ``target`` from ``q`` with locked joints held."""
+    plan = DrawPlan(spec) if plan is None else plan
+    return plan.reach(target, plan.final_end, np.ascontiguousarray(q, dtype=float),
+                      np.ascontiguousarray(active, dtype=float), np.zeros_like(plan.q_nominal))
+
+
+def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | None = None) -> Episode:
+    """Draw a feasible episode of ``spec`` from ``rng`` (the only randomness used); ``plan``
+    (:class:`DrawPlan` of ``spec``) saves packing the task again on every call.
 
     Raises :class:`RuntimeError` if no feasible draw is found in :data:`MAX_DRAWS` tries
     (the task's ranges are then wrong).
     """
+    plan = DrawPlan(spec) if plan is None else plan
     sc = spec.scenario
-    n, M = sc.n_arms, sc.max_joints
+    n = sc.n_arms
     rnd = spec.randomise
-    q_nominal = np.zeros((n, M))
-    for i, arm in enumerate(sc.arms):
-        q_nominal[i, : arm.n_joints] = arm.q0
     for draw in range(1, MAX_DRAWS + 1):
-        pose = _uniform(rng, rnd.initial_pose)
-        target = _uniform(rng, rnd.target)
-        active = base_active(sc)
+        pose = plan.pose_lo + plan.pose_span * rng.random(3)
+        target = plan.target_lo + plan.target_span * rng.random(3)
+        active = plan.active.copy()
         failure_step, failure_joint = -1, (-1, -1)
         if rnd.locked_joint or rnd.joint_failure_time is not None:
             arm_idx = int(rng.integers(n))
@@ -116,25 +161,14 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator) -> Episode:
         if rnd.joint_failure_time is not None:
             t = rnd.joint_failure_time[0] + (rnd.joint_failure_time[1] - rnd.joint_failure_time[0]) * rng.random()
             failure_step = int(round(t / spec.timing.control_period))
-        # initial posture: each arm's joints nearest its nominal posture, reaching the grasp
-        q = np.zeros((n, M))
-        ok = True
-        for i, arm in enumerate(sc.arms):
-            m = arm.n_joints
-            if arm.start == "free":  # design doc §12: it starts away from the object, at q0
-                q[i, :m] = arm.q0
-                continue
-            start, _ = _end_pose_in_task(arm)
-            qi, res = ik_batch(arm, grasp_to_world(start, pose), q_nominal[i, :m], free=active[i, :m])
-            if res[0] > REACH_TOLERANCE:
-                ok = False
-                break
-            q[i, :m] = qi[0]
-        if not ok:
+        # initial posture: each arm's joints nearest its nominal posture, reaching the grasp;
+        # an arm that starts free (design doc §12) starts away from the object, at q0
+        q = np.where(plan.starts_free[:, None], plan.q_nominal, 0.0)
+        if not plan.reach(pose, plan.start_end, plan.q_nominal, active, q, skip=plan.starts_free):
             continue
         if rnd.locked_joint:
             active[failure_joint] = 0.0
-        if not _reachable(spec, q, active, target):
+        if not _reachable(spec, q, active, target, plan):
             continue
         obstacles = []
         if spec.physics.obstacle is not None:
@@ -175,12 +209,12 @@ def _place_obstacle(spec: TaskSpec, rng: np.random.Generator, pose, target, q) -
     return centre + corners
 
 
-def failure_feasible(spec: TaskSpec, episode: Episode, q_at_failure: np.ndarray) -> bool:
+def failure_feasible(spec: TaskSpec, episode: Episode, q_at_failure: np.ndarray, plan: DrawPlan | None = None) -> bool:
     """Whether the target stays reachable once ``episode.failure_joint`` is locked at
     ``q_at_failure`` (n, M)."""
     active = episode.active.copy()
     active[episode.failure_joint] = 0.0
-    return _reachable(spec, q_at_failure, active, episode.target)
+    return _reachable(spec, q_at_failure, active, episode.target, plan)
 
 
 # ----------------------------------------------------------------------------- planned paths
@@ -279,6 +313,7 @@ class EpisodeDrawer:
 
     def __init__(self, task: TaskSpec):
         self.task = task
+        self.plan = DrawPlan(task)
         self._world: VirtualWorld | None = None
 
     def _expert_world(self) -> VirtualWorld:
@@ -294,7 +329,7 @@ class EpisodeDrawer:
         sc = spec.scenario
         failure = spec.randomise.joint_failure_time is not None and not spec.randomise.locked_joint
         for _ in range(MAX_PATH_DRAWS):
-            ep = sample_episode(spec, rng)
+            ep = sample_episode(spec, rng, self.plan)
             if not (failure or spec.randomise.collision_free):
                 return ep
             # Roll the expert out in the virtual world: where is the failing joint when it
@@ -314,7 +349,7 @@ class EpisodeDrawer:
             for k in range(steps):
                 w.step(zero, planner_torque=True)
                 if failure and k + 1 == ep.failure_step:
-                    if not failure_feasible(spec, ep, w.state.q[0]):
+                    if not failure_feasible(spec, ep, w.state.q[0], self.plan):
                         feasible = False
                         break
                     w.lock_joints(joint_mask(1, sc.n_arms, sc.max_joints, [(0, *ep.failure_joint)]))
