@@ -362,3 +362,31 @@ def test_fully_locked_arm_holds_the_object_without_crashing(paper):
     assert np.all(np.isfinite(state.task_pose)) and np.all(np.isfinite(state.q))
     assert np.array_equal(state.q[0, 0], q_locked)
     assert np.linalg.norm(state.task_pose[0, :2] - np.asarray(paper["fig5"].task_pose[:2])) < 1e-3
+
+
+def test_rollout_records_the_same_path_as_stepping_and_stops_at_rest(paper):
+    """Planner.rollout (one compiled call) gives the bits of one step() per period, and stops
+    after the first period from ``rest_from`` on that is at rest within the tolerances."""
+    planner = Planner(paper["fig5"], dt=0.05)
+    tol = (0.01, 0.03)
+
+    def at_rest(s):
+        return bool(np.abs(s.task_vel[0]).max() < 1e-3 and np.hypot(*(s.target[0, :2] - s.task_pose[0, :2])) < tol[0]
+                    and abs(s.target[0, 2] - s.task_pose[0, 2]) < tol[1])
+
+    stops = []
+    for rest_from in (1, 120):
+        a, b = planner.initial_state(1), planner.initial_state(1)
+        path_q, path_pose = np.empty((300, 3, 4)), np.empty((300, 3))
+        done = planner.rollout(a, 300, 1, path_q, path_pose, rest_from=rest_from, position_tolerance=tol[0],
+                               orientation_tolerance=tol[1])
+        assert rest_from <= done < 300
+        for k in range(done):
+            planner.step(b, 1)
+            np.testing.assert_array_equal(path_q[k], b.q[0])
+            np.testing.assert_array_equal(path_pose[k], b.task_pose[0])
+            assert (k + 1 >= rest_from and at_rest(b)) == (k == done - 1)
+        stops.append(done)
+    assert 20 < stops[0] < stops[1]
+    with pytest.raises(ValueError, match="rollout plans one copy"):
+        planner.rollout(planner.initial_state(2), 5, 1, path_q, path_pose)

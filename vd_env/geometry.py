@@ -76,3 +76,18 @@ def sym3_cofactors(a00, a01, a02, a11, a12, a22):
     c12 = a01 * a02 - a00 * a12
     c22 = a00 * a11 - a01 * a01
     return c00, c01, c02, c11, c12, c22, a00 * c00 + a01 * c01 + a02 * c02
+
+
+@nb.njit(cache=True, inline="always")
+def wrap_angle_compiled(angle):
+    """:func:`wrap_angle` of a float in compiled code, bit for bit: ``np.mod(angle + pi, 2 pi) - pi``
+    (numpy's ``mod``: C ``fmod`` moved onto the divisor's sign), with -pi reported as pi."""
+    b = 2.0 * np.pi
+    m = np.fmod(angle + np.pi, b)
+    if m != 0.0:
+        if (b < 0.0) != (m < 0.0):
+            m += b
+    else:
+        m = math.copysign(0.0, b)
+    w = m - np.pi
+    return np.pi if w == -np.pi else w

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..geometry import wrap_angle_compiled as _np_wrap
 from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, NO_REFCOUNT, POINT, _evaluate_copy, _rk4_copy,
                               project_one)
 
@@ -75,21 +76,6 @@ def _np_sum(a, start, n):
         res += a[start + i]
         i += 1
     return res
-
-
-@njit(cache=True, inline="always")
-def _np_wrap(angle):
-    """:func:`vd_env.geometry.wrap_angle` of a float, bit for bit: ``np.mod(angle + pi, 2 pi) - pi``
-    (numpy's ``mod``: C ``fmod`` moved onto the divisor's sign), with -pi reported as pi."""
-    b = 2.0 * np.pi
-    m = np.fmod(angle + np.pi, b)
-    if m != 0.0:
-        if (b < 0.0) != (m < 0.0):
-            m += b
-    else:
-        m = math.copysign(0.0, b)
-    w = m - np.pi
-    return np.pi if w == -np.pi else w
 
 
 @njit(cache=True, inline="always")

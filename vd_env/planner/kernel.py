@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..geometry import sym3_cofactors
+from ..geometry import sym3_cofactors, wrap_angle_compiled
 
 RIGID, POINT, RELATIVE = 0, 1, 2
 LAW_PAPER, LAW_CONTACT_SPRING = 0, 1
@@ -859,6 +859,34 @@ def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_ex
     for b in prange(X.shape[0]):
         _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
                   ws, diag_dummy)
+
+
+@njit(cache=True)
+def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start,
+                    arrival, P, project, ws, rest_from, position_tolerance, orientation_tolerance, path_q, path_pose):
+    """Copy 0 over up to ``n_periods`` control periods of ``substeps`` RK4 steps (as
+    :func:`rk4_steps_serial`), its joints and pose after period ``k`` written to ``path_q[k]``,
+    ``path_pose[k]``; it stops after a period ``k + 1 >= rest_from`` that leaves it at rest (every
+    task-point speed below 1e-3, within the tolerances of its target).  Returns the periods run."""
+    diag_dummy = np.zeros((1, 1))
+    for k in range(n_periods):
+        _rk4_copy(0, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival,
+                  P, project, ws, diag_dummy)
+        path_q[k] = q[0]
+        path_pose[k] = X[0]
+        if k + 1 < rest_from:
+            continue
+        moving = False
+        for j in range(3):
+            if abs(V[0, j]) >= 1e-3:
+                moving = True
+        if moving:
+            continue
+        pos = math.hypot(target[0, 0] - X[0, 0], target[0, 1] - X[0, 1])
+        ori = abs(wrap_angle_compiled(target[0, 2] - X[0, 2]))
+        if pos < position_tolerance and ori < orientation_tolerance:
+            return k + 1
+    return n_periods
 
 
 @njit(cache=True, _nrt=NO_REFCOUNT)

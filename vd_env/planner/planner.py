@@ -463,6 +463,30 @@ class Planner:
                 fn(1, self.dt, *args[:-1], self.projection, args[-1])
                 self.join(state, self.arrived(state))
 
+    def rollout(self, state: PlannerState, n_periods: int, substeps: int, path_q: np.ndarray, path_pose: np.ndarray, *,
+                rest_from: int = 1, position_tolerance: float = 0.0, orientation_tolerance: float = 0.0) -> int:
+        """The expert's plan of a one-copy ``state``: up to ``n_periods`` control periods of
+        ``substeps`` steps (:meth:`step` with no extra torque), the joints and task pose after
+        period ``k`` written to ``path_q[k]`` (n, M) and ``path_pose[k]`` (3,), in one compiled
+        call.  It stops after a period ``k + 1 >= rest_from`` that leaves the task point at
+        rest (every speed below 1e-3) within the tolerances of its target.  Returns the
+        periods run."""
+        if state.batch_size != 1:
+            raise ValueError(f"rollout plans one copy, got a batch of {state.batch_size}")
+        if (state.mode == APPROACHING).any():  # arms join between steps: step by step in Python
+            for k in range(int(n_periods)):
+                self.step(state, substeps)
+                path_q[k], path_pose[k] = state.q[0], state.task_pose[0]
+                if k + 1 >= rest_from and np.abs(state.task_vel[0]).max() < 1e-3:
+                    d = state.target[0] - state.task_pose[0]
+                    if np.hypot(d[0], d[1]) < position_tolerance and abs(wrap_angle(d[2])) < orientation_tolerance:
+                        return k + 1
+            return int(n_periods)
+        args = self._kernel_args(state, None, True)
+        return int(kernel.rollout_periods(int(n_periods), int(substeps), self.dt, *args[:-1], self.projection, args[-1],
+                                          int(rest_from), float(position_tolerance), float(orientation_tolerance),
+                                          path_q, path_pose))
+
     # ------------------------------------------------------------------ sensing (fast path)
     def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":
         """The light subset of :meth:`diagnostics` an environment needs at every step:

@@ -337,26 +337,30 @@ class EpisodeDrawer:
             w = self._expert_world()
             w.reset(np.array([0]), task_pose=ep.task_pose[None], q=ep.q[None], target=ep.target[None],
                     active=ep.active[None])
-            zero = np.zeros_like(w.state.q)
             # the planned path: up to PLAN_HORIZON steps, whatever the episode's max_cycles,
-            # cut short once the expert has arrived and come to rest
+            # cut short once the expert has arrived and come to rest (never before a failure)
             steps = ep.failure_step if not spec.randomise.collision_free else max(PLAN_HORIZON, ep.failure_step)
             path = np.empty((max(steps, 0) + 1,) + w.state.q.shape[1:])
             poses = np.empty((max(steps, 0) + 1, 3))
             path[0], poses[0] = w.state.q[0], w.state.task_pose[0]
-            n = 1
+            tol = (spec.success.position_tolerance, spec.success.orientation_tolerance)
+            roll = lambda periods, at: w.planner.rollout(w.state, periods, w.substeps, path[at:], poses[at:],  # noqa: E731
+                                                          rest_from=ep.failure_step - at + 1, position_tolerance=tol[0],
+                                                          orientation_tolerance=tol[1])
             feasible = True
-            for k in range(steps):
-                w.step(zero, planner_torque=True)
-                if failure and k + 1 == ep.failure_step:
-                    if not failure_feasible(spec, ep, w.state.q[0], self.plan):
-                        feasible = False
-                        break
+            if failure and 1 <= ep.failure_step <= steps:
+                n = 1 + roll(ep.failure_step - 1, 1)  # up to the period in which the joint fails
+                w.step(np.zeros_like(w.state.q), planner_torque=True)
+                if not failure_feasible(spec, ep, w.state.q[0], self.plan):
+                    feasible = False
+                else:
                     w.lock_joints(joint_mask(1, sc.n_arms, sc.max_joints, [(0, *ep.failure_joint)]))
-                path[n], poses[n] = w.state.q[0], w.state.task_pose[0]
-                n += 1
-                if k + 1 >= ep.failure_step and _at_rest(w, spec):
-                    break
+                    path[n], poses[n] = w.state.q[0], w.state.task_pose[0]
+                    n += 1
+                    if n <= steps and not _at_rest(w, spec):
+                        n += roll(steps - n + 1, n)
+            else:
+                n = 1 + roll(steps, 1)
             path, poses = path[:n], poses[:n]
             if feasible and spec.randomise.collision_free:
                 feasible = arm_clearance(sc, path, poses) > CLEARANCE

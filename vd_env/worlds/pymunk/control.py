@@ -215,7 +215,17 @@ def reference_period(knot_q, knot_qd, knot_X, knot_V, h, dt, n_sub, share, grasp
 @njit(cache=True)
 def substep_torques(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, lam, active, base_angle, offsets,
                     n_joints, links, mass, moment, gravity, omega, zeta, damping, limit, out_body, out_joint):
-    """Computed-torque tracking law at one substep of one copy.
+    """:func:`substep_torques_into` with its own scratch."""
+    substep_torques_into(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, lam, active, base_angle, offsets,
+                         n_joints, links, mass, moment, gravity, omega, zeta, damping, limit, out_body, out_joint,
+                         np.empty((6, links.shape[1])))
+
+
+@njit(cache=True, _nrt=False)
+def substep_torques_into(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, lam, active, base_angle, offsets,
+                         n_joints, links, mass, moment, gravity, omega, zeta, damping, limit, out_body, out_joint, scratch):
+    """Computed-torque tracking law at one substep of one copy (``scratch``: (6, M) floats; no
+    reference counting, as the planner's per-copy kernels: it runs at every physics substep).
 
     Args:
         state: flat body records (pymunk batch layout): link ``l`` (arms in order, ``L``
@@ -241,12 +251,7 @@ def substep_torques(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, l
     kp = omega * omega
     kd = 2.0 * zeta * omega
     gx, gy = gravity[0], gravity[1]
-    cs = np.empty(M)
-    sn = np.empty(M)
-    al = np.empty(M)
-    acx = np.empty(M)
-    acy = np.empty(M)
-    out_damp = np.empty(M)
+    cs, sn, al, acx, acy, out_damp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
     for i in range(n):
         m_i = n_joints[i]
         o = offsets[i]

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from . import native
-from .control import substep_torques
+from .control import substep_torques_into
 
 _A, _W, _T, _STEP, _IMP = (native.GET_ANGLE, native.GET_ANGULAR_VELOCITY, native.SET_TORQUE, native.SPACE_STEP,
                            native.GET_IMPULSE)
@@ -46,17 +46,26 @@ def run_substeps(fns, space, links, obj, j0, j1, dt, push, push_torque,
         out_joint: (n, M) the actuator torques of the last substep.
     """
     L = links.shape[0]
-    state = np.empty(2 * L)
-    body_torque = np.zeros(L)
-    rows = np.arange(L)
+    return _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
+                base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
+                cons, inv, holding, load, peak, broke, out_joint, np.empty(2 * L), np.zeros(L), np.arange(L),
+                np.empty((6, link_len.shape[1])))
+
+
+@njit(cache=True, _nrt=False)
+def _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
+         base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
+         cons, inv, holding, load, peak, broke, out_joint, state, body_torque, rows, scratch):
+    """:func:`run_substeps` with its scratch given (no reference counting: 25 substeps a period)."""
+    L = links.shape[0]
     fa, fw, ft, fstep, fimp = fns[_A], fns[_W], fns[_T], fns[_STEP], fns[_IMP]
     for j in range(j0, j1):
         for k in range(L):
             state[2 * k] = native.call_get(fa, links[k])
             state[2 * k + 1] = native.call_get(fw, links[k])
-        substep_torques(state, 2, 0, 1, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active, base_angle,
-                        offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
-                        body_torque, out_joint)
+        substep_torques_into(state, 2, 0, 1, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active, base_angle,
+                             offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
+                             body_torque, out_joint, scratch)
         for k in range(L):
             native.call_set(ft, links[k], body_torque[k])
         if push:
@@ -83,7 +92,7 @@ def run_substeps(fns, space, links, obj, j0, j1, dt, push, push_torque,
     return j1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def measure_links(fns, links, base_angle, offsets, n_joints, active, h, q, qd):
     """One copy's joint angles and velocities (n, M) from its link bodies, the angles
     advanced by ``h`` times the velocities (the world's half-step alignment); padding
