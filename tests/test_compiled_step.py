@@ -52,10 +52,24 @@ def _policy(kind: str, rng):
 @pytest.mark.parametrize("task", TASKS)
 @pytest.mark.parametrize("policy", ["expert", "noisy", "random"])
 def test_parallel_env_compiled_equals_generic(task, policy, monkeypatch):
-    fast, slow = parallel_env(task=task), generic_env(monkeypatch, task=task)
+    compare_whole_episodes(task, policy, monkeypatch)
+
+
+@pytest.mark.parametrize("task,world", [("CarryPhysics", None), ("CarryFriction", None), ("CarryHeavy", None),
+                                        ("CarryDisturbance", None), ("CarryObstacle", None),
+                                        ("CarryJointFailure", "pymunk"), ("CarryHandover", "pymunk")])
+@pytest.mark.parametrize("policy", ["expert", "random"])
+def test_physics_env_compiled_equals_generic(task, world, policy, monkeypatch):
+    """The compiled sensing, reward, observation and infos around pymunk's own step: grasps that
+    break and slip, pushes, posts, joint failures and arms that leave and join."""
+    compare_whole_episodes(task, policy, monkeypatch, world=world, seeds=1)
+
+
+def compare_whole_episodes(task, policy, monkeypatch, *, world=None, seeds=2):
+    fast, slow = parallel_env(task=task, world=world), generic_env(monkeypatch, task=task, world=world)
     assert fast.core.fast is not None
     M = fast.core.max_joints
-    for seed in range(2):
+    for seed in range(seeds):
         out_f, out_s = fast.reset(seed=seed), slow.reset(seed=seed)
         assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"{task} reset {seed}")
         act = _policy(policy, np.random.default_rng(seed))

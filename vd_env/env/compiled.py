@@ -312,8 +312,10 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
 
 
 @njit(cache=True, _nrt=NO_REFCOUNT)
-def _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b):
-    """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`)."""
+def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
+    """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`); ``G`` = (grasp (B, n, 3)
+    bool: ok, broke, slipped this step; lost (B,) bool: the object lost this step), the world's
+    (constant in the virtual world: every grasp holds)."""
     cerr, energy = O[11], O[12]
     (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
      overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
@@ -328,17 +330,20 @@ def _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b):
     info_b[b, 2] = chain_broken[b]
     info_b[b, 3] = overspeed[b]
     info_b[b, 4] = failure_step[b] >= 0 and steps[b] >= failure_step[b]
-    info_b[b, 5] = False  # the virtual world loses no object
+    grasp, lost = G
+    info_b[b, 5] = lost[b]
     for i in range(coupled.shape[1]):
-        arm_b[b, i, 0] = True  # grasp_ok: nothing slips or breaks here
-        arm_b[b, i, 1] = False
-        arm_b[b, i, 2] = False
+        arm_b[b, i, 0] = grasp[b, i, 0]
+        arm_b[b, i, 1] = grasp[b, i, 1]
+        arm_b[b, i, 2] = grasp[b, i, 2]
         arm_b[b, i, 3] = coupled[b, i]
 
 
 # ---------------------------------------------------------------------------- the step
 @njit(cache=True, _nrt=NO_REFCOUNT)
-def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+def _act_copy(b, actions, S, P, cf, E, R, scratch):
+    """Copy ``b``'s actions as joint torques into ``R``'s torque (locked joints, padding and free
+    arms ignore theirs, §12; clipped to [-1, 1] and counted); returns the reward's effort."""
     t, X, V, q, qd, target, active, mode, start, arrival = S
     (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
      overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
@@ -361,7 +366,18 @@ def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_befo
             torque[b, i, k] = scale * a
         clipped[b, i] = cnt
         clipped_total[b, i] += cnt
-    effort = _np_sum(scratch, 0, n * M) / max(n_active, 1)
+    return _np_sum(scratch, 0, n * M) / max(n_active, 1)
+
+
+@njit(cache=True, _nrt=NO_REFCOUNT)
+def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
+    """The virtual world's step of copy ``b`` with ``R``'s torque, and what the env does right
+    after it: the step count, who holds the object, a scheduled joint failure."""
+    t, X, V, q, qd, target, active, mode, start, arrival = S
+    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
+     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
+    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
+    n, M = P[1].shape
     # the world's step: RK4 with the projection; an approaching arm joins at the end of the step it arrives in
     substeps = ci[CI_SUBSTEPS]
     project = ci[CI_PROJECT] != 0
@@ -402,8 +418,20 @@ def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_befo
         if project:
             for _ in range(2):
                 project_one(b, t, X, V, q, qd, active, mode, P, ws)
+
+
+@njit(cache=True, _nrt=NO_REFCOUNT)
+def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
+    """After any world's step of copy ``b``: sensing, the divergence guard (``extra_bad[b]``: a
+    quantity the world observes beside the planner's state is out of range), success, reward,
+    termination, observation and infos."""
+    t, X, V, q, qd, target, active, mode, start, arrival = S
+    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
+     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
+    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
+    n, M = P[1].shape
     # sensing, the divergence guard
-    if _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+    if _sense_copy(b, S, P, cf, ci, ws, O, scratch) or extra_bad[b]:
         diverged[b] = True
         _zero_observed(b, O)
     error = _errors_copy(b, O, cf, pos_err, ori_err)
@@ -446,7 +474,16 @@ def _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_befo
     truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
     if not _observe_copy(b, O, ci, cf, static, coupled, obs):
         diverged[b] = True  # the last net (unreachable with the bounds above)
-    _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b)
+    _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b)
+
+
+
+
+@njit(cache=True, _nrt=NO_REFCOUNT)
+def _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
+    effort = _act_copy(b, actions, S, P, cf, E, R, scratch)
+    _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived)
+    _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad)
 
 
 @njit(cache=True)
@@ -460,7 +497,7 @@ def first_bad_action(actions):
 
 
 @njit(cache=True, parallel=True)
-def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
     """One environment step of every copy (see the module docstring), the copies spread over
     numba's threads; returns the flat index of the first non-finite action (then nothing has
     moved), else -1.  Copies share nothing but read-only parameters (``scratch`` and
@@ -473,23 +510,43 @@ def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mod
     if bad >= 0:
         return bad
     for b in prange(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b], extra_bad)
     return -1
 
 
 @njit(cache=True)
-def step_batch_serial(actions, S, P, cf, ci, ws, O, E, static, R, scratch, mode_before, arrived):
+def step_batch_serial(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
     """:func:`step_batch_parallel` in a plain loop (small batches)."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
     for b in range(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, static, R, scratch[b], mode_before, arrived[b])
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b], extra_bad)
     return -1
 
 
 @njit(cache=True)
-def reset_batch(index, S, P, cf, ci, ws, O, E, static, R, scratch):
+def act_batch(actions, S, P, cf, E, R, scratch, effort):
+    """The first part of :func:`step_batch_serial` for a world stepped outside (pymunk): every
+    copy's actions as torques into ``R``'s torque and its effort into ``effort`` (B,); returns
+    the flat index of the first non-finite action (then nothing is written), else -1."""
+    bad = first_bad_action(actions)
+    if bad >= 0:
+        return bad
+    for b in range(actions.shape[0]):
+        effort[b] = _act_copy(b, actions, S, P, cf, E, R, scratch[b])
+    return -1
+
+
+@njit(cache=True)
+def finish_batch(effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
+    """The last part of :func:`step_batch_serial` after that world's step (see :func:`_finish_copy`)."""
+    for b in range(effort.shape[0]):
+        _finish_copy(b, effort[b], S, P, cf, ci, ws, O, E, G, static, R, scratch[b], extra_bad)
+
+
+@njit(cache=True)
+def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
     """The snapshot, errors, observation and infos of the copies ``index`` just reset; the
     initial error ``e_0`` is written to ``prev_error`` and ``initial_error``.  Returns the
     number of those copies whose state is out of range (the caller refuses the draw)."""
@@ -498,12 +555,12 @@ def reset_batch(index, S, P, cf, ci, ws, O, E, static, R, scratch):
     pos_err, ori_err, info_f, info_b, arm_b, obs = R[7], R[8], R[9], R[10], R[11], R[12]
     n_bad = 0
     for b in index:
-        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]):
+        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]) or extra_bad[b]:
             n_bad += 1
         e = _errors_copy(b, O, cf, pos_err, ori_err)
         prev_error[b] = e
         initial_error[b] = e
         if not _observe_copy(b, O, ci, cf, static, coupled, obs):
             diverged[b] = True
-        _write_infos(b, O, E, pos_err, ori_err, info_f, info_b, arm_b)
+        _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b)
     return n_bad

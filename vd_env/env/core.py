@@ -211,8 +211,10 @@ class MultiArmCore:
         self._joined = np.zeros(B, dtype=bool)
         self._left = np.zeros(B, dtype=bool)
         compiled = COMPILED if compiled is None else bool(compiled)
-        #: the compiled step (virtual world only), or None for the generic path
-        self.fast: CompiledStep | None = CompiledStep(self) if compiled and type(self.world) is VirtualWorld else None
+        #: the compiled step, or None for the generic path: the whole step in the virtual world; around
+        #: the world's own step in a world that keeps the planner's state of what it measures (pymunk)
+        measures_plan = type(self.world) is VirtualWorld or hasattr(self.world, "grasp_state")
+        self.fast: CompiledStep | None = CompiledStep(self) if compiled and measures_plan else None
 
     @property
     def snap(self) -> WorldSnapshot | None:
@@ -302,7 +304,7 @@ class MultiArmCore:
 
     def step(self, actions) -> StepResult:
         if self.fast is not None:
-            return self._compiled_step(actions)
+            return self._compiled_step(actions) if self.fast.virtual else self._around_world_step(actions)
         a = self.check_actions(actions)
         active = (self.snap.active > 0) & self.coupled[..., None]  # a free arm follows its own dynamics (§12)
         a = np.where(active, a, 0.0)
@@ -383,6 +385,36 @@ class MultiArmCore:
         if self.handover is not None:
             self._record_coupling(mode_before)  # the events (the kernel has set the flags)
         return StepResult(*self.fast.result())
+
+    def _around_world_step(self, actions) -> StepResult:
+        """:meth:`step` for a world that steps itself (pymunk): the actions' torques and the
+        sensing, guard, reward, observation and infos compiled (:meth:`CompiledStep.act`,
+        :meth:`CompiledStep.finish`), the world's step and the events in between as :meth:`step`
+        has them; the same results."""
+        fast = self.fast
+        a = np.ascontiguousarray(self._action_array(actions))
+        bad = fast.act(a)
+        if bad >= 0:
+            self._refuse_action(a, np.unravel_index(bad, a.shape))
+        self._disturb()
+        before = [len(ev) for ev in self.world.events]
+        if self.handover is not None:
+            mode_before = self.world.coupling()
+            self._schedule()
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.world.step(fast.torque, planner_torque=self.action_mode == "residual")
+        self.steps += 1  # in place: the compiled step holds this array
+        if self.handover is not None:
+            self._record_coupling(mode_before)
+        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before)]
+        fail_now = self.steps == self.failure_step
+        if fail_now.any():
+            self.world.lock_joints(joint_mask(
+                self.batch_size, self.n_agents, self.max_joints, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
+        with np.errstate(over="ignore", invalid="ignore"):
+            fast.finish(self._step_events)
+        self._snap = None
+        return StepResult(*fast.result())
 
     # ------------------------------------------------------------------ arms that leave and join (§12)
     @property

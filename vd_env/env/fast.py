@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import threads
-from ..worlds import WorldSnapshot
+from ..worlds import VirtualWorld, WorldSnapshot
 from . import compiled as K
 
 #: Every agent's info keys, in the order the generic path gives them.
@@ -24,12 +24,17 @@ _ARM_INFO = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
 
 
 class CompiledStep:
-    """The compiled step of ``core`` (a core over a :class:`~vd_env.worlds.virtual.VirtualWorld`)."""
+    """The compiled step of ``core``.  Over a :class:`~vd_env.worlds.virtual.VirtualWorld` the
+    whole step is one call; over a world that steps itself but keeps the planner's state of
+    what it measures (:class:`~vd_env.worlds.pymunk.PymunkWorld`: ``world.planner``,
+    ``world.state`` and ``world.grasp_state()``), :meth:`act` before the world's step and
+    :meth:`finish` after it do the rest, in the same arithmetic as the generic path."""
 
     def __init__(self, core):
         self.core = core
         world = core.world
         planner = world.planner
+        self.virtual = type(world) is VirtualWorld
         B, n, M, D = core.batch_size, core.n_agents, core.max_joints, core.obs_size
         task = core.task
         s, r, tm = task.success, task.reward, task.timing
@@ -49,7 +54,7 @@ class CompiledStep:
         cf[K.CF_JOIN_POS], cf[K.CF_JOIN_ORI], cf[K.CF_JOIN_SPEED] = planner.join_tolerance
         ci = np.zeros(K.CI_SIZE, dtype=np.int64)
         ci[K.CI_HOLD] = core._hold_steps
-        ci[K.CI_SUBSTEPS] = world.substeps
+        ci[K.CI_SUBSTEPS] = world.substeps if self.virtual else 0  # RK4 steps per env step
         ci[K.CI_WINDOW] = s.arrival_window is not None
         ci[K.CI_PRESENCE] = core.has_presence
         h = core.handover
@@ -65,15 +70,26 @@ class CompiledStep:
                   f(B, n, 3), f(B, n, M), f(B, n, 3), f(B, 3), f(B), f(B),  # lam, tau, end_pose, pose_error, cerr, energy
                   f(B, 3), f(B, n, M), f(B, n, 12), f(B, n, M),  # task_acc, qdd, diag, zero torque (scratch)
                   np.asarray(planner._inertia, float).copy(), np.ascontiguousarray(planner._holding_gain_per_arm, float))
-        world._torque = np.zeros((B, n, M))
+        self.torque = np.zeros((B, n, M))
+        if self.virtual:
+            world._torque = self.torque  # the virtual world's record of its last torque
         self.R = (f(B), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool),
-                  np.zeros((B, n), np.int64), world._torque, f(B), f(B),  # reward .. clipped, torque, pos, ori errors
+                  np.zeros((B, n), np.int64), self.torque, f(B), f(B),  # reward .. clipped, torque, pos, ori errors
                   f(B, len(K.INFO_FLOAT)), np.zeros((B, len(K.INFO_BOOL)), bool), np.zeros((B, n, 4), bool),
                   np.zeros((B, n, D), np.float32))
         self.obstacle = f(B, 3)  # centre of the first obstacle and a flag, per copy
         self.static = (np.ascontiguousarray(core._joint_exists), np.ascontiguousarray(core._base, float),
                        np.ascontiguousarray(core._contact, float), self.obstacle)
         self.world_failed = np.zeros(B, bool)
+        # what the world measures beside the planner's state: per arm (grasp ok, broke, slipped this
+        # step), the object lost this step, the grasps' loads, and copies where those are out of range
+        self.grasp = np.zeros((B, n, 3), bool)
+        self.grasp[..., 0] = True
+        self.lost = np.zeros(B, bool)
+        self.grip_load = f(B, n)
+        self.extra_bad = np.zeros(B, bool)
+        self.G = (self.grasp, self.lost)
+        self.effort = f(B)
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
         self.arrived = np.zeros((B, n), bool)
         self._ws = planner._workspace(B)
@@ -101,18 +117,52 @@ class CompiledStep:
     def reset(self, index: np.ndarray) -> bool:
         """Sense and observe the copies ``index`` after the core reset them; False if any drawn
         state is out of range."""
+        if not self.virtual:
+            self.observe_world([[] for _ in range(self.core.batch_size)])
         bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                            self.static, self.R, self.scratch)
+                            self.G, self.static, self.R, self.scratch, self.extra_bad)
         return bad == 0
 
     def step(self, a: np.ndarray, mode_before: np.ndarray) -> int:
         """One step of every copy with actions ``a`` (B, n, M) float64, C order; returns the flat
         index of the first non-finite action (nothing moved) or -1."""
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.static, self.R,
-                self.scratch, mode_before, self.arrived)
+        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.G, self.static,
+                self.R, self.scratch, mode_before, self.arrived, self.extra_bad)
         with threads.kernel_region(self.core.batch_size, self._planner.num_threads) as parallel:  # the planner's rule
             return (K.step_batch_parallel if parallel else K.step_batch_serial)(*args)
+
+    # ------------------------------------------------------------------ a world that steps itself
+    def act(self, a: np.ndarray) -> int:
+        """The actions ``a`` (B, n, M) float64, C order, as torques in :attr:`torque` (and their
+        effort and clip counts); returns the flat index of the first non-finite action or -1."""
+        return K.act_batch(a, self._state(), self._params, self.cf, self._book(), self.R, self.scratch, self.effort)
+
+    def observe_world(self, step_events: list[list[dict]]) -> None:
+        """Read what the world measures beside the planner's state: its grasps (and this step's
+        ``events``: breaks, slips, a lost object), their loads, whether it has failed."""
+        ok, load, failed = self.core.world.grasp_state()
+        grasp = self.grasp
+        grasp[..., 0] = ok
+        grasp[..., 1:] = False
+        self.lost[:] = False
+        for b, events in enumerate(step_events):
+            for e in events:
+                if e["kind"] == "lost" or e["arm"] < 0:
+                    self.lost[b] = True
+                else:
+                    grasp[b, e["arm"], 1 if e["kind"] == "break" else 2] = True
+        self.grip_load[:] = load
+        self.world_failed[:] = failed
+        with np.errstate(invalid="ignore"):
+            self.extra_bad[:] = ~(np.abs(load) <= K.STATE_LIMIT).all(axis=1)
+
+    def finish(self, step_events: list[list[dict]]) -> None:
+        """Everything after the world's step: sensing to infos (:func:`~vd_env.env.compiled.finish_batch`)."""
+        self.observe_world(step_events)
+        self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
+        K.finish_batch(self.effort, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
+                       self.G, self.static, self.R, self.scratch, self.extra_bad)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):
@@ -126,7 +176,8 @@ class CompiledStep:
         return WorldSnapshot(t=O[0].copy(), task_pose=O[1].copy(), task_vel=O[2].copy(), target=O[3].copy(),
                              q=O[4].copy(), qd=O[5].copy(), active=O[6].copy(), lam=O[7].copy(), tau=O[8].copy(),
                              end_pose=O[9].copy(), pose_error=O[10].copy(), constraint_error=O[11].copy(),
-                             energy=O[12].copy(), grasp_ok=np.ones((B, n), dtype=bool), grip_load=np.zeros((B, n)),
+                             energy=O[12].copy(), grasp_ok=self.grasp[..., 0].copy(),
+                             grip_load=np.where(self.core._diverged[:, None], 0.0, self.grip_load),
                              failed=self.world_failed.copy())
 
     def errors(self) -> tuple[np.ndarray, np.ndarray]:

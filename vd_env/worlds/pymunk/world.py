@@ -815,13 +815,19 @@ class PymunkWorld(World):
                 # half-step velocity correction of a moving joint
                 self._measure(b)
 
-    def snapshot(self) -> WorldSnapshot:
-        s = self.state
-        sense = self.planner.sense(s)
+    def grasp_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the world measures beside the planner's state: ``grasp_ok`` (B, n) bool,
+        ``grip_load`` (B, n) (the period's peak, see :meth:`snapshot`) and ``failed`` (B,) bool."""
         B, n = self.batch_size, self.n_arms
         grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in self._copies], dtype=bool).reshape(B, n)
         grip_load = np.array([[g.peak for g in cp.grasps] for cp in self._copies], dtype=float).reshape(B, n)
-        return WorldSnapshot.from_planner(s, sense, grasp_ok=grasp_ok, grip_load=grip_load, failed=self._failed.copy())
+        return grasp_ok, grip_load, self._failed.copy()
+
+    def snapshot(self) -> WorldSnapshot:
+        s = self.state
+        sense = self.planner.sense(s)
+        grasp_ok, grip_load, failed = self.grasp_state()
+        return WorldSnapshot.from_planner(s, sense, grasp_ok=grasp_ok, grip_load=grip_load, failed=failed)
 
     def close(self) -> None:
         self._copies = [None] * self.batch_size
