@@ -185,3 +185,32 @@ def test_gymnasium_env_compiled_equals_generic(monkeypatch):
             out_f, out_s = fast.step(a), slow.step(a)
             assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"seed {seed}")
             done = out_s[2] or out_s[3]
+
+
+def test_a_grasp_load_beyond_the_guard_fails_the_copy_alike(monkeypatch):
+    """The one observed quantity the pymunk world adds to the planner's (the grasps' load) is
+    under the divergence guard on the compiled path as on the generic one."""
+    fast, slow = parallel_env(task="CarryPhysics"), generic_env(monkeypatch, task="CarryPhysics")
+    for env in (fast, slow):
+        env.reset(seed=0)
+        world = env.core.world
+        honest = world.grasp_state
+
+        def grasp_state(world=world, honest=honest):
+            ok, load, failed = honest()
+            if world.state.t[0] > 0.22:
+                load[0, 1] = np.inf
+            return ok, load, failed
+
+        monkeypatch.setattr(world, "grasp_state", grasp_state)
+    zero = {a: np.zeros(fast.core.max_joints, np.float32) for a in fast.possible_agents}
+    for step in range(10):
+        out_f, out_s = fast.step(zero), slow.step(zero)
+        assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"step {step}")
+        if not slow.agents:
+            break
+    assert step == 4  # t = 0.25 s: the first snapshot with the load
+    assert out_f[2]["arm_0"] and out_f[4]["arm_0"]["failed"] and not out_f[4]["arm_0"]["success"]
+    for name in ("task_pose", "q", "lam", "grip_load", "grasp_ok", "failed"):  # the zeroed snapshot
+        assert same(getattr(fast.core.snap, name), getattr(slow.core.snap, name)), name
+    assert not fast.core.snap.grip_load.any() and not fast.core.snap.task_pose.any()

@@ -311,11 +311,22 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
     return finite
 
 
+@njit(cache=True, inline="always")
+def _loads_out_of_range(b, G):
+    """Whether a grasp load of copy ``b`` (``G[2]``, the one observed quantity that is not the
+    planner's) is beyond the divergence guard."""
+    load = G[2]
+    for i in range(load.shape[1]):
+        if _out_of_range(load[b, i]):
+            return True
+    return False
+
+
 @njit(cache=True, _nrt=NO_REFCOUNT)
 def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
     """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`); ``G`` = (grasp (B, n, 3)
-    bool: ok, broke, slipped this step; lost (B,) bool: the object lost this step), the world's
-    (constant in the virtual world: every grasp holds)."""
+    bool: ok, broke, slipped this step; lost (B,) bool: the object lost this step; grip_load
+    (B, n)), the world's (constant in the virtual world: every grasp holds, no load)."""
     cerr, energy = O[11], O[12]
     (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
      overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
@@ -330,7 +341,7 @@ def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
     info_b[b, 2] = chain_broken[b]
     info_b[b, 3] = overspeed[b]
     info_b[b, 4] = failure_step[b] >= 0 and steps[b] >= failure_step[b]
-    grasp, lost = G
+    grasp, lost = G[0], G[1]
     info_b[b, 5] = lost[b]
     for i in range(coupled.shape[1]):
         arm_b[b, i, 0] = grasp[b, i, 0]
@@ -421,17 +432,16 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
 
 
 @njit(cache=True, _nrt=NO_REFCOUNT)
-def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
-    """After any world's step of copy ``b``: sensing, the divergence guard (``extra_bad[b]``: a
-    quantity the world observes beside the planner's state is out of range), success, reward,
-    termination, observation and infos."""
+def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
+    """After any world's step of copy ``b``: sensing, the divergence guard (over the grasps'
+    loads in ``G`` too), success, reward, termination, observation and infos."""
     t, X, V, q, qd, target, active, mode, start, arrival = S
     (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
      overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
     reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
     n, M = P[1].shape
     # sensing, the divergence guard
-    if _sense_copy(b, S, P, cf, ci, ws, O, scratch) or extra_bad[b]:
+    if _sense_copy(b, S, P, cf, ci, ws, O, scratch) or _loads_out_of_range(b, G):
         diverged[b] = True
         _zero_observed(b, O)
     error = _errors_copy(b, O, cf, pos_err, ori_err)
@@ -480,10 +490,10 @@ def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra
 
 
 @njit(cache=True, _nrt=NO_REFCOUNT)
-def _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
+def _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
     effort = _act_copy(b, actions, S, P, cf, E, R, scratch)
     _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived)
-    _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad)
+    _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch)
 
 
 @njit(cache=True)
@@ -497,7 +507,7 @@ def first_bad_action(actions):
 
 
 @njit(cache=True, parallel=True)
-def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
+def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
     """One environment step of every copy (see the module docstring), the copies spread over
     numba's threads; returns the flat index of the first non-finite action (then nothing has
     moved), else -1.  Copies share nothing but read-only parameters (``scratch`` and
@@ -510,18 +520,18 @@ def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, 
     if bad >= 0:
         return bad
     for b in prange(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b], extra_bad)
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b])
     return -1
 
 
 @njit(cache=True)
-def step_batch_serial(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived, extra_bad):
+def step_batch_serial(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
     """:func:`step_batch_parallel` in a plain loop (small batches)."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
     for b in range(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b], extra_bad)
+        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b])
     return -1
 
 
@@ -539,14 +549,14 @@ def act_batch(actions, S, P, cf, E, R, scratch, effort):
 
 
 @njit(cache=True)
-def finish_batch(effort, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
+def finish_batch(effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     """The last part of :func:`step_batch_serial` after that world's step (see :func:`_finish_copy`)."""
     for b in range(effort.shape[0]):
-        _finish_copy(b, effort[b], S, P, cf, ci, ws, O, E, G, static, R, scratch[b], extra_bad)
+        _finish_copy(b, effort[b], S, P, cf, ci, ws, O, E, G, static, R, scratch[b])
 
 
 @njit(cache=True)
-def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad):
+def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     """The snapshot, errors, observation and infos of the copies ``index`` just reset; the
     initial error ``e_0`` is written to ``prev_error`` and ``initial_error``.  Returns the
     number of those copies whose state is out of range (the caller refuses the draw)."""
@@ -555,7 +565,7 @@ def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch, extra_bad)
     pos_err, ori_err, info_f, info_b, arm_b, obs = R[7], R[8], R[9], R[10], R[11], R[12]
     n_bad = 0
     for b in index:
-        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]) or extra_bad[b]:
+        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]) or _loads_out_of_range(b, G):
             n_bad += 1
         e = _errors_copy(b, O, cf, pos_err, ori_err)
         prev_error[b] = e

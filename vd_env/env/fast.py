@@ -82,13 +82,12 @@ class CompiledStep:
                        np.ascontiguousarray(core._contact, float), self.obstacle)
         self.world_failed = np.zeros(B, bool)
         # what the world measures beside the planner's state: per arm (grasp ok, broke, slipped this
-        # step), the object lost this step, the grasps' loads, and copies where those are out of range
+        # step), the object lost this step, the grasps' loads
         self.grasp = np.zeros((B, n, 3), bool)
         self.grasp[..., 0] = True
         self.lost = np.zeros(B, bool)
         self.grip_load = f(B, n)
-        self.extra_bad = np.zeros(B, bool)
-        self.G = (self.grasp, self.lost)
+        self.G = (self.grasp, self.lost, self.grip_load)
         self.effort = f(B)
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
         self.arrived = np.zeros((B, n), bool)
@@ -120,7 +119,7 @@ class CompiledStep:
         if not self.virtual:
             self.observe_world([[] for _ in range(self.core.batch_size)])
         bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                            self.G, self.static, self.R, self.scratch, self.extra_bad)
+                            self.G, self.static, self.R, self.scratch)
         return bad == 0
 
     def step(self, a: np.ndarray, mode_before: np.ndarray) -> int:
@@ -128,7 +127,7 @@ class CompiledStep:
         index of the first non-finite action (nothing moved) or -1."""
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.G, self.static,
-                self.R, self.scratch, mode_before, self.arrived, self.extra_bad)
+                self.R, self.scratch, mode_before, self.arrived)
         with threads.kernel_region(self.core.batch_size, self._planner.num_threads) as parallel:  # the planner's rule
             return (K.step_batch_parallel if parallel else K.step_batch_serial)(*args)
 
@@ -154,15 +153,13 @@ class CompiledStep:
                     grasp[b, e["arm"], 1 if e["kind"] == "break" else 2] = True
         self.grip_load[:] = load
         self.world_failed[:] = failed
-        with np.errstate(invalid="ignore"):
-            self.extra_bad[:] = ~(np.abs(load) <= K.STATE_LIMIT).all(axis=1)
 
     def finish(self, step_events: list[list[dict]]) -> None:
         """Everything after the world's step: sensing to infos (:func:`~vd_env.env.compiled.finish_batch`)."""
         self.observe_world(step_events)
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
         K.finish_batch(self.effort, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                       self.G, self.static, self.R, self.scratch, self.extra_bad)
+                       self.G, self.static, self.R, self.scratch)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):
