@@ -1,11 +1,15 @@
-"""The virtual world's environment step in one compiled call (numba).
+"""The environment step in compiled code (numba).
 
 :class:`~vd_env.env.core.MultiArmCore` has two paths: a generic one over any
-:class:`~vd_env.worlds.World` (numpy around the world's ``step`` and ``snapshot``), and, for the
-virtual world, this one: actions -> torques -> RK4 with the chain projection (design doc §5,
-§7) -> joint failures (§8) and joins (§12) -> sensing -> observation, reward, termination and
-info arrays, for the whole batch in :func:`step_batch_serial` (or ``_parallel``), writing into arrays the core allocates
-once (:class:`~vd_env.env.fast.FastBuffers`).
+:class:`~vd_env.worlds.World` (numpy around the world's ``step`` and ``snapshot``), and this
+one.  For the virtual world the whole step: actions -> torques -> RK4 with the chain
+projection (design doc §5, §7) -> joint failures (§8) and joins (§12) -> sensing ->
+observation, reward, termination and info arrays, for the whole batch in
+:func:`step_batch_serial` (or ``_parallel``).  For a world that steps itself and keeps the
+planner's state of what it measures (pymunk), the parts on either side of its step:
+:func:`act_batch` (actions -> torques) and :func:`finish_batch` (sensing -> infos, with the
+world's grasp table ``G``).  Everything is written into arrays the core allocates once
+(:class:`~vd_env.env.fast.CompiledStep`).
 
 It is the generic path's arithmetic, operation for operation, so that both give the same bits:
 

@@ -29,11 +29,12 @@ Arms that leave and join (task ``handover``, design doc §12): :attr:`MultiArmCo
 times (the release not before the join), a free arm ignores its action, and success counts
 only once the schedule is done (the hold time runs from then).
 
-Two paths compute all this: for the virtual world one compiled call per step over the whole
-batch (:mod:`vd_env.env.compiled`, through :class:`vd_env.env.fast.CompiledStep`), for any
-other world the numpy code below around the world's ``step`` and ``snapshot``.  They give the
-same bits (``tests/test_compiled_step.py``); ``compiled=False`` or :data:`COMPILED` picks the
-numpy code everywhere.
+Two paths compute all this: compiled code (:mod:`vd_env.env.compiled`, through
+:class:`vd_env.env.fast.CompiledStep`), for the virtual world one call per step over the
+whole batch, for the pymunk world one call before and one after the world's own step; and
+the numpy code below around the world's ``step`` and ``snapshot``, for any world.  They give
+the same bits (``tests/test_compiled_step.py``); ``compiled=False`` or :data:`COMPILED` picks
+the numpy code everywhere.
 
 Nothing non-finite leaves: a copy any of whose observed quantities (pose, velocities, joints,
 forces, torques, errors, energy) is not finite or exceeds :data:`STATE_LIMIT` in magnitude
