@@ -80,8 +80,11 @@ class PlannerState:
 
     def assign(self, index, other: "PlannerState") -> None:
         """Overwrite the copies at ``index`` with those of ``other`` (e.g. on reset)."""
-        for f in fields(self):
-            getattr(self, f.name)[index] = getattr(other, f.name)
+        for name in _STATE_FIELDS:  # not dataclasses.fields(): this runs at every physics step
+            getattr(self, name)[index] = getattr(other, name)
+
+
+_STATE_FIELDS = tuple(f.name for f in fields(PlannerState))
 
 
 @dataclass
@@ -432,7 +435,7 @@ class Planner:
         extra = np.asarray(torque_extra, dtype=float)
         if extra.shape != shape:
             extra = np.broadcast_to(extra, shape)
-        if not np.all(np.isfinite(extra)):
+        if not np.isfinite(extra).all():
             raise ValueError("torque_extra contains NaN or inf")
         return np.ascontiguousarray(extra)
 
