@@ -97,6 +97,9 @@ class DrawPlan:
         self.final_end = np.array([e[1] for e in ends], dtype=float)
         self.position_only = np.array([arm.contact == "point" for arm in sc.arms])
         self.starts_free = np.array([arm.start == "free" for arm in sc.arms])
+        #: a draw's joints before its IK: an arm that starts free (design doc §12) stays at q0
+        self.q_start = np.where(self.starts_free[:, None], self.q_nominal, 0.0)
+        self._spare_q = np.zeros((n, M))
         self.nobody = np.zeros(n, dtype=bool)
         self._J, self._theta = np.zeros((3, M)), np.zeros(M)
 
@@ -134,7 +137,7 @@ def _reachable(spec: TaskSpec, q: np.ndarray, active: np.ndarray, target: np.nda
     """Every arm reaches its final end pose at ``target`` from ``q`` with locked joints held."""
     plan = DrawPlan(spec) if plan is None else plan
     return plan.reach(target, plan.final_end, np.ascontiguousarray(q, dtype=float),
-                      np.ascontiguousarray(active, dtype=float), np.zeros_like(plan.q_nominal))
+                      np.ascontiguousarray(active, dtype=float), plan._spare_q)
 
 
 def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | None = None) -> Episode:
@@ -163,7 +166,7 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | No
             failure_step = int(round(t / spec.timing.control_period))
         # initial posture: each arm's joints nearest its nominal posture, reaching the grasp;
         # an arm that starts free (design doc §12) starts away from the object, at q0
-        q = np.where(plan.starts_free[:, None], plan.q_nominal, 0.0)
+        q = plan.q_start.copy()
         if not plan.reach(pose, plan.start_end, plan.q_nominal, active, q, skip=plan.starts_free):
             continue
         if rnd.locked_joint:
