@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import wrap_angle_compiled as _np_wrap
-from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, NO_REFCOUNT, POINT, _evaluate_copy, _rk4_copy,
+from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, COUNT_REFERENCES, POINT, _evaluate_copy, _rk4_copy,
                               project_one)
 
 #: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
@@ -100,7 +100,7 @@ def _out_of_range(x):
 
 
 # ---------------------------------------------------------------------------- arms that join (§12)
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out):
     """:meth:`Planner.arrived` of copy ``b`` into ``out`` (n,) bool: approaching arms within the
     join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
@@ -146,7 +146,7 @@ def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out)
 
 
 # ---------------------------------------------------------------------------- sensing and observing
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     """The world's snapshot of copy ``b`` (:meth:`VirtualWorld.snapshot` and :meth:`Planner.sense`):
     the planner's ``lambda``, ``tau`` and end poses at the state with no residual, the pose error,
@@ -222,7 +222,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     return bad
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _zero_observed(b, O):
     """Zero copy ``b``'s observed quantities in the snapshot (a diverged copy observes zeros)."""
     (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
@@ -239,7 +239,7 @@ def _zero_observed(b, O):
     energy[b] = 0.0
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _errors_copy(b, O, cf, pos_err, ori_err):
     """:func:`~vd_env.geometry.pose_errors` of the snapshot and the reward's error ``e``."""
     snap_pose, snap_target = O[1], O[3]
@@ -252,7 +252,7 @@ def _errors_copy(b, O, cf, pos_err, ori_err):
     return pos / cf[CF_POS_SCALE] + ori / cf[CF_ORI_SCALE]
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _observe_copy(b, O, ci, cf, static, coupled, obs):
     """:meth:`MultiArmCore.observations` of copy ``b`` (see :func:`vd_env.env.core.observation_layout`),
     float32; returns False if any entry is not finite (then the copy observes zeros)."""
@@ -326,7 +326,7 @@ def _loads_out_of_range(b, G):
     return False
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
     """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`); ``G`` = (grasp (B, n, 3)
     bool: ok, broke, slipped this step; lost (B,) bool: the object lost this step; grip_load
@@ -355,7 +355,7 @@ def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
 
 
 # ---------------------------------------------------------------------------- the step
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _act_copy(b, actions, S, P, cf, E, R, scratch):
     """Copy ``b``'s actions as joint torques into ``R``'s torque (locked joints, padding and free
     arms ignore theirs, §12; clipped to [-1, 1] and counted); returns the reward's effort."""
@@ -384,7 +384,7 @@ def _act_copy(b, actions, S, P, cf, E, R, scratch):
     return _np_sum(scratch, 0, n * M) / max(n_active, 1)
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
     """The virtual world's step of copy ``b`` with ``R``'s torque, and what the env does right
     after it: the step count, who holds the object, a scheduled joint failure."""
@@ -435,7 +435,7 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
                 project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     """After any world's step of copy ``b``: sensing, the divergence guard (over the grasps'
     loads in ``G`` too), success, reward, termination, observation and infos."""
@@ -493,7 +493,7 @@ def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
 
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
     effort = _act_copy(b, actions, S, P, cf, E, R, scratch)
     _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived)

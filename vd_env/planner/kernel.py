@@ -51,12 +51,12 @@ POSES_EIG_MARGIN = 4.0
 
 TWO_PI = 2.0 * math.pi
 
-#: ``_nrt`` of the per-copy functions (numba's reference counting of arrays, off).  They never
+#: numba's ``_nrt`` (reference counting of arrays) for the per-copy functions: off.  They never
 #: allocate or return an array, only take slices of their caller's, whose owners outlive the call;
 #: with counting on, every array argument and slice costs an atomic increment and decrement per
 #: call, which measured 45% of a serial RK4 step (5.7 against 2.0 us per copy-step on Carry, the
 #: same bits).  Nothing is lost: the entry points, which own the arrays, keep counting.
-NO_REFCOUNT = False
+COUNT_REFERENCES = False
 
 #: The projection's damped inverse (see :func:`project_copy`): far lighter than the dynamics'
 #: (``Singularity.damping``, 0.02), so that an arm passing close to a singular posture stays on
@@ -193,7 +193,7 @@ def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
     return px, py, th, jdx, jdy
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def derivatives(
     t,
     t_branch,
@@ -271,8 +271,10 @@ def derivatives(
     e0 = xr0 - X[0]
     e1 = xr1 - X[1]
     e2 = _wrap(xr2 - X[2])
-    ct = math.cos(xr2)
-    st = math.sin(xr2)
+    ct = st = 0.0
+    if law != LAW_PAPER:  # the contact-point springs' target frame (a sincos per call saved otherwise)
+        ct = math.cos(xr2)
+        st = math.sin(xr2)
 
     # Reduce: M_c + sum_i S W S^T and -sum_i S W c over the holding arms.
     m00 = inertia[0]
@@ -564,7 +566,7 @@ def _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold, damping):
     return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, lever):
     """Put one copy back on its closed chains: a Gauss-Newton step on the positions and the
     projection of the velocities, both linearised at the current posture.
@@ -744,7 +746,7 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
     return best
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
               ws, diag_dummy):
     (
@@ -889,7 +891,7 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
     return n_periods
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def project_one(b, t, X, V, q, qd, active, mode, P, ws):
     """:func:`project_copy` on copy ``b`` of the batch, in place (its scratch in ``ws``)."""
     w_nm, w_n3, w_n6 = ws[0], ws[1], ws[2]
@@ -906,7 +908,7 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
         project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True, _nrt=NO_REFCOUNT)
+@njit(cache=True, _nrt=COUNT_REFERENCES)
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
