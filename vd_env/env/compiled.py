@@ -401,20 +401,19 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
         if mode[b, i] == APPROACHING:
             approaching = True
     diag_dummy = O[13]  # a float (., 3) array RK4 never writes (no diagnostics inside it)
-    if not approaching:
-        _rk4_copy(b, substeps, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
+    # one call site of the (inlined) integrator: all substeps at once, or one by one while an arm approaches
+    calls, per_call = (substeps, 1) if approaching else (1, substeps)
+    for _ in range(calls):
+        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
                   arrival, P, project, ws, diag_dummy)
-    else:
-        for _ in range(substeps):
-            _rk4_copy(b, 1, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
-                      arrival, P, project, ws, diag_dummy)
-            if _arrived(b, X, V, q, qd, mode, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
-                for i in range(n):
-                    if arrived[i]:
-                        mode[b, i] = COUPLED
-                if project:
-                    for _ in range(3):
-                        project_one(b, t, X, V, q, qd, active, mode, P, ws)
+        if approaching and _arrived(b, X, V, q, qd, mode, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED],
+                                    scratch, arrived):
+            for i in range(n):
+                if arrived[i]:
+                    mode[b, i] = COUPLED
+            if project:
+                for _ in range(3):
+                    project_one(b, t, X, V, q, qd, active, mode, P, ws)
     steps[b] += 1
     if ci[CI_HANDOVER]:  # who holds the object now (the events are logged by the caller)
         for i in range(n):

@@ -193,54 +193,13 @@ def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
     return px, py, th, jdx, jdy
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def derivatives(
-    t,
-    t_branch,
-    X,
-    V,
-    q,
-    qd,
-    target,
-    active,
-    mode,
-    tau_extra,
-    planner_weight,
-    start,
-    arrival,
-    n_joints,
-    links,
-    base,
-    gain_k,
-    gain_b,
-    contact,
-    grasp,
-    rel_start,
-    rel_end,
-    rel_t0,
-    rel_duration,
-    rel_profile,
-    inertia,
-    law,
-    kp,
-    kd,
-    sing_threshold,
-    sing_damping,
-    home,
-    free_gain,
-    # scratch and outputs
-    Jx,
-    Jy,
-    wsym,
-    cvec,
-    lever,
-    tau,
-    lam,
-    qdd,
-    task_acc,
-    want_diag,
-    diag_arm,
-):
+# Inlined into its callers, as the projection and the evaluation are into theirs:
+# a call passes every array flattened into ~8 words, and RK4 called this with ~40 arrays four times
+# a step (12% of an env step at 1024 copies; the same bits).  numba inlines only calls of fewer
+# than ~30 arguments (more compile to a ``*args`` call), hence the packed ``P`` and ``scratch``.
+@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
+def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, scratch,
+                want_diag, diag_arm):
     """Accelerations of one copy: the task point's ``Xddot_c`` and every arm's ``qddot``.
 
     Implements eqs. (15)-(23) as corrected in design doc §4, coupled exactly through the
@@ -252,6 +211,9 @@ def derivatives(
     ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used;
     :data:`DIAG_POSES` all but sigma_min and the condition number (the same bits otherwise).
     """
+    (n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0, rel_duration, rel_profile,
+     inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain) = P
+    Jx, Jy, wsym, cvec, lever, tau, lam, qdd, task_acc = scratch
     n = n_joints.shape[0]
     c = math.cos(X[2])
     s = math.sin(X[2])
@@ -566,7 +528,7 @@ def _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold, damping):
     return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
+@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
 def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, lever):
     """Put one copy back on its closed chains: a Gauss-Newton step on the positions and the
     projection of the velocities, both linearised at the current posture.
@@ -799,13 +761,8 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
                 h = 0.0 if stage == 0 else (0.5 * h_step if stage < 3 else h_step)
                 weight = 1.0 if (stage == 0 or stage == 3) else 2.0
                 # the middle of the (sub)step picks the profile's piece: no stage sees a switch
-                derivatives(
-                    t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb, arrb,
-                    n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end,
-                    rel_t0, rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold,
-                    sing_damping, home, free_gain, Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta,
-                    DIAG_NONE, diag_dummy,
-                )
+                derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb, arrb,
+                            P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta), DIAG_NONE, diag_dummy)
                 # accumulate k_stage and form the next stage's state
                 hn = 0.5 * h_step if stage < 2 else h_step
                 for j in range(3):
@@ -908,7 +865,7 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
         project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
+@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
@@ -920,13 +877,9 @@ def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_w
     Jx, Jy = w_nm[b, 6], w_nm[b, 7]
     cvec, lever = w_n3[b, 1], w_n3[b, 2]
     wsym = w_n6[b]
-    derivatives(
-        t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight, start[b], arrival[b],
-        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
-        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
-        Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b],
-        out_task_acc[b], diag_mode, out_diag[b],
-    )
+    derivatives(t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight, start[b],
+                arrival[b], P, (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b]), diag_mode,
+                out_diag[b])
 
 
 @njit(cache=True)
