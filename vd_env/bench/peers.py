@@ -14,7 +14,11 @@ folder or at the path in ``VD_ENV_PEER_<NAME>`` (set up with the commands in
   included) against our PettingZoo env on ``CarryPhysics`` with the expert, resets included.
 
 Every figure is the best of 3 one-second runs (other processes only ever slow a run down),
-with ``NUMBA_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` for every interpreter.
+with ``NUMBA_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` for every interpreter, and each pair is
+timed in :data:`ROUNDS` alternating rounds (peer, ours, peer, ours, ...) keeping each side's
+best: on a shared machine a slow spell lasts seconds, and one round would hand it to whichever
+side ran then (seen here: our vector env at 107,000 and 243,000 env-steps/s in two runs minutes
+apart, the peer steady).
 """
 
 from __future__ import annotations
@@ -24,6 +28,9 @@ import subprocess
 import sys
 from pathlib import Path
 from typing import Callable
+
+#: Alternating rounds per pair (see the module docstring).
+ROUNDS = 3
 
 #: How to create each peer's interpreter (run from the repository root).
 SETUP = {
@@ -124,19 +131,22 @@ def _rate(python: str | Path, code: str) -> float:
 def run_peers_bench(*, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> dict:
     """Ours and each set-up peer, alternately in one run; JSON-ready (ratios first)."""
     rows = []
-    log("against the field's envs (single-threaded, best of 3 one-second runs, resets included)")
+    log(f"against the field's envs (single-threaded, best of {1 if quick else ROUNDS} alternating rounds of the "
+        "best of 3 one-second runs, resets included)")
     for name, (peer_what, peer_code) in PEER_CODE.items():
         python = peer_python(name)
         if python is None:
             log(f"  {name}: not set up, skipped ({SETUP[name]})")
             continue
         ours_what, ours_code = OURS_CODE[name]
+        peer = ours = 0.0
         try:
-            peer = _rate(python, peer_code)
+            for _ in range(1 if quick else ROUNDS):
+                peer = max(peer, _rate(python, peer_code))
+                ours = max(ours, _rate(sys.executable, ours_code))
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             log(f"  {name}: failed ({exc}), skipped")
             continue
-        ours = _rate(sys.executable, ours_code)
         rows.append({"peer": name, "ratio": ours / peer, "ours": ours_what, "ours_steps_per_s": ours,
                      "peer_env": peer_what, "peer_steps_per_s": peer})
         log(f"  {ours_what}: {ours:,.0f}/s against {peer_what}: {peer:,.0f}/s -> ratio {ours / peer:.2f}")
