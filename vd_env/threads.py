@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numbers
 import os
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 import numba
 
@@ -103,17 +103,8 @@ def parallel_region(threads: int):
         numba.set_num_threads(before_threads)
 
 
-class _PlainLoop:
-    """The context of a batch on the plain-loop entry: yields False, touches nothing."""
-
-    def __enter__(self) -> bool:
-        return False
-
-    def __exit__(self, *exc) -> None:
-        return None
-
-
-_PLAIN_LOOP = _PlainLoop()
+#: The context of a batch on the plain-loop entry: yields False, touches nothing.
+_PLAIN_LOOP = nullcontext(False)
 
 
 @contextmanager

@@ -313,23 +313,7 @@ class MultiArmCore:
         clipped = over.sum(axis=2)
         self.clipped_total += clipped
         a = np.clip(a, -1.0, 1.0)
-        self._disturb()
-        # A diverging copy (caught below and reported as failed) must not spam overflow
-        # warnings from inside the world.
-        before = [len(ev) for ev in self.world.events]
-        if self.handover is not None:
-            mode_before = self.world.coupling()
-            self._schedule()
-        with np.errstate(over="ignore", invalid="ignore"):
-            self.world.step(self.scale * a, planner_torque=self.action_mode == "residual")
-            self.steps += 1
-        if self.handover is not None:  # only handover tasks change who holds the object
-            self._record_coupling(mode_before)
-        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before)]
-        fail_now = self.steps == self.failure_step
-        if fail_now.any():
-            self.world.lock_joints(joint_mask(
-                self.batch_size, self.n_agents, self.max_joints, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
+        self._step_world(self.scale * a)
         with np.errstate(over="ignore", invalid="ignore"):
             snap = self.world.snapshot()
         diverged = self._out_of_range(snap)
@@ -369,6 +353,28 @@ class MultiArmCore:
         truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
         return StepResult(reward, terminated, truncated, success, failed, clipped)
 
+    def _step_world(self, torque: np.ndarray) -> None:
+        """The world's step with ``torque`` and what surrounds it on every path but the virtual
+        world's compiled one: pushes, the handover schedule and its events, the step count, the
+        world's events of this step, a scheduled joint failure."""
+        self._disturb()
+        before = [len(ev) for ev in self.world.events]
+        if self.handover is not None:
+            mode_before = self.world.coupling()
+            self._schedule()
+        # A diverging copy (caught afterwards and reported as failed) must not spam overflow
+        # warnings from inside the world.
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.world.step(torque, planner_torque=self.action_mode == "residual")
+        self.steps += 1  # in place: the compiled step holds this array
+        if self.handover is not None:  # only handover tasks change who holds the object
+            self._record_coupling(mode_before)
+        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before)]
+        fail_now = self.steps == self.failure_step
+        if fail_now.any():
+            self.world.lock_joints(joint_mask(
+                self.batch_size, self.n_agents, self.max_joints, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
+
     def _compiled_step(self, actions) -> StepResult:
         """:meth:`step` in one compiled call (:mod:`vd_env.env.compiled`); the same results."""
         a = np.ascontiguousarray(self._action_array(actions))
@@ -390,28 +396,14 @@ class MultiArmCore:
     def _around_world_step(self, actions) -> StepResult:
         """:meth:`step` for a world that steps itself (pymunk): the actions' torques and the
         sensing, guard, reward, observation and infos compiled (:meth:`CompiledStep.act`,
-        :meth:`CompiledStep.finish`), the world's step and the events in between as :meth:`step`
-        has them; the same results."""
+        :meth:`CompiledStep.finish`), the world's step between them as :meth:`step` has it
+        (:meth:`_step_world`); the same results."""
         fast = self.fast
         a = np.ascontiguousarray(self._action_array(actions))
         bad = fast.act(a)
         if bad >= 0:
             self._refuse_action(a, np.unravel_index(bad, a.shape))
-        self._disturb()
-        before = [len(ev) for ev in self.world.events]
-        if self.handover is not None:
-            mode_before = self.world.coupling()
-            self._schedule()
-        with np.errstate(over="ignore", invalid="ignore"):
-            self.world.step(fast.torque, planner_torque=self.action_mode == "residual")
-        self.steps += 1  # in place: the compiled step holds this array
-        if self.handover is not None:
-            self._record_coupling(mode_before)
-        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before)]
-        fail_now = self.steps == self.failure_step
-        if fail_now.any():
-            self.world.lock_joints(joint_mask(
-                self.batch_size, self.n_agents, self.max_joints, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
+        self._step_world(fast.torque)
         with np.errstate(over="ignore", invalid="ignore"):
             fast.finish(self._step_events)
         self._snap = None

@@ -50,6 +50,8 @@ DIAG_NONE, DIAG_FULL, DIAG_POSES = 0, 1, 2
 POSES_EIG_MARGIN = 4.0
 
 TWO_PI = 2.0 * math.pi
+#: Task-point speed (m/s, rad/s) below which a planned path counts as at rest (:func:`rollout_periods`).
+REST_SPEED = 1e-3
 
 #: numba's ``_nrt`` (reference counting of arrays) for the per-copy functions: off.  They never
 #: allocate or return an array, only take slices of their caller's, whose owners outlive the call;
@@ -826,7 +828,7 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
     """Copy 0 over up to ``n_periods`` control periods of ``substeps`` RK4 steps (as
     :func:`rk4_steps_serial`), its joints and pose after period ``k`` written to ``path_q[k]``,
     ``path_pose[k]``; it stops after a period ``k + 1 >= rest_from`` that leaves it at rest (every
-    task-point speed below 1e-3, within the tolerances of its target).  Returns the periods run."""
+    task-point speed below :data:`REST_SPEED`, within the tolerances of its target).  Returns the periods run."""
     diag_dummy = np.zeros((1, 1))
     for k in range(n_periods):
         _rk4_copy(0, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival,
@@ -837,7 +839,7 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
             continue
         moving = False
         for j in range(3):
-            if abs(V[0, j]) >= 1e-3:
+            if abs(V[0, j]) >= REST_SPEED:
                 moving = True
         if moving:
             continue

@@ -471,24 +471,30 @@ class Planner:
         """The expert's plan of a one-copy ``state``: up to ``n_periods`` control periods of
         ``substeps`` steps (:meth:`step` with no extra torque), the joints and task pose after
         period ``k`` written to ``path_q[k]`` (n, M) and ``path_pose[k]`` (3,), in one compiled
-        call.  It stops after a period ``k + 1 >= rest_from`` that leaves the task point at
-        rest (every speed below 1e-3) within the tolerances of its target.  Returns the
-        periods run."""
+        call.  It stops after a period ``k + 1 >= rest_from`` that leaves it :meth:`at_rest`.
+        Returns the periods run."""
         if state.batch_size != 1:
             raise ValueError(f"rollout plans one copy, got a batch of {state.batch_size}")
         if (state.mode == APPROACHING).any():  # arms join between steps: step by step in Python
             for k in range(int(n_periods)):
                 self.step(state, substeps)
                 path_q[k], path_pose[k] = state.q[0], state.task_pose[0]
-                if k + 1 >= rest_from and np.abs(state.task_vel[0]).max() < 1e-3:
-                    d = state.target[0] - state.task_pose[0]
-                    if np.hypot(d[0], d[1]) < position_tolerance and abs(wrap_angle(d[2])) < orientation_tolerance:
-                        return k + 1
+                if k + 1 >= rest_from and self.at_rest(state, position_tolerance, orientation_tolerance):
+                    return k + 1
             return int(n_periods)
         args = self._kernel_args(state, None, True)
         return int(kernel.rollout_periods(int(n_periods), int(substeps), self.dt, *args[:-1], self.projection, args[-1],
                                           int(rest_from), float(position_tolerance), float(orientation_tolerance),
                                           path_q, path_pose))
+
+    @staticmethod
+    def at_rest(state: PlannerState, position_tolerance: float, orientation_tolerance: float) -> bool:
+        """Whether copy 0 of ``state`` is at rest as :meth:`rollout` means it: every task-point
+        speed below :data:`~vd_env.planner.kernel.REST_SPEED`, within the tolerances of its target."""
+        if np.abs(state.task_vel[0]).max() >= kernel.REST_SPEED:  # the cheap test first: moving
+            return False
+        d = state.target[0] - state.task_pose[0]
+        return bool(np.hypot(d[0], d[1]) < position_tolerance and abs(wrap_angle(d[2])) < orientation_tolerance)
 
     # ------------------------------------------------------------------ sensing (fast path)
     def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..geometry import in_box_frame, pose_errors
+from ..geometry import in_box_frame
 from ..kinematics import ik_solve, joint_positions
 from ..scenario import Scenario
 from ..worlds import VirtualWorld
@@ -280,15 +280,6 @@ PLAN_HORIZON = 300
 MAX_PATH_DRAWS = 100
 
 
-def _at_rest(world: VirtualWorld, spec: TaskSpec) -> bool:
-    """The rolled-out expert has reached the target's tolerance and (almost) stopped."""
-    st = world.state
-    if np.abs(st.task_vel[0]).max() >= 1e-3:  # the cheap test first: moving
-        return False
-    pos, ori = pose_errors(st.target[0], st.task_pose[0])
-    return bool(pos < spec.success.position_tolerance and ori < spec.success.orientation_tolerance)
-
-
 def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bool:
     """Whether the box, moved along ``pose_path`` (the expert's plan), runs into the post."""
     centre = poly.mean(axis=0)
@@ -360,7 +351,7 @@ class EpisodeDrawer:
                     w.lock_joints(joint_mask(1, sc.n_arms, sc.max_joints, [(0, *ep.failure_joint)]))
                     path[n], poses[n] = w.state.q[0], w.state.task_pose[0]
                     n += 1
-                    if n <= steps and not _at_rest(w, spec):
+                    if n <= steps and not w.planner.at_rest(w.state, *tol):
                         n += roll(steps - n + 1, n)
             else:
                 n = 1 + roll(steps, 1)
