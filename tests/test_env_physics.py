@@ -215,3 +215,29 @@ def test_native_vector_env_equals_separate_envs_in_pymunk():
         rs = sync.step(a)
         for x, y in zip(rv[:4], rs[:4]):
             np.testing.assert_array_equal(x, y)
+
+
+def test_native_vector_env_hands_over_in_pymunk_like_separate_envs():
+    """Two copies through CarryHandover's join and leave in one pymunk world: the world
+    checks a joining arm's grasp copy by copy (copy 1's check used to index a one-copy
+    selection at row 1), and each copy still equals its own env step for step."""
+    n = 2
+    vec = gymnasium.make_vec("vd_env/CarryHandover-v1", num_envs=n, vectorization_mode="vector_entry_point",
+                             world="pymunk")
+    sync = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("vd_env/CarryHandover-v1", world="pymunk")] * n)
+    core = vec.unwrapped.core
+    ov, _ = vec.reset(seed=0)
+    os_, _ = sync.reset(seed=0)
+    np.testing.assert_array_equal(ov, os_)
+    zero = np.zeros(vec.action_space.shape, np.float32)
+    events = [None] * n
+    for _ in range(300):
+        rv, rs = vec.step(zero), sync.step(zero)
+        for x, y in zip(rv[:4], rs[:4]):
+            np.testing.assert_array_equal(x, y)
+        for b in np.flatnonzero(rv[2] | rv[3]):  # an episode ended: its events before the autoreset
+            if events[b] is None:
+                events[b] = ([(e["arm"], e["kind"]) for e in core.coupling_events[b]], bool(rv[4]["success"][b]))
+        if all(e is not None for e in events):
+            break
+    assert events == [([(3, "join"), (0, "leave")], True)] * n

@@ -675,8 +675,9 @@ class PymunkWorld(World):
                 self._check_grasps(b)
                 continue
             # the physical end point must be on its grasp too: a pivot closing a centimetre at once
-            # would tear the other grasps (the plan re-joins every period until then)
-            pos, ori, speed = (e[b] for e in self.planner.grasp_error(s.select(b)))
+            # would tear the other grasps (the plan re-joins every period until then); copy b
+            # alone is measured so far, and its selection is a batch of one (row 0)
+            pos, ori, speed = (e[0] for e in self.planner.grasp_error(s.select(b)))
             for i in np.flatnonzero(joined[b] & (pos < JOIN_TOLERANCE[0]) & (ori < JOIN_TOLERANCE[1])
                                     & (speed < JOIN_TOLERANCE[2])):
                 self._couple(self._copies[b], int(i))
