@@ -58,7 +58,8 @@ def _squeeze_scenario():
     ("link_density", 0.0), ("link_width", -0.01), ("object_mass", float("nan")), ("object_friction", -0.1),
     ("grip_strength", 0), ("grip_torque", -1.0), ("torque_limit", (5.0, -1.0)), ("torque_limit", "big"),
     ("joint_limits", (1.0, -1.0)), ("gravity", (0.0, 1.0, 2.0)), ("dt", 0.0), ("dt", 0.1),
-    ("solver_iterations", 0), ("constraint_correction", 1.5), ("tracking_frequency", -5.0),
+    ("solver_iterations", 0), ("constraint_correction_rate", 0.0), ("constraint_correction_rate", 701.0),
+    ("constraint_correction_rate", "fast"), ("tracking_frequency", -5.0),
     ("tracking_damping", -1.0), ("joint_damping", -0.1), ("squeeze", -3.0), ("slip_tolerance", 0.0),
     ("feedforward", "yes"),
 ])

@@ -18,6 +18,9 @@ from typing import Optional, Tuple, Union
 
 from ...yamlio import brief
 
+#: Largest ``constraint_correction_rate`` (1/s): ``exp(-rate)`` stays a normal float (> 1e-304).
+MAX_CORRECTION_RATE = 700.0
+
 
 @dataclass(frozen=True)
 class PhysicsParams:
@@ -65,13 +68,21 @@ class PhysicsParams:
         gravity: ``None`` (default, the paper's horizontal plane) or a vector ``(gx, gy)``
             (m/s^2) for a vertical plane.
         dt: physics step (s); the control period must be a whole multiple of it.  Default
-            1/500.  The error against the virtual world falls as ``dt^2`` (fig5: 0.008 mm at
-            1/1000, 0.03 mm at 1/500, 0.2 mm at 1/200); 1/100 is unstable on fig6a.
+            1/500.  The error against the virtual world falls about as ``dt`` (fig5: 0.002 mm
+            at 1e-4, 0.015 mm at 1/1000, 0.03 mm at 1/500, 0.1 mm at 1/200); 1/100 is
+            unstable on fig6a.  On the tasks the expert's success and its sim-to-sim gap do
+            not move from 1e-4 to 1/200 (``tools/physics_dt_sweep.py``).
         solver_iterations: pymunk constraint-solver iterations per step.  Default 20.
-        constraint_correction: fraction of a joint's or grasp's position error (drift)
-            corrected per physics step (sets pymunk's ``error_bias``); pymunk's own default
-            (about 0.4 % per step at 1/500 s) lets joints open by tenths of a millimetre
-            under load.  In (0, 1).  Default 0.2.
+        constraint_correction_rate: how fast (1/s) every joint and grasp constraint
+            corrects its position error (drift): left to itself an error ``e`` decays as
+            ``e exp(-rate t)`` at any ``dt`` (pymunk's ``error_bias``, the fraction left after
+            1 s, is ``exp(-rate)``; each step corrects ``1 - exp(-rate dt)`` of it).  A rate,
+            not a fraction per step: a fixed fraction per step is a rate growing as ``1 / dt``,
+            and it underflowed ``error_bias`` to 0 below dt = 3e-4 s (a full correction every
+            step), which tore the expert's grasps at dt = 1e-4.  pymunk's own default (about 6.3 /s)
+            lets joints open by tenths of a millimetre under load.  In (0, 700] (beyond,
+            ``exp(-rate)`` underflows).  Default ``500 ln 1.25`` (about 111.6 /s): 20 % per
+            step at the default 1/500 s.
 
     Tracking controller (see :mod:`vd_env.physics.world` for the law):
         tracking_frequency: natural frequency ``omega`` (rad/s) of the joint tracking error.
@@ -98,7 +109,7 @@ class PhysicsParams:
     gravity: Optional[Tuple[float, float]] = None
     dt: float = 1.0 / 500.0
     solver_iterations: int = 20
-    constraint_correction: float = 0.2
+    constraint_correction_rate: float = 500.0 * math.log(1.25)
     tracking_frequency: float = 60.0
     tracking_damping: float = 1.0
     feedforward: bool = True
@@ -114,10 +125,12 @@ class PhysicsParams:
         for name in ("object_moment", "grip_torque"):
             if getattr(self, name) is not None:
                 _set(self, name, _number(name, getattr(self, name), minimum=0.0, strict=True))
-        cc = _number("constraint_correction", self.constraint_correction)
-        if not 0.0 < cc < 1.0:
-            raise ValueError(f"constraint_correction must be in (0, 1), got {brief(self.constraint_correction)}")
-        _set(self, "constraint_correction", cc)
+        rate = _number("constraint_correction_rate", self.constraint_correction_rate)
+        if not 0.0 < rate <= MAX_CORRECTION_RATE:
+            raise ValueError(f"constraint_correction_rate must be in (0, {MAX_CORRECTION_RATE:g}] per second "
+                             f"(pymunk's error_bias = exp(-rate) underflows beyond), got "
+                             f"{brief(self.constraint_correction_rate)}")
+        _set(self, "constraint_correction_rate", rate)
         if self.dt > 0.05:
             raise ValueError(f"dt must be at most 0.05 s (a physics step, not a control period), got {brief(self.dt)}")
         it = self.solver_iterations
@@ -153,6 +166,11 @@ class PhysicsParams:
     @property
     def gravity_vector(self) -> tuple[float, float]:
         return (0.0, 0.0) if self.gravity is None else tuple(self.gravity)
+
+    @property
+    def error_bias(self) -> float:
+        """pymunk's ``error_bias`` of every constraint: the fraction of its error left after 1 s."""
+        return math.exp(-self.constraint_correction_rate)
 
     @property
     def grip_torque_limit(self) -> float:

@@ -15,7 +15,8 @@ Bodies
     Joint damping is a passive torque ``-c qd`` in each joint (outside the actuator limit);
     locked joints (``lock_joints``, and joints inactive at reset) are gear joints (ratio 1)
     holding the angle they had; optional joint limits are rotary limits.  Every constraint
-    corrects ``constraint_correction`` of its drift per step.
+    corrects its drift at ``constraint_correction_rate`` (a rate per second, the same at any
+    ``dt``).
 
 Grasps (:mod:`vd_env.physics.grasps`)
     rigid (weld: pivot + gear), point (pivot), relative (groove along the face with a light
@@ -295,7 +296,7 @@ class PymunkWorld(World):
             ) from None
         self.dt = self.control_period / self.substeps
         #: pymunk's error_bias: the fraction of a constraint's position error left after 1 s
-        self._error_bias = (1.0 - params.constraint_correction) ** (1.0 / self.dt)
+        self._error_bias = params.error_bias
         self.grasp_types = _resolve_grasp_types(scenario, grasp_types)
         # no closed-chain projection: this planner restarts from the measured state every
         # step, so nothing drifts, and snapping its knots onto the object would hide a slip
