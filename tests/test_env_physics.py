@@ -241,3 +241,15 @@ def test_native_vector_env_hands_over_in_pymunk_like_separate_envs():
         if all(e is not None for e in events):
             break
     assert events == [([(3, "join"), (0, "leave")], True)] * n
+
+
+@pytest.mark.parametrize("seed", [1, 4, 11])
+def test_the_expert_carries_on_through_a_joint_failure(seed):
+    """CarryJointFailure in pymunk: these three episodes tore a grasp within 10 ms of the joint
+    lock when a gear stopped the moving joint within one physics step (seed 1: the impact on
+    arm 0's weld; 4 and 11: planned from a state with the joint stopped but the bodies not yet,
+    the trackers pulled against the welds).  The brake (``lock_time``) stops it over 20 ms."""
+    env = multi_arm_v0.parallel_env(task="CarryJointFailure", world="pymunk")
+    (result,) = run_episodes(env, make_policy("expert", env), 1, seed=seed)
+    assert env.core.failure_step[0] < result.steps  # the joint did fail
+    assert result.success and env.core.world.events[0] == []

@@ -105,3 +105,28 @@ def test_pickled_compiled_world_steps_like_the_original():
         env.step(zero)
         copy.step(zero)
         _same_world(env.core.world, copy.core.world)
+
+
+def test_a_brake_over_two_periods_steps_alike_compiled_python_and_pickled(paper):
+    """A joint's brake (here 0.08 s, longer than a control period) holds on across periods in
+    both loops, and a copy pickled while it brakes rebuilds it by replaying the lock."""
+    sc = paper["fig5"]
+    p = PhysicsParams(lock_time=0.08)
+    worlds = [PymunkWorld(sc, 1, 0.05, params=p, compiled_substeps=c) for c in (True, False)]
+    zero = np.zeros((1, sc.n_arms, sc.max_joints))
+    mask = np.zeros((1, sc.n_arms, sc.max_joints), dtype=bool)
+    mask[0, 0, 1] = True
+    for w in worlds:
+        for _ in range(5):
+            w.step(zero, planner_torque=True)
+        w.lock_joints(mask)
+        w.step(zero, planner_torque=True)
+    assert (0, 1) in worlds[0]._copies[0].brakes  # still braking
+    worlds.append(pickle.loads(pickle.dumps(worlds[0])))
+    _same_world(worlds[0], worlds[2])
+    for _ in range(4):
+        for w in worlds:
+            w.step(zero, planner_torque=True)
+        _same_world(worlds[0], worlds[1])
+        _same_world(worlds[0], worlds[2])
+    assert not worlds[2]._copies[0].brakes and type(worlds[2]._copies[0].locks[(0, 1)]).__name__ == "GearJoint"

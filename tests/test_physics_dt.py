@@ -52,3 +52,32 @@ def test_the_expert_keeps_its_grasps_at_dt_1e_4(seed):
     assert env.core.world.events[0] == []
     assert all(infos[a]["grasp_ok"] for a in infos)
     assert worst < 1e-4
+
+
+def _through_the_lock(seed: int, **params) -> tuple[float, list, dict]:
+    """CarryJointFailure's expert in pymunk up to two periods after its joint fails: the peak
+    grip load of those periods, the world's events and the last infos."""
+    p = PhysicsParams(**params)
+    env = multi_arm_v0.parallel_env(task="CarryJointFailure", world="pymunk", world_options={"params": p})
+    env.reset(seed=seed)
+    lock = int(env.core.failure_step[0])
+    peak = 0.0
+    for k in range(lock + 2):
+        if not env.agents:  # a grasp broke
+            break
+        _, _, _, _, infos = env.step({a: np.zeros(4, np.float32) for a in env.agents})
+        if k >= lock:
+            peak = max(peak, float(env.core.snap.grip_load.max()))
+    return peak, env.core.world.events[0], infos["arm_0"]
+
+
+def test_a_failing_joint_loads_the_grasps_alike_at_every_dt():
+    """Seed 1 locks arm 0's last joint at 1.95 s while it turns.  Stopped within one physics
+    step (lock_time 0) the impact's load is impulse / dt: the weld broke at 1/500 (1.2 of its
+    grip) and at 1e-4 s (21); stopped by the brake over 20 ms it is 0.46 and 0.56."""
+    fine, events, info = _through_the_lock(1, dt=1e-4)
+    assert events == [] and info["grasp_ok"]
+    default, events, info = _through_the_lock(1)
+    assert events == [] and info["grasp_ok"]
+    assert fine < 0.8 and default < 0.8 and fine / default < 1.5
+    assert _through_the_lock(1, lock_time=0.0)[1][0]["arm"] == 0  # the impact: arm 0's weld breaks

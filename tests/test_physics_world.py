@@ -61,7 +61,7 @@ def _squeeze_scenario():
     ("solver_iterations", 0), ("constraint_correction_rate", 0.0), ("constraint_correction_rate", 701.0),
     ("constraint_correction_rate", "fast"), ("tracking_frequency", -5.0),
     ("tracking_damping", -1.0), ("joint_damping", -0.1), ("squeeze", -3.0), ("slip_tolerance", 0.0),
-    ("feedforward", "yes"),
+    ("feedforward", "yes"), ("lock_time", -0.01), ("lock_time", 2.0),
 ])
 def test_params_reject_bad_values_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
@@ -237,20 +237,30 @@ def test_relative_grasp_slides_on_the_face(paper):
     assert np.all(s.grasp_ok) and s.constraint_error[0] < 1e-4
 
 
-def test_locked_joint_is_physically_locked(paper):
+@pytest.mark.parametrize("lock_time", [0.0, 0.02, 0.08])
+def test_locked_joint_is_physically_locked(paper, lock_time):
+    """A joint failing while it moves is stopped by its brake at constant deceleration over
+    ``lock_time`` (over two control periods at 0.08 s), then held by a gear where it stopped:
+    pymunk moves the bodies with each substep's speed before its solve, so the joint turns
+    ``qd dt (n + 1) / 2`` in the ``n`` substeps of the brake; at 0 a gear holds it at once."""
     sc = paper["fig5"]
-    w = PymunkWorld(sc, 1, T)
+    w = PymunkWorld(sc, 1, T, params=PhysicsParams(lock_time=lock_time))
     for _ in range(5):
         w.step(_zero(sc), planner_torque=True)
+    qd = w.snapshot().qd[0, 1, 2]
     mask = np.zeros((1, sc.n_arms, sc.max_joints), dtype=bool)
     mask[0, 1, 2] = True
     w.lock_joints(mask)
     q_lock = w.snapshot().q[0, 1, 2]
+    assert abs(qd) > 0.05  # it was moving
     for _ in range(40):
         w.step(_zero(sc), planner_torque=True)
     s = w.snapshot()
+    n = round(lock_time / w.dt)
     assert s.active[0, 1, 2] == 0 and s.qd[0, 1, 2] == 0
-    assert abs(s.q[0, 1, 2] - q_lock) < 1e-4
+    assert s.q[0, 1, 2] - q_lock == pytest.approx(qd * w.dt * (n + 1) / 2 if n else 0.0, abs=1e-7)
+    cp = w._copies[0]
+    assert not cp.brakes and type(cp.locks[(1, 2)]).__name__ == "GearJoint"
     assert w.applied_torque[0, 1, 2] == 0
     assert np.all(s.grasp_ok) and not s.failed[0]
 

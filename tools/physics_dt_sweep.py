@@ -109,7 +109,7 @@ def table(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python tools/physics_dt_sweep.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--tasks", default="CarryPhysics,Carry", help="comma-separated task names")
+    parser.add_argument("--tasks", default="CarryPhysics,Carry,CarryJointFailure", help="comma-separated task names")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--dt", default=None, help="comma-separated physics steps (s); default: " +

@@ -63,6 +63,13 @@ class PhysicsParams:
             (pymunk rotary limits), or ``None`` (default) for none.
         joint_damping: passive viscous friction in every joint (N m s/rad), outside the
             actuator's limit; the controller compensates it along the reference.  Default 0.2.
+        lock_time: a joint that fails while it moves (``lock_joints``, task
+            ``CarryJointFailure``) is stopped by a brake at constant deceleration over this
+            time (s), then held by a gear where it stopped.  0 stops it within one physics
+            step (a gear at once): an impact, whose load on the grasps (impulse / dt) grows as
+            ``1 / dt``; with it the expert tore a grasp at the lock in 10 of 100
+            CarryJointFailure episodes at dt = 1/500 and 53 of 100 at 1e-4, with 0.02 in none
+            at either.  In [0, 1].  Default 0.02.
 
     Environment and integration:
         gravity: ``None`` (default, the paper's horizontal plane) or a vector ``(gx, gy)``
@@ -106,6 +113,7 @@ class PhysicsParams:
     torque_limit: Union[float, Tuple[float, ...]] = 30.0
     joint_limits: Optional[Tuple[float, float]] = None
     joint_damping: float = 0.2
+    lock_time: float = 0.02
     gravity: Optional[Tuple[float, float]] = None
     dt: float = 1.0 / 500.0
     solver_iterations: int = 20
@@ -131,6 +139,10 @@ class PhysicsParams:
                              f"(pymunk's error_bias = exp(-rate) underflows beyond), got "
                              f"{brief(self.constraint_correction_rate)}")
         _set(self, "constraint_correction_rate", rate)
+        lt = _number("lock_time", self.lock_time, minimum=0.0)
+        if lt > 1.0:
+            raise ValueError(f"lock_time must be at most 1 s, got {brief(self.lock_time)}")
+        _set(self, "lock_time", lt)
         if self.dt > 0.05:
             raise ValueError(f"dt must be at most 0.05 s (a physics step, not a control period), got {brief(self.dt)}")
         it = self.solver_iterations

@@ -13,8 +13,9 @@ Bodies
     collide with each other and with the object, except the grasping end link with the
     object.  The object is a dynamic box of ``scenario.object_size`` centred on the task point.
     Joint damping is a passive torque ``-c qd`` in each joint (outside the actuator limit);
-    locked joints (``lock_joints``, and joints inactive at reset) are gear joints (ratio 1)
-    holding the angle they had; optional joint limits are rotary limits.  Every constraint
+    locked joints are gear joints (ratio 1) holding their angle: at once for joints inactive
+    at reset, after a brake has stopped them over ``lock_time`` for joints that fail while
+    they move (``lock_joints``); optional joint limits are rotary limits.  Every constraint
     corrects its drift at ``constraint_correction_rate`` (a rate per second, the same at any
     ``dt``).
 
@@ -193,10 +194,28 @@ class _Copy:
     obj: pymunk.Body
     obj_shape: pymunk.Shape
     grasps: list
-    locks: dict = field(default_factory=dict)
+    locks: dict = field(default_factory=dict)   # (arm, joint) -> its gear, or its brake's motor
+    brakes: dict = field(default_factory=dict)  # (arm, joint) -> _Brake, while it stops the joint
     lost: bool = False
     io: "_BodyIO | None" = None          # the Python substep loop's body access
     ptrs: "_Pointers | None" = None      # the compiled substep loop's C pointers
+
+
+@dataclass
+class _Brake:
+    """A failing joint's brake while it stops the joint (``PhysicsParams.lock_time``): a
+    motor holding the joint's speed on a ramp from its speed at the lock down to zero over
+    ``steps`` substeps (a constant deceleration); a gear then holds the joint where it stopped."""
+
+    motor: pymunk.SimpleMotor
+    speed: float       # the joint's relative angular velocity at the lock (rad/s)
+    steps: int         # substeps of the ramp
+    done: int = 0      # substeps taken
+
+    def set_rate(self) -> None:
+        """The joint's speed at the end of the coming substep (pymunk's motor drives
+        ``w_b - w_a`` to ``-rate``)."""
+        self.motor.rate = -self.speed * (1.0 - (self.done + 1) / self.steps)
 
 
 @dataclass
@@ -276,6 +295,10 @@ class PymunkWorld(World):
     """
 
     name = "pymunk"
+    #: one copy is a pymunk space with a body, shape and joints per link (measured as resident
+    #: memory over 64 and 512 copies of CarryPhysics: ~140 KB), rounded up
+    copy_bytes_fixed = 65536.0
+    copy_bytes_per_joint = 8192.0
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
@@ -451,7 +474,7 @@ class PymunkWorld(World):
         for i, arm in enumerate(sc.arms):
             for k in range(arm.n_joints):
                 if active[i, k] <= 0:
-                    self._lock(cp, i, k)
+                    self._lock(cp, i, k, brake=False)  # at rest: held at once
         for con in space.constraints:
             con.error_bias = self._error_bias
         if self._native:
@@ -519,9 +542,34 @@ class PymunkWorld(World):
     def approach(self, mask) -> None:
         self.planner.approach(self.state, mask)
 
-    def _lock(self, cp: _Copy, i: int, k: int) -> None:
+    def _lock(self, cp: _Copy, i: int, k: int, *, brake: bool) -> None:
+        """Lock arm ``i``'s joint ``k`` in ``cp``: held by a gear at once, or with ``brake``
+        (a joint failing while it moves) first stopped over ``params.lock_time`` by a brake.
+
+        A gear on a moving joint stops it within one physics step: an impact, whose impulse
+        the grasps carry in that step and read as a force of impulse / dt, so the same lock
+        loads them about 1 / dt (seed 1 of CarryJointFailure: 0.5 of arm 0's grip at
+        dt = 1/200, 1.2 at 1/500, 21 at 1e-4).  A brake with a stopping time spreads the
+        impulse over that time at any dt, and the physics stays continuous: the state the
+        planner measures next is what the bodies do (right after a gear the bodies have not
+        felt its impulse yet, and the plan made from them pulled against the welds)."""
         if (i, k) in cp.locks:
             return
+        a = cp.bases[i] if k == 0 else cp.arm_links[i][k - 1]
+        b = cp.arm_links[i][k]
+        speed = b.angular_velocity - a.angular_velocity
+        steps = int(round(self.params.lock_time / self.dt))
+        if brake and steps > 0 and speed != 0.0:
+            motor = pymunk.SimpleMotor(a, b, -speed)
+            motor.collide_bodies = False
+            cp.space.add(motor)
+            cp.locks[(i, k)] = motor
+            cp.brakes[(i, k)] = _Brake(motor, speed, steps)
+            return
+        self._hold(cp, i, k)
+
+    def _hold(self, cp: _Copy, i: int, k: int) -> None:
+        """A gear holding arm ``i``'s joint ``k`` at its present angle."""
         a = cp.bases[i] if k == 0 else cp.arm_links[i][k - 1]
         b = cp.arm_links[i][k]
         gear = pymunk.GearJoint(a, b, b.angle - a.angle, 1.0)
@@ -529,6 +577,21 @@ class PymunkWorld(World):
         gear.error_bias = self._error_bias
         cp.space.add(gear)
         cp.locks[(i, k)] = gear
+
+    @staticmethod
+    def _brake_rates(cp: _Copy) -> None:
+        """Set every braking joint's speed for the coming substep."""
+        for br in cp.brakes.values():
+            br.set_rate()
+
+    def _brakes_stepped(self, cp: _Copy) -> None:
+        """After a substep: a brake whose ramp is done gives way to a gear."""
+        for key, br in list(cp.brakes.items()):
+            br.done += 1
+            if br.done >= br.steps:
+                cp.space.remove(br.motor)
+                del cp.brakes[key], cp.locks[key]
+                self._hold(cp, *key)
 
     # ------------------------------------------------------------------ measuring
     def _measure(self, b: int) -> None:
@@ -713,7 +776,8 @@ class PymunkWorld(World):
 
     def _substeps_compiled(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
         """The period's substeps in compiled calls (:mod:`.period`): one, plus one more after
-        each substep in which a grasp broke; one per substep while a push acts."""
+        each substep in which a grasp broke; one per substep while a push acts or a brake
+        stops a joint (its speed is set from Python before each substep)."""
         p = self.params
         ptrs = self._grasp_tables(cp)
         ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
@@ -728,9 +792,12 @@ class PymunkWorld(World):
         fns, S, dt = native.functions(), self.substeps, self.dt
         j = 0
         while j < S:
-            end = j + 1 if push else S
+            braking = bool(cp.brakes)
+            end = j + 1 if push or braking else S
             if push:  # a cpVect argument cannot be passed portably from compiled code
                 cp.obj.force = (fx, fy)
+            if braking:
+                self._brake_rates(cp)
             last = period.run_substeps(
                 fns, ptrs.space, ptrs.links, ptrs.obj, j, end, dt, push, tz, ref_q, ref_qd, ref_qdd, ref_lam, active,
                 self._base_angle, self._offsets, self._n_joints, self._links, self._mass, self._moment, self._gravity,
@@ -745,6 +812,8 @@ class PymunkWorld(World):
                 j = last + 1
             else:
                 j = end
+            if braking:
+                self._brakes_stepped(cp)
         for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist()):
             if h:
                 g.load, g.peak = ld, pk
@@ -770,6 +839,9 @@ class PymunkWorld(World):
         holding = [g for g in cp.grasps if g.ok and g.constraints]
         inv_f, inv_t = 1.0 / (dt * p.grip_strength), 1.0 / (dt * self._grip_torque)
         for j in range(S):
+            braking = bool(cp.brakes)
+            if braking:
+                self._brake_rates(cp)
             torques(read(), stride, off_a, off_w, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active,
                     base_angle, offsets, n_joints, links_len, mass, moment, gravity, omega, zeta, damping, limit,
                     rec, out_joint)
@@ -800,6 +872,8 @@ class PymunkWorld(World):
                         events.append({"t": t0 + (j + 1) * dt, "arm": g.arm, "kind": "break", "load": load})
                 if broke:
                     holding = [g for g in holding if g.ok]
+            if braking:
+                self._brakes_stepped(cp)
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
@@ -809,12 +883,12 @@ class PymunkWorld(World):
             for i, arm in enumerate(self.scenario.arms):
                 for k in range(arm.n_joints):
                     if mask[b, i, k]:
-                        self._lock(cp, i, k)
+                        self._lock(cp, i, k, brake=True)
                         self._history[b].periods.append((i, k))
                         changed = True
             if changed:
-                # the gear holds the body angles as they are: report them without the
-                # half-step velocity correction of a moving joint
+                # a locked joint is measured without the half-step velocity correction of a
+                # moving joint (its brake, then its gear, holds the body angles)
                 self._measure(b)
 
     def grasp_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -867,7 +941,7 @@ class PymunkWorld(World):
                 if isinstance(entry[0], str):  # an arm joins or leaves
                     (self._couple if entry[0] == "join" else self._uncouple)(cp, entry[1])
                 elif len(entry) == 2:  # a joint lock
-                    self._lock(cp, *entry)
+                    self._lock(cp, *entry, brake=True)
                 else:
                     self._run_copy(b, replay=(cp, entry))
             cp.lost = flag[0]
