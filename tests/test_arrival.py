@@ -61,16 +61,30 @@ def test_energy_never_rises_after_T():
     assert np.diff(after).max() <= 1e-9 * after[0]
 
 
+#: The planner's state after 300 steps of Fig. 5, from the planner before arrival times existed.
+#: Compared within ATOL, not to the last bit: numba compiles for the host CPU (FMA contraction,
+#: vector widths), so the same run differs by an ulp or so between CPUs (5.6e-17 seen on an AMD
+#: EPYC). 1e-12 is ten thousand ulps of these values and a million times below what an arrival
+#: term would change (a reference towards the target moves them by more than 1e-3).
+FIG5_AT_300 = {
+    "task_pose": [0.17165018590488415, 0.2852390062660187, 0.4609644221439616],
+    "task_vel": [0.019936689981812052, -0.03940286978679636, 0.04706255674087119],
+    "q_arm_0": [1.9415433050040682, -1.2407091613384833, -1.1340921422512291, 0.8942224207296059],
+}
+ATOL = 1e-12
+
+
 def test_absent_is_unchanged():
-    """No arrival time: the trajectory of the paper's dynamics, to the last bit (values from the
-    planner before arrival times existed), and an arrival time of 0 in the state is the same."""
+    """No arrival time: the trajectory of the paper's dynamics (the values of the planner before
+    arrival times existed, within ATOL), and an arrival time of 0 in the state is the same run
+    bit for bit (one machine, one process)."""
     planner = Planner(FIG5)
     state = planner.initial_state()
     assert state.arrival[0] == 0.0
     planner.step(state, 300)
-    np.testing.assert_array_equal(state.task_pose[0], [0.17165018590488415, 0.2852390062660187, 0.4609644221439616])
-    np.testing.assert_array_equal(state.task_vel[0], [0.019936689981812052, -0.03940286978679636, 0.04706255674087119])
-    np.testing.assert_array_equal(state.q[0, 0], [1.9415433050040682, -1.2407091613384833, -1.1340921422512291, 0.8942224207296059])
+    np.testing.assert_allclose(state.task_pose[0], FIG5_AT_300["task_pose"], rtol=0, atol=ATOL)
+    np.testing.assert_allclose(state.task_vel[0], FIG5_AT_300["task_vel"], rtol=0, atol=ATOL)
+    np.testing.assert_allclose(state.q[0, 0], FIG5_AT_300["q_arm_0"], rtol=0, atol=ATOL)
     timed = Planner(dataclasses.replace(FIG5, arrival_time=4.0))
     other = timed.initial_state()
     other.arrival[:] = 0.0

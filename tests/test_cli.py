@@ -127,10 +127,11 @@ TWO_ARMS = textwrap.dedent(
 )
 
 
-def _check(tmp_path, capsys, raw) -> str:
+def _check(tmp_path, capsys, raw, status: int = 0) -> str:
+    """``vd-env check`` on ``raw``: its output, after asserting its exit status (1: a check failed)."""
     config = tmp_path / "case.yaml"
     config.write_text(yaml.safe_dump(raw))
-    assert main(["check", str(config)]) == 0
+    assert main(["check", str(config)]) == status
     return capsys.readouterr().out
 
 
@@ -170,11 +171,40 @@ def test_check_reports_a_relative_arm_that_cannot_follow_its_motion(tmp_path, ca
 
     raw = yaml.safe_load(config_path("paper_fig6c").read_text())
     raw["arms"][2]["relative_motion"]["end"] = [1.6, 0.1, 4.18879020478639]
-    out = _check(tmp_path, capsys, raw)
+    out = _check(tmp_path, capsys, raw, status=1)
     line = next(row for row in out.splitlines() if "arm_2:" in row)
     assert "CANNOT follow its relative motion at the start pose (short by 0.171)" in line
+    assert "the closed chain OPENS by 0.04" in out
     good = _check(tmp_path, capsys, yaml.safe_load(config_path("paper_fig6c").read_text()))
     assert "arm_2: relative" in good and "follows its relative motion at the start pose and at the target" in good
+    assert "the closed chain holds" in good and "singular" not in good
+
+
+def _mid_path_singular() -> dict:
+    """A random valid team (``random_scenario``) whose relative arm passes a singular posture
+    mid-path (sigma_min 4e-5 at t = 0.35 s): reachable at both ends of the carry, yet its plan
+    opens the closed chain by 2.2 mm. The old check said every arm was fine and plan exited 0."""
+    from pathlib import Path
+
+    return yaml.safe_load((Path(__file__).parent / "data" / "mid_path_singular.yaml").read_text())
+
+
+def test_check_follows_the_plan_through_a_mid_path_singularity(tmp_path, capsys):
+    out = _check(tmp_path, capsys, _mid_path_singular(), status=1)
+    line = next(row for row in out.splitlines() if "arm_3:" in row)
+    assert "follows its relative motion at the start pose and at the target" in line  # both ends are fine...
+    assert "passes a singular posture along the plan" in line  # ... the middle is not
+    assert "the closed chain OPENS by" in out and "tolerance 1e-06 m" in out
+
+
+def test_plan_that_opens_its_chain_exits_non_zero(tmp_path):
+    config = tmp_path / "case.yaml"
+    config.write_text(yaml.safe_dump(_mid_path_singular()))
+    result = run("plan", str(config), "--out", str(tmp_path / "x.npz"))
+    assert result.returncode == 1, result.stderr
+    assert "vd-env: plan failed: the closed chain opened by" in result.stderr
+    assert "arm_3's sigma_min fell to" in result.stderr and "Traceback" not in result.stderr
+    assert (tmp_path / "x.npz").is_file()  # the run is still written, to look at
 
 
 def test_bench_quick_writes_json_and_table(tmp_path):

@@ -169,7 +169,7 @@ def test_big_files_and_arrays_are_refused_fast(tmp_path):
              "larger than")
     _refused(load_scenario, _write(tmp_path, "name: " + "x" * (50 * 1024 * 1024), "c.yaml"), "larger than")
     _refused(load_scenario, _write(tmp_path, FIG5.replace("name: paper-fig5", "name: " + "x" * 5000), "d.yaml"),
-             "name: must be a string of at most 100")
+             "name: must be a non-empty string of at most 100")
     many = FIG5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.4"] * 30_000) + "]", 1)
     _refused(load_scenario, _write(tmp_path, many, "e.yaml"), "values once aliases are expanded")
 
@@ -227,7 +227,7 @@ def test_repeated_keys_are_refused(tmp_path):
     (("x: [0.05, 0.3], y: [0.05, 0.35]", "x: [3.0, 4.0], y: [3.0, 4.0]"), r"randomise\.target: out of reach.*centre"),
     (("x: [0.05, 0.3]", "x: [0.05, 300.0]"), r"randomise: too few draws are feasible \(about 1 in"),
     (("  initial_pose:", "  joint_failure: {time: [20, 30]}\n  initial_pose:"), r"the joint would never fail"),
-    (("  initial_pose:", "  joint_failure: {time: [1, 1e300]}\n  initial_pose:"), r"t_max must be at most 1e6"),
+    (("  initial_pose:", "  joint_failure: {time: [1, 1e300]}\n  initial_pose:"), r"joint_failure.time\[1\]: must be at most"),
     (("name: Carry", "name: " + "C" * 10_000), r"name: must be a string of at most"),
 ])
 def test_task_fields_are_checked(tmp_path, edit, match):
@@ -291,7 +291,7 @@ def test_what_the_physics_world_would_refuse_is_refused_at_load(tmp_path):
     text = (TASK_DIR / "CarryFriction.yaml").read_text().replace("../paper_fig5.yaml", "paper_fig5")
     _task_refused(tmp_path, text.replace("[friction, friction, rigid]", "[friction, glue, rigid]"), "unknown grasp type 'glue'")
     text = (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../paper_fig5.yaml", "paper_fig5")
-    _task_refused(tmp_path, text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 0.003"), "whole multiple of the physics step")
+    _task_refused(tmp_path, text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 0.003"), "whole multiple of physics.params.dt")
 
 
 def test_training_configs_use_the_same_reader(tmp_path):
@@ -361,7 +361,9 @@ def _cli(argv, capsys) -> tuple[int, str]:
 
 @pytest.mark.parametrize("argv, match", [
     (["plan", "paper_fig5", "--dt", "1e-9", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
-    (["plan", "paper_fig5", "--duration", "1e12", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
+    (["plan", "paper_fig5", "--duration", "1e12", "--out", "{tmp}/x.npz"], "--duration must be at most 100000 s"),
+    (["plan", "paper_fig5", "--duration", "5000", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
+    (["bench", "--suite", "planner", "--seconds", "1e300"], "--seconds must be at most 600 s"),
     (["render", "Carry", "--seed", "-1", "--out", "{tmp}/x.png"], "--seed must be at least 0"),
     (["render", "Carry", "--frame", "-1000", "--out", "{tmp}/x.png"], "--frame must be at least 0"),
     (["render", "Carry", "--frame", "-1", "--out", "{tmp}/x.png"], "--frame must be at least 0"),

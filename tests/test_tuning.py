@@ -52,9 +52,11 @@ def test_inertia_override_on_a_task():
     spec = make_task("CarryPointContact", inertia="auto")
     assert spec.scenario.inertia_auto and spec.scenario.inertia[2] < 1.0
     assert make_task("CarryPointContact", inertia=[1, 2, 3]).scenario.inertia == (1.0, 2.0, 3.0)
-    for bad in ("heavy", [1, 2], [1, -2, 3]):
+    for bad in ("heavy", [1, 2]):
         with pytest.raises(ConfigError, match="inertia: must be 'auto' or three positive numbers"):
             make_task("Carry", inertia=bad)
+    with pytest.raises(ConfigError, match=r"inertia\[1\]: must be at least 1e-06, got -2"):
+        make_task("Carry", inertia=[1, -2, 3])
 
 
 def test_an_undriven_direction_is_refused():

@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 from . import __version__
+from .bench import MAX_SECONDS as MAX_BENCH_SECONDS
+from .validation import MAX_SECONDS, writable_target
 
 
 class UserError(Exception):
@@ -45,7 +47,8 @@ def _scenario(name: str):
         raise UserError(str(exc)) from None
 
 
-def _positive(kind: str):
+def _positive(kind: str, maximum: float):
+    """A positive number of seconds, at most ``maximum``."""
     def parse(text: str) -> float:
         try:
             value = float(text)
@@ -53,16 +56,26 @@ def _positive(kind: str):
             raise argparse.ArgumentTypeError(f"{kind} must be a number of seconds, got {text!r}") from None
         if not value > 0 or value == float("inf"):
             raise argparse.ArgumentTypeError(f"{kind} must be a positive number of seconds, got {text!r}")
+        if value > maximum:
+            raise argparse.ArgumentTypeError(f"{kind} must be at most {maximum:g} s, got {text}")
         return value
 
     return parse
 
 
+
+def _singular_note(verdict) -> str:
+    """Where a run passed singular postures (for plan's and check's messages)."""
+    arms = verdict.singular_arms()
+    return "; ".join(f"{arm}'s sigma_min fell to {s:.2g} at t = {t:.2f} s (the planner's floor, "
+                     f"singularity.threshold, is {verdict.floor:g})" for arm, (s, t) in arms.items())
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     from .paper.metrics import summarize
-    from .planner.rollout import simulate
+    from .planner.rollout import CHAIN_TOLERANCE, chain_verdict, simulate
 
-    out = Path(args.out)
+    out = writable_target(args.out, "--out", UserError)
     if out.suffix != ".npz":
         raise UserError(f"--out must name a .npz file, got {args.out!r}")
     if not out.parent.exists():
@@ -82,10 +95,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"worst closed-chain error {s.worst_constraint_error:.1e} m; "
         f"energy {'rose' if s.energy_rose else 'never rose'}"
     )
+    verdict = chain_verdict(sc, traj)
+    if not verdict.held:  # a plan that opened its own closed chain did not succeed
+        note = _singular_note(verdict)
+        print(f"vd-env: plan failed: the closed chain opened by {verdict.worst_error:.2g} m at t = "
+              f"{verdict.worst_time:.2f} s (tolerance {CHAIN_TOLERANCE:g} m)" + (f"; {note}" if note else "")
+              + "; vd-env check reports where", file=sys.stderr)
+        return 1
     return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    """Reachability at the start pose and the target (every arm), then a dry run of the plan
+    (what ``plan`` will meet): the closed-chain error and each arm's smallest singular value
+    along it against the planner's floor.  Exit status 1 when any check fails."""
+    from .planner.rollout import CHAIN_TOLERANCE, chain_verdict, simulate
     from .scenario import initial_sigma_min, relative_shortfall, target_shortfall
 
     sc = _scenario(args.config)
@@ -95,6 +119,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(f"{sc.name}: {sc.n_arms} arms, target {vec(sc.target)}, M_c {vec(sc.inertia)}")
     holding, relative = target_shortfall(sc), relative_shortfall(sc)
     sigma = initial_sigma_min(sc)
+    verdict = chain_verdict(sc, simulate(sc))
+    problems = 0
     for arm in sc.arms:
         if arm.holds_object:
             gap = holding[arm.name]
@@ -103,13 +129,24 @@ def cmd_check(args: argparse.Namespace) -> int:
             gap, where = relative[arm.name]
             reach = ("follows its relative motion at the start pose and at the target" if gap == 0
                      else f"CANNOT follow its relative motion {where} (short by {gap:.3g})")
+        problems += gap != 0
         if sigma[arm.name] < sc.singularity.threshold:
             reach += f"; starts at a singular posture (sigma_min {sigma[arm.name]:.2g}), where the planner can stall"
+        low, when = verdict.sigma_min[arm.name]
+        if low < verdict.floor and sigma[arm.name] >= sc.singularity.threshold:
+            reach += (f"; passes a singular posture along the plan (sigma_min {low:.2g} at t = {when:.2f} s, below "
+                      f"the planner's floor {verdict.floor:g})")
         print(
             f"  {arm.name}: {arm.contact}, {arm.n_joints} joints, fixed {list(arm.fixed_joints)}, "
             f"grasp {vec(arm.grasp)}, q0 {vec(arm.q0)}; {reach}"
         )
-    return 0
+    if verdict.held:
+        print(f"  plan over {sc.duration:g} s: the closed chain holds (worst error {verdict.worst_error:.1e} m)")
+    else:
+        problems += 1
+        print(f"  plan over {sc.duration:g} s: the closed chain OPENS by {verdict.worst_error:.2g} m at t = "
+              f"{verdict.worst_time:.2f} s (tolerance {CHAIN_TOLERANCE:g} m)")
+    return 1 if problems else 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -145,6 +182,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from .tasks import make_task
 
     task = make_task(args.task)  # a shipped task's name or a task YAML
+    writable_target(args.out, "--out", UserError)
     suffix = Path(args.out).suffix.lower()
     if suffix not in (".gif", ".mp4", ".png"):
         raise ValueError(f"--out must end in .gif, .mp4 or .png (one frame), got {args.out!r}")
@@ -183,8 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="run one scenario and write every step to a .npz file")
     plan.add_argument("config", help="scenario YAML file, or a name in configs/ such as paper_fig5")
     plan.add_argument("--out", required=True, help="output .npz file")
-    plan.add_argument("--duration", type=_positive("--duration"), help="simulated time in s (default: the config's)")
-    plan.add_argument("--dt", type=_positive("--dt"), help="integration step in s (default: the config's)")
+    plan.add_argument("--duration", type=_positive("--duration", MAX_SECONDS), help="simulated time in s (default: the config's)")
+    plan.add_argument("--dt", type=_positive("--dt", 1.0), help="integration step in s (default: the config's)")
     plan.add_argument("--law", choices=LAWS, default="paper", help="virtual torque law (default: paper, eq. 22)")
     plan.set_defaults(func=cmd_plan)
 
@@ -200,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="time the planner and the envs; planner accuracy against dt")
     bench.add_argument("--out", default="bench-results/bench.json", help="JSON output (a .md table is written beside it)")
-    bench.add_argument("--seconds", type=_positive("--seconds"), default=1.0, help="timing budget per figure")
+    bench.add_argument("--seconds", type=_positive("--seconds", MAX_BENCH_SECONDS), default=1.0, help="timing budget per figure")
     bench.add_argument("--quick", action="store_true", help="short timings and one dt (a smoke run)")
     ren = sub.add_parser("render", help="play one episode of a task and write a video (.gif/.mp4) or a frame (.png)")
     ren.add_argument("task", help="task name, e.g. Carry, or a task YAML")

@@ -16,7 +16,9 @@ few dozen characters, whatever the value's size.
 
 from __future__ import annotations
 
+import os
 import reprlib
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -127,9 +129,26 @@ def _path_name(path: Path) -> str:
     return text if len(text) <= 300 and text.isprintable() else brief(text)
 
 
-def read_text(path: str | Path, error: type[Exception] = ValueError) -> str:
-    """The UTF-8 text of ``path`` (at most :data:`MAX_BYTES`), or ``error`` naming the file."""
+def regular_file(path: str | Path, error: type[Exception] = ValueError) -> Path:
+    """``path`` if it names a regular file (following links); a FIFO, socket, device or
+    folder is refused before anything opens it (opening a FIFO blocks until a writer comes)."""
     path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError) as exc:  # ValueError: a NUL character in the name
+        raise error(f"{_path_name(path)}: cannot read the file ({getattr(exc, 'strerror', None) or exc})") from None
+    if not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
+                else "a socket" if stat.S_ISSOCK(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "not a regular file")
+        raise error(f"{_path_name(path)}: is {kind}; give a regular file")
+    return path
+
+
+def read_text(path: str | Path, error: type[Exception] = ValueError) -> str:
+    """The UTF-8 text of ``path`` (a regular file of at most :data:`MAX_BYTES`), or ``error``
+    naming the file."""
+    path = regular_file(path, error)
     try:
         with open(path, "rb") as fh:
             data = fh.read(MAX_BYTES + 1)

@@ -14,10 +14,15 @@ from typing import Callable
 
 #: suite name -> module (under vd_env.bench) with ``run_<suite>_bench`` and ``markdown``
 SUITES: tuple[str, ...] = ("planner", "env", "physics", "machine", "peers")
+#: Longest timing budget per figure (s): a whole bench takes a few dozen figures, so hours already.
+MAX_SECONDS = 600.0
 
 
 def run(suites, *, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> tuple[dict, list[str]]:
     """Run ``suites`` (names from :data:`SUITES`); returns the results and one Markdown table per suite."""
+    from ..validation import number
+
+    number(seconds, "--seconds (the timing budget per figure)", positive=True, maximum=MAX_SECONDS)
     unknown = sorted(set(suites) - set(SUITES))
     if unknown:
         raise ValueError(f"--suite: unknown suite(s) {', '.join(unknown)}; choose from {', '.join(SUITES)}, all")

@@ -52,6 +52,7 @@ from ..geometry import pose_errors, wrap_angle
 from ..kinematics import joint_positions
 from ..tasks import Episode, EpisodeDrawer, TaskSpec, joint_mask
 from ..worlds import WORLD_NAMES, VirtualWorld, WorldSnapshot, world_class
+from ..validation import copies_fit, mapping, whole
 from .compiled import first_bad_action as _first_bad_action
 from .fast import CompiledStep
 
@@ -157,7 +158,9 @@ class MultiArmCore:
             raise ValueError(f"world must be one of {WORLD_NAMES}, got {world!r}")
         self.task = task
         self.scenario = sc = task.scenario
-        self.batch_size = B = int(batch_size)
+        self.batch_size = B = whole(batch_size, "batch_size (num_envs)", minimum=1, error=ValueError)
+        # memory bounded before anything is allocated: 10^8 copies fail here, not minutes in
+        copies_fit(B, world_class(world).copy_bytes(sc), "num_envs")
         self.action_mode = action_mode
         self.world_name = world
         self.n_agents = n = sc.n_arms
@@ -168,7 +171,7 @@ class MultiArmCore:
         self.has_presence = task.handover is not None or any(a.start == "free" for a in sc.arms)
         self.obs_size = observation_size(M, self.has_presence)
         tm = task.timing
-        options = dict(world_options or {})
+        options = mapping(world_options, "world_options")
         if world != "virtual":  # a physics world takes the task's physical parameters too
             options = {"params": task.physics.physics_params(), "grasp_types": task.physics.grasp_types, **options}
         self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)

@@ -257,15 +257,15 @@ def parallel_env(task: str | TaskSpec = "Carry", world: str | None = None, rende
 
 def raw_env(**kwargs):
     """The AEC env, unwrapped (PettingZoo's ``raw_env`` convention): the parallel env turned
-    into agent-by-agent turns (``parallel_to_aec_wrapper``)."""
-    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+    into agent-by-agent turns (:class:`~vd_env.env.aec.MultiArmAECEnv`)."""
+    from .aec import MultiArmAECEnv
 
-    return parallel_to_aec_wrapper(parallel_env(**kwargs))
+    return MultiArmAECEnv(parallel_env(**kwargs))
 
 
 def env(**kwargs):
     """The AEC env for AEC-only tools: :func:`raw_env` in PettingZoo's order-enforcing
-    wrapper (what ``parallel_to_aec`` gives)."""
-    from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+    wrapper (what ``parallel_to_aec`` gives), with the parallel env's errors on misuse."""
+    from .aec import OrderEnforcingAECEnv
 
-    return OrderEnforcingWrapper(raw_env(**kwargs))
+    return OrderEnforcingAECEnv(raw_env(**kwargs))

@@ -23,7 +23,8 @@ import numpy as np
 
 from .. import threads
 from ..geometry import wrap_angle
-from ..scenario import PROFILES, Scenario, stable_dt
+from ..scenario import PROFILES, Scenario, check_times, stable_dt
+from ..validation import MIN_STEP, seconds
 from . import kernel
 
 Law = Literal["paper", "contact-spring"]
@@ -190,9 +191,11 @@ class Planner:
         #: ceiling on the kernels' threads (None: :func:`vd_env.threads.get_num_threads`)
         self.num_threads = threads.check_num_threads(num_threads)
         self.law = _check_choice("law", law, LAWS)
-        self.dt = float(scenario.dt if dt is None else dt)
-        if not np.isfinite(self.dt) or self.dt <= 0:
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.dt = seconds(scenario.dt if dt is None else dt, "dt", at_least=MIN_STEP,
+                          step_name="the shortest step accepted")
+        # the reference's and the relative motions' times span at least one step (a minimum-jerk
+        # reference over 1e-200 s divides by zero in the kernel)
+        check_times(scenario, self.dt, "the planner's dt", f"scenario {scenario.name!r}")
         limit = stable_dt(scenario)
         if self.dt > limit:
             raise ValueError(

@@ -50,6 +50,43 @@ class Trajectory:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 
 
+#: Largest closed-chain error (m) a plan may show and still count as one: a micrometre, ten
+#: million times what the projection leaves on the paper's cases (2.4e-13 m) and far below
+#: anything physical. A relative arm driven through a singular posture opens the chain by
+#: millimetres to centimetres; ``vd-env plan`` then exits non-zero and ``vd-env check`` says so.
+CHAIN_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class ChainVerdict:
+    """What a run did to its closed chains, and the singular postures it passed."""
+
+    worst_error: float  # m
+    worst_time: float  # s
+    #: per arm, (smallest sigma_min of H J along the run, the time it was reached)
+    sigma_min: dict[str, tuple[float, float]]
+    #: the planner's singular-value floor (``singularity.threshold``)
+    floor: float
+
+    @property
+    def held(self) -> bool:
+        return self.worst_error <= CHAIN_TOLERANCE
+
+    def singular_arms(self) -> dict[str, tuple[float, float]]:
+        """The arms whose ``sigma_min`` fell below the floor somewhere along the run."""
+        return {arm: v for arm, v in self.sigma_min.items() if v[0] < self.floor}
+
+
+def chain_verdict(scenario: Scenario, traj: "Trajectory") -> ChainVerdict:
+    """The closed-chain error and the singular postures of ``traj``, a run of ``scenario``."""
+    k = int(np.argmax(traj.constraint_error))
+    sigma = {}
+    for i, arm in enumerate(scenario.arms):
+        j = int(np.argmin(traj.sigma_min[:, i]))
+        sigma[arm.name] = (float(traj.sigma_min[j, i]), float(traj.t[j]))
+    return ChainVerdict(float(traj.constraint_error[k]), float(traj.t[k]), sigma, float(scenario.singularity.threshold))
+
+
 def simulate(
     scenario: Scenario,
     *,

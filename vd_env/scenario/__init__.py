@@ -25,6 +25,7 @@ from .spec import (
     Scenario,
     Singularity,
     Stabilisation,
+    check_times,
     stable_dt,
     stiffest_rate,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "Stabilisation",
     "REACH_TOLERANCE",
     "check_posture",
+    "check_times",
     "closest_approach",
     "initial_sigma_min",
     "relative_shortfall",

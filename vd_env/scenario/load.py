@@ -66,6 +66,7 @@ import numpy as np
 
 from ..geometry import grasp_to_world, wrap_angle
 from ..kinematics import IKError, grasp_from_posture, solve_ik
+from ..validation import MAX_LENGTH, MAX_PARAMETER, MIN_PARAMETER, MIN_STEP, seconds
 from ..yamlio import brief, key_name, read_yaml
 from .spec import (
     CONTACT_DOF,
@@ -77,6 +78,7 @@ from .spec import (
     Scenario,
     Singularity,
     Stabilisation,
+    check_times,
     stable_dt,
     stiffest_rate,
 )
@@ -133,7 +135,8 @@ def _eval_expr(node: ast.AST) -> float:
 _IMPLICIT_PI = re.compile(r"(?<![\w.])(\d+(?:\.\d*)?|\.\d+)\s*(?=pi\b)")
 
 
-def _number(ctx: _Ctx, field: str, value: Any) -> float:
+def _number(ctx: _Ctx, field: str, value: Any, bound: float = MAX_PARAMETER) -> float:
+    """A number (or an expression of pi) of magnitude at most ``bound``."""
     if isinstance(value, bool) or value is None:
         raise ctx.fail(field, f"must be a number, got {brief(value)}")
     try:
@@ -152,26 +155,44 @@ def _number(ctx: _Ctx, field: str, value: Any) -> float:
         raise ctx.fail(field, f"must be a number or an expression of pi such as 'pi/6' or '4pi/3', got {brief(value)}") from None
     if not math.isfinite(result):
         raise ctx.fail(field, f"must be finite, got {brief(value)}")
+    if abs(result) > bound:
+        raise ctx.fail(field, f"must be at most {bound:g} in magnitude, got {result:g}")
     return result
 
 
-def _positive(ctx: _Ctx, field: str, value: Any) -> float:
-    x = _number(ctx, field, value)
+def _positive(ctx: _Ctx, field: str, value: Any, bound: float = MAX_PARAMETER, minimum: float = 0.0) -> float:
+    """A number in ``(0, bound]``, and at least ``minimum`` when that is given."""
+    x = _number(ctx, field, value, bound)
     if x <= 0:
         raise ctx.fail(field, f"must be positive, got {x:g}")
+    if x < minimum:
+        raise ctx.fail(field, f"must be at least {minimum:g}, got {x:g}")
     return x
 
 
+def _length(ctx: _Ctx, field: str, value: Any, n: int | None = None, *, positive: bool = False) -> tuple[float, ...]:
+    """A pose, position or list of lengths: each entry at most :data:`MAX_LENGTH` in magnitude
+    (metres; the angle of a pose too, in radians)."""
+    return _vector(ctx, field, value, n, positive=positive, bound=MAX_LENGTH)
+
+
+def _gains(ctx: _Ctx, field: str, value: Any, n: int, bound: float = math.inf) -> tuple[float, ...]:
+    """Gains (or inertias, with ``bound``): each at least :data:`MIN_PARAMETER`.  A stiff gain
+    is refused by RK4's stability limit (:func:`_check_runnable`), which names it."""
+    return _vector(ctx, field, value, n, positive=True, minimum=MIN_PARAMETER, bound=bound)
+
+
 def _vector(ctx: _Ctx, field: str, value: Any, length: int | None = None, *, positive: bool = False,
-            max_length: int = MAX_JOINTS) -> tuple[float, ...]:
+            max_length: int = MAX_JOINTS, bound: float = MAX_PARAMETER, minimum: float = 0.0) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)):
         raise ctx.fail(field, f"must be a list of numbers, got {brief(value)}")
     if length is not None and len(value) != length:
         raise ctx.fail(field, f"must have {length} entries, got {len(value)}")
     if len(value) > max_length:
         raise ctx.fail(field, f"has {len(value)} entries; at most {max_length} are allowed")
-    conv = _positive if positive else _number
-    return tuple(conv(ctx, f"{field}[{k}]", v) for k, v in enumerate(value))
+    if positive:
+        return tuple(_positive(ctx, f"{field}[{k}]", v, bound, minimum) for k, v in enumerate(value))
+    return tuple(_number(ctx, f"{field}[{k}]", v, bound) for k, v in enumerate(value))
 
 
 def _mapping(ctx: _Ctx, field: str, value: Any, allowed: set[str]) -> dict:
@@ -198,9 +219,9 @@ def _relative_motion(ctx: _Ctx, field: str, raw: Any) -> RelativeMotion:
     t0 = _number(ctx, f"{field}.t0", raw.get("t0", 0.0))
     if t0 < 0:
         raise ctx.fail(f"{field}.t0", f"must be >= 0, got {t0:g}")
-    return RelativeMotion(
-        start=_vector(ctx, f"{field}.start", raw["start"], 3),
-        end=_vector(ctx, f"{field}.end", raw["end"], 3),
+    return RelativeMotion(  # its times are checked against dt with the scenario's (check_times)
+        start=_length(ctx, f"{field}.start", raw["start"], 3),
+        end=_length(ctx, f"{field}.end", raw["end"], 3),
         t0=t0,
         duration=_positive(ctx, f"{field}.duration", raw.get("duration", 2.0)),
         profile=profile,
@@ -216,16 +237,16 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
     for key in ("base", "links"):
         if key not in raw:
             raise ctx.fail(f"{where}.{key}", "is required")
-    base = _vector(ctx, f"{where}.base", raw["base"], 3)
-    links = _vector(ctx, f"{where}.links", raw["links"], positive=True)
+    base = _length(ctx, f"{where}.base", raw["base"], 3)
+    links = _length(ctx, f"{where}.links", raw["links"], positive=True)
     m = len(links)
     if m == 0:
         raise ctx.fail(f"{where}.links", "must list at least one link length")
     contact = raw.get("contact", "rigid")
     if not isinstance(contact, str) or contact not in CONTACT_TYPES:
         raise ctx.fail(f"{where}.contact", f"must be one of {', '.join(CONTACT_TYPES)}, got {brief(contact)}")
-    K = _vector(ctx, f"{where}.K", raw.get("K", [100.0] * 3), 3, positive=True)
-    B = _vector(ctx, f"{where}.B", raw.get("B", [10.0] * m), m, positive=True)
+    K = _gains(ctx, f"{where}.K", raw.get("K", [100.0] * 3), 3)
+    B = _gains(ctx, f"{where}.B", raw.get("B", [10.0] * m), m)
 
     fixed_raw = raw.get("fixed_joints")
     fixed_raw = [] if fixed_raw is None else fixed_raw
@@ -261,7 +282,7 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
     start = raw.get("start", "coupled")
     if not isinstance(start, str) or start not in ("coupled", "free"):
         raise ctx.fail(f"{where}.start", f"must be coupled or free, got {brief(start)}")
-    home = _vector(ctx, f"{where}.home", raw["home"], m) if "home" in raw else ()
+    home = _length(ctx, f"{where}.home", raw["home"], m) if "home" in raw else ()
     if start == "free":  # design doc §12: it starts at q0, away from the object, and will take grasp
         if contact == "relative" or not (has_grasp and has_q0):
             raise ctx.fail(f"{where}.start", "free needs contact rigid or point, grasp (the grasp it will take) "
@@ -273,19 +294,19 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
     if has_q0 and "q_guess" in raw:
         raise ctx.fail(f"{where}.q_guess", "is only used with grasp; with q0 the initial posture is exact")
     if start == "free":
-        q0 = np.array(_vector(ctx, f"{where}.q0", raw["q0"], m))
-        grasp = _vector(ctx, f"{where}.grasp", raw["grasp"], 3)
+        q0 = np.array(_length(ctx, f"{where}.q0", raw["q0"], m))
+        grasp = _length(ctx, f"{where}.grasp", raw["grasp"], 3)
     elif has_q0:
-        q0 = np.array(_vector(ctx, f"{where}.q0", raw["q0"], m))
+        q0 = np.array(_length(ctx, f"{where}.q0", raw["q0"], m))
         grasp = tuple(float(v) for v in grasp_from_posture(base, links, q0, task_pose))
     else:
         if has_grasp:
-            grasp = _vector(ctx, f"{where}.grasp", raw["grasp"], 3)
+            grasp = _length(ctx, f"{where}.grasp", raw["grasp"], 3)
         elif motion is not None:
             grasp = motion.start
         else:
             raise ctx.fail(where, "needs grasp (the end-point pose in the task frame) or q0 (initial joints)")
-        q_guess = np.array(_vector(ctx, f"{where}.q_guess", raw.get("q_guess", [0.0] * m), m))
+        q_guess = np.array(_length(ctx, f"{where}.q_guess", raw.get("q_guess", [0.0] * m), m))
         # a locked joint keeps the angle the config gives it: the IK moves the free joints only
         free = np.ones(m, dtype=bool)
         free[fixed] = False
@@ -334,37 +355,42 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
     if not raw:
         raise ctx.fail("top level", "is empty; a scenario needs at least task_point.target and arms")
     name = raw.get("name", Path(source).stem)
-    if not isinstance(name, str) or len(name) > MAX_NAME:
-        raise ctx.fail("name", f"must be a string of at most {MAX_NAME} characters, got {brief(name)}")
+    if not isinstance(name, str) or not name.strip() or len(name) > MAX_NAME:
+        raise ctx.fail("name", f"must be a non-empty string of at most {MAX_NAME} characters, got {brief(name)}")
     task = _mapping(ctx, "task_point", raw.get("task_point"), _TASK_KEYS)
     if "target" not in task:
         raise ctx.fail("task_point.target", "is required (the target pose [x, y, phi])")
-    pose = _vector(ctx, "task_point.pose", task.get("pose", [0.0, 0.0, 0.0]), 3)
-    target = _vector(ctx, "task_point.target", task["target"], 3)
+    pose = _length(ctx, "task_point.pose", task.get("pose", [0.0, 0.0, 0.0]), 3)
+    target = _length(ctx, "task_point.target", task["target"], 3)
     auto = task.get("inertia") == "auto"
-    inertia = (50.0,) * 3 if auto else _vector(ctx, "task_point.inertia", task.get("inertia", [50.0] * 3), 3, positive=True)
+    inertia = (50.0,) * 3 if auto else _gains(ctx, "task_point.inertia", task.get("inertia", [50.0] * 3), 3,
+                                                 MAX_PARAMETER)
     arrival = task.get("arrival_time")
-    if arrival is not None:
-        arrival = _positive(ctx, "task_point.arrival_time", arrival)  # finite: _number refuses inf and nan
+    if arrival is not None:  # at least dt and at most MAX_SECONDS: check_times, below
+        arrival = _positive(ctx, "task_point.arrival_time", arrival)
     obj = _mapping(ctx, "object", raw.get("object"), _OBJECT_KEYS)
-    size = _vector(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
+    size = _length(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
     stab_raw = _mapping(ctx, "stabilisation", raw.get("stabilisation"), {"kp", "kd"})
     stab = Stabilisation(
-        kp=_number(ctx, "stabilisation.kp", stab_raw.get("kp", Stabilisation.kp)),
-        kd=_number(ctx, "stabilisation.kd", stab_raw.get("kd", Stabilisation.kd)),
+        kp=_number(ctx, "stabilisation.kp", stab_raw.get("kp", Stabilisation.kp), math.inf),
+        kd=_number(ctx, "stabilisation.kd", stab_raw.get("kd", Stabilisation.kd), math.inf),
     )
     if stab.kp < 0 or stab.kd < 0:
         raise ctx.fail("stabilisation", "kp and kd must be >= 0")
     sing_raw = _mapping(ctx, "singularity", raw.get("singularity"), {"threshold", "damping"})
     sing = Singularity(
-        threshold=_positive(ctx, "singularity.threshold", sing_raw.get("threshold", Singularity.threshold)),
-        damping=_positive(ctx, "singularity.damping", sing_raw.get("damping", Singularity.damping)),
+        threshold=_positive(ctx, "singularity.threshold", sing_raw.get("threshold", Singularity.threshold), MAX_LENGTH),
+        damping=_positive(ctx, "singularity.damping", sing_raw.get("damping", Singularity.damping), MAX_LENGTH),
     )
     arms_raw = raw.get("arms")
     if not isinstance(arms_raw, list) or not arms_raw:
         raise ctx.fail("arms", "must be a non-empty list of arms")
     if len(arms_raw) > MAX_ARMS:
         raise ctx.fail("arms", f"lists {len(arms_raw)} arms; at most {MAX_ARMS} are allowed")
+    dt = seconds(_number(ctx, "dt", raw.get("dt", 0.01)), f"{source}: dt", at_least=MIN_STEP,
+                 step_name="the shortest step accepted", error=ConfigError)
+    duration = seconds(_number(ctx, "duration", raw.get("duration", 10.0)), f"{source}: duration", at_least=dt,
+                       step_name="dt", error=ConfigError)
     arms = tuple(_arm(ctx, i, a, pose) for i, a in enumerate(arms_raw))
     names = [a.name for a in arms]
     dupes = sorted({n for n in names if names.count(n) > 1})
@@ -379,12 +405,13 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
         target=target,
         inertia=inertia,
         object_size=size,
-        duration=_positive(ctx, "duration", raw.get("duration", 10.0)),
-        dt=_positive(ctx, "dt", raw.get("dt", 0.01)),
+        duration=duration,
+        dt=dt,
         stabilisation=stab,
         singularity=sing,
         arrival_time=arrival,
     )
+    check_times(scenario, dt, "dt", source, error=ConfigError)
     if auto:
         try:
             scenario = tune_inertia(scenario)

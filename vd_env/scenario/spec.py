@@ -232,3 +232,21 @@ def stable_dt(scenario: Scenario) -> float:
     so that a scenario runs either way."""
     rate, _ = stiffest_rate(scenario)
     return math.inf if rate == 0 else RK4_STABILITY_RADIUS / rate
+
+
+def check_times(scenario: Scenario, step: float, step_name: str, source: str, *,
+                error: type[Exception] = ValueError) -> None:
+    """Refuse a scenario whose arrival time or relative motions are shorter than ``step``, the
+    step that integrates them (a minimum-jerk reference over 1e-200 s divides by zero), or
+    beyond :data:`~vd_env.validation.MAX_SECONDS`."""
+    from ..validation import MAX_SECONDS, seconds
+
+    if scenario.arrival_time is not None:
+        seconds(scenario.arrival_time, f"{source}: task_point.arrival_time", at_least=step, step_name=step_name,
+                error=error)
+    for i, arm in enumerate(scenario.arms):
+        motion = arm.relative_motion
+        if motion is not None:
+            where = f"{source}: arms[{i}] ({arm.name}).relative_motion"
+            seconds(motion.duration, f"{where}.duration", at_least=step, step_name=step_name, error=error)
+            seconds(motion.t0, f"{where}.t0", at_least=0.0, maximum=MAX_SECONDS, error=error)

@@ -356,6 +356,7 @@ def _check_physics_world(spec: TaskSpec, source: str) -> None:
     """What the physics world would refuse when built: grasp types, and a control period that
     is not a whole number of physics steps (pymunk tasks)."""
     from ..worlds.pymunk.world import _resolve_grasp_types
+    from ..validation import MAX_PHYSICS_SUBSTEPS
     from ..worlds.virtual import substeps_for
 
     if spec.physics.grasp_types is not None:
@@ -366,10 +367,9 @@ def _check_physics_world(spec: TaskSpec, source: str) -> None:
     if spec.world == "pymunk":
         dt = spec.physics.physics_params().dt
         try:
-            substeps_for(spec.timing.control_period, dt)
-        except ValueError:
-            raise ConfigError(f"{source}: timing.control_period: {spec.timing.control_period:g} s must be a whole "
-                              f"multiple of the physics step physics.params.dt ({dt:g} s)") from None
+            substeps_for(spec.timing.control_period, dt, step_name="physics.params.dt", limit=MAX_PHYSICS_SUBSTEPS)
+        except ValueError as exc:
+            raise ConfigError(f"{source}: timing.{exc}") from None
 
 
 #: At load, episodes are drawn until :data:`_PROBE_EPISODES` are found; if that takes more than

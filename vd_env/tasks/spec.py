@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 
 from ..planner import LAWS
-from ..scenario import ConfigError, Scenario, stable_dt
+from ..scenario import ConfigError, Scenario, check_times, stable_dt
 from ..scenario.tuning import tune_inertia
 from ..worlds import WORLD_NAMES, substeps_for
+from ..validation import MAX_CONTROL_PERIOD, MAX_PARAMETER, MAX_SECONDS, MIN_PARAMETER, MIN_STEP, number, seconds, whole
 from ..yamlio import brief
 
 
@@ -207,12 +208,11 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
             return tune_inertia(scenario, law if law in LAWS else "paper")
         except ValueError as exc:
             raise ConfigError(f"{source} overrides: inertia: auto: {exc}") from None
-    try:
-        values = tuple(float(v) for v in inertia)
-    except (TypeError, ValueError):
-        values = ()
-    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values) or isinstance(inertia, str):
-        raise ConfigError(f"{source} overrides: inertia: must be 'auto' or three positive numbers, got {inertia!r}")
+    field = f"{source} overrides: inertia"
+    if isinstance(inertia, (str, bytes)) or not isinstance(inertia, (list, tuple, np.ndarray)) or len(inertia) != 3:
+        raise ConfigError(f"{field}: must be 'auto' or three positive numbers, got {brief(inertia)}")
+    values = tuple(number(v, f"{field}[{k}]", minimum=MIN_PARAMETER, maximum=MAX_PARAMETER, error=ConfigError)
+                   for k, v in enumerate(inertia))
     return dataclasses.replace(scenario, inertia=values, inertia_auto=False)
 
 
@@ -232,51 +232,46 @@ MAX_FIELD = 1e9
 SCALE_RANGE = (1e-6, 1e6)
 def validate_task(spec: TaskSpec, source: str) -> None:
     """Refuse a spec that cannot run, with a :class:`ConfigError` naming ``source`` and the field."""
-    # every numeric field: a real, finite number (strings, bools, NaN and inf are refused here,
-    # not deep inside a step)
+    # every numeric field: a real, finite number of ordinary size (strings, bools, NaN, inf and
+    # 400-digit whole numbers are refused here, by name, not deep inside a step)
     for group in ("timing", "success", "reward", "action"):
         obj = getattr(spec, group)
         for f in dataclasses.fields(obj):
-            v = getattr(obj, f.name)
             if f.name == "arrival_window":  # a pair or None, checked below
                 continue
-            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
-                raise ConfigError(f"{source}: {group}.{f.name}: must be a finite number, got {brief(v)}")
-            if abs(v) > MAX_FIELD:
-                raise ConfigError(f"{source}: {group}.{f.name}: must be at most {MAX_FIELD:g} in magnitude, got {v:g}")
+            number(getattr(obj, f.name), f"{source}: {group}.{f.name}", minimum=-MAX_FIELD, maximum=MAX_FIELD,
+                   error=ConfigError)
     t = spec.timing
-    for name in ("control_period", "planner_dt"):
-        if not (getattr(t, name) > 0 and math.isfinite(getattr(t, name))):
-            raise ConfigError(f"{source}: timing.{name}: must be a positive number of seconds")
+    planner_dt = seconds(t.planner_dt, f"{source}: timing.planner_dt", at_least=MIN_STEP,
+                         step_name="the shortest step accepted", error=ConfigError)
+    seconds(t.control_period, f"{source}: timing.control_period", at_least=planner_dt, step_name="timing.planner_dt",
+            maximum=MAX_CONTROL_PERIOD, error=ConfigError)
     try:  # the very check the worlds make when they are built
         substeps_for(t.control_period, t.planner_dt)
     except ValueError as exc:
         raise ConfigError(f"{source}: timing.{exc}") from None
+    # the scenario's times are integrated by the env's planner step, not the scenario's dt
+    check_times(spec.scenario, planner_dt, "timing.planner_dt", f"{source}: scenario", error=ConfigError)
     limit = stable_dt(spec.scenario)  # the planner refuses a step beyond RK4's stability limit
     if t.planner_dt > limit:
         raise ConfigError(f"{source}: timing.planner_dt: {t.planner_dt:g} s is beyond RK4's stability limit of "
                           f"{limit:.3g} s for the scenario's gains: the integration goes unstable and every episode "
                           f"fails within a few steps; set planner_dt <= {limit:.3g} (control_period may stay longer: "
                           f"it takes several steps)")
-    mc = t.max_cycles
-    if (isinstance(mc, bool) or not isinstance(mc, (int, float, np.integer, np.floating)) or not math.isfinite(mc)
-            or mc != int(mc) or mc < 1):
-        raise ConfigError(f"{source}: timing.max_cycles: must be a whole number of steps, at least 1, got {mc!r}")
+    whole(t.max_cycles, f"{source}: timing.max_cycles", minimum=1, error=ConfigError)
     for name in ("position_tolerance", "orientation_tolerance", "max_constraint_error", "max_joint_speed"):
         if not getattr(spec.success, name) > 0:
             raise ConfigError(f"{source}: success.{name}: must be positive")
-    if not (spec.success.hold_time >= 0 and math.isfinite(spec.success.hold_time)):
-        raise ConfigError(f"{source}: success.hold_time: must be a finite number >= 0")
+    number(spec.success.hold_time, f"{source}: success.hold_time", minimum=0.0, maximum=MAX_SECONDS, error=ConfigError)
     window = spec.success.arrival_window
     if window is not None:
-        try:
-            lo, hi = (float(v) for v in window)
-            ok = not any(isinstance(v, (bool, str)) for v in window) and 0 <= lo <= hi <= MAX_FIELD
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ConfigError(f"{source}: success.arrival_window: must be [t_lo, t_hi] seconds with "
-                              f"0 <= t_lo <= t_hi <= {MAX_FIELD:g}, got {brief(window)}")
+        if isinstance(window, (str, bytes)) or not isinstance(window, (list, tuple)) or len(window) != 2:
+            raise ConfigError(f"{source}: success.arrival_window: must be [t_lo, t_hi] seconds, got {brief(window)}")
+        lo, hi = (number(v, f"{source}: success.arrival_window[{k}]", minimum=0.0, maximum=MAX_SECONDS, error=ConfigError)
+                  for k, v in enumerate(window))
+        if not lo <= hi:
+            raise ConfigError(f"{source}: success.arrival_window: must be [t_lo, t_hi] seconds with t_lo <= t_hi, "
+                              f"got {brief(window)}")
     lo, hi = SCALE_RANGE
     for name in ("residual_scale", "absolute_scale"):
         v = getattr(spec.action, name)

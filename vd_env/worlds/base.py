@@ -84,6 +84,17 @@ class World(ABC):
 
     #: short name used in ``world=`` arguments and task ids
     name: str = ""
+    #: estimated memory of one copy (bytes): a fixed part and a part per joint slot (arms x
+    #: the most joints), measured with ``tracemalloc`` over batches of 64 and 2048 copies of
+    #: the shipped tasks (the virtual world: 5.9-9.3 KB per copy) and rounded up; the env
+    #: refuses a batch that would not fit before allocating it
+    copy_bytes_fixed: float = 4096.0
+    copy_bytes_per_joint: float = 400.0
+
+    @classmethod
+    def copy_bytes(cls, scenario: Scenario) -> float:
+        """Estimated memory (bytes) one copy of ``scenario`` takes in this world."""
+        return cls.copy_bytes_fixed + cls.copy_bytes_per_joint * scenario.n_arms * scenario.max_joints
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float):
         self.scenario = scenario

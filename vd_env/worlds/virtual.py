@@ -7,23 +7,19 @@ True and ``grip_load`` zero.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..planner import Planner, PlannerState
 from ..scenario import Scenario
+from ..validation import MAX_PLANNER_SUBSTEPS, substeps
 from .base import World, WorldSnapshot
 
 
-def substeps_for(control_period: float, planner_dt: float) -> int:
-    """Number of planner steps per control period; they must divide it exactly."""
-    n = round(control_period / planner_dt)
-    if n < 1 or not math.isclose(n * planner_dt, control_period, rel_tol=1e-9, abs_tol=1e-12):
-        raise ValueError(
-            f"control_period ({control_period} s) must be a whole multiple of planner_dt ({planner_dt} s)"
-        )
-    return n
+def substeps_for(control_period: float, step: float, *, step_name: str = "planner_dt",
+                 limit: int = MAX_PLANNER_SUBSTEPS) -> int:
+    """Number of ``step``-second steps (RK4 or physics) per control period: they must divide it
+    exactly and be at most ``limit`` (:func:`vd_env.validation.substeps`)."""
+    return substeps(control_period, step, step_name=step_name, limit=limit)
 
 
 class VirtualWorld(World):
