@@ -289,7 +289,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--policy: {args.policy!r} is neither a built-in policy ({', '.join(POLICIES)}) nor a model .zip")
         from .policies import load_policy
 
-        model = load_policy(args.policy)
+        try:
+            model = load_policy(args.policy)
+        except (ValueError, OSError) as exc:  # a missing file, a FIFO, a zip that is not a model
+            parser.error(f"--policy: {exc}")
     mode = args.action_mode or (model.meta.get("action_mode") if model is not None else None) or "residual"
     rows = []
     for task in tasks:

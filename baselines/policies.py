@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from vd_env.yamlio import regular_file
+
 ALGOS = ("ppo", "sac")
 
 
@@ -144,12 +146,12 @@ class MLPPolicy:
 
     @staticmethod
     def read_meta(path: str | Path) -> dict[str, Any]:
-        with np.load(path, allow_pickle=False) as data:
+        with np.load(regular_file(path), allow_pickle=False) as data:
             return json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
 
     @classmethod
     def load(cls, path: str | Path, **_ignored) -> "MLPPolicy":
-        with np.load(path, allow_pickle=False) as data:
+        with np.load(regular_file(path), allow_pickle=False) as data:
             n = sum(1 for k in data.files if k.startswith("weight_"))
             weights = [data[f"weight_{k}"] for k in range(n)]
             biases = [data[f"bias_{k}"] for k in range(n)]
@@ -196,6 +198,7 @@ def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_
         if max_joints is None:
             raise ValueError("the expert needs max_joints (the task's M)")
         return ExpertPolicy(max_joints, action_mode)
+    regular_file(path_or_name)  # a FIFO would block the loader forever
     if Path(path_or_name).suffix == ".npz":
         return MLPPolicy.load(path_or_name)
     return SB3AgentPolicy.load(path_or_name, device=device)

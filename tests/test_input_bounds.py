@@ -263,3 +263,17 @@ def test_max_cycles_is_forwarded_on_the_aec_env():
                 env.step(None if term or trunc else np.zeros(env.action_space(env.agent_selection).shape, np.float32))
             rounds += 1
         assert rounds == 3 + 1  # three steps, then the round of dead steps
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs POSIX FIFOs")
+def test_a_fifo_is_refused_as_a_policy(tmp_path):
+    from baselines.policies import load_policy
+
+    for name in ("actor.npz", "model.zip"):
+        fifo = _fifo(tmp_path, name)
+        with pytest.raises(ValueError, match="is a FIFO"):
+            load_policy(fifo)
+    result = subprocess.run([sys.executable, "-m", "baselines.evaluation", "Carry", "--policy", str(fifo),
+                             "--episodes", "1"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "--policy: " in result.stderr and "is a FIFO" in result.stderr
+    assert "Traceback" not in result.stderr
