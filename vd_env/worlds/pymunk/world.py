@@ -548,11 +548,12 @@ class PymunkWorld(World):
 
         A gear on a moving joint stops it within one physics step: an impact, whose impulse
         the grasps carry in that step and read as a force of impulse / dt, so the same lock
-        loads them about 1 / dt (seed 1 of CarryJointFailure: 0.5 of arm 0's grip at
-        dt = 1/200, 1.2 at 1/500, 21 at 1e-4).  A brake with a stopping time spreads the
-        impulse over that time at any dt, and the physics stays continuous: the state the
-        planner measures next is what the bodies do (right after a gear the bodies have not
-        felt its impulse yet, and the plan made from them pulled against the welds)."""
+        loads them about 1 / dt (seed 1 of CarryJointFailure: arm 0's weld at 1.2 of its grip
+        at dt = 1/500, 2.3 at 1/1000, 21 at 1e-4; braked, 0.46, 0.51, 0.56).  A brake with a
+        stopping time spreads the impulse over that time at any dt, and the physics stays
+        continuous: the state the planner measures next is what the bodies do (right after a
+        gear the bodies have not felt its impulse yet, and the plan made from them pulled
+        against the welds)."""
         if (i, k) in cp.locks:
             return
         a = cp.bases[i] if k == 0 else cp.arm_links[i][k - 1]
