@@ -156,9 +156,11 @@ def test_work_per_step_is_bounded(override, match):
 def test_physics_step_is_bounded_at_load(tmp_path):
     text = (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../", str(CONFIG_DIR) + "/")
     assert "torque_limit: 30.0" in text
-    bad = text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 1.0e-9")
-    with pytest.raises(ConfigError, match=r"control_period / physics.params.dt = 0.05 / 1e-09 s .* at most 5000"):
+    bad = text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 1.0e-6")
+    with pytest.raises(ConfigError, match=r"physics.params.dt = 0.05 / 1e-06 s is 50000 .* at most 5000"):
         load_task(_write(tmp_path, bad, "t.yaml"))
+    with pytest.raises(ConfigError, match=r"physics.params: dt must be at least 1e-06 s, got 1e-09"):
+        load_task(_write(tmp_path, text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 1.0e-9"), "u.yaml"))
 
 
 def test_a_batch_that_cannot_fit_is_refused_before_allocating():
@@ -277,3 +279,16 @@ def test_a_fifo_is_refused_as_a_policy(tmp_path):
                              "--episodes", "1"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "--policy: " in result.stderr and "is a FIFO" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_the_physics_world_bounds_its_own_inputs():
+    from vd_env.worlds.pymunk.params import PhysicsParams
+
+    with pytest.raises(ValueError, match="object_mass must be at least 0.001 kg, got 1e-12"):
+        PhysicsParams(object_mass=1e-12)
+    with pytest.raises(ValueError, match="dt must be at least 1e-06 s"):
+        PhysicsParams(dt=1e-9)
+    with pytest.raises(TypeError, match="compiled_substeps: must be True or False, got str 'no'"):
+        multi_arm_v0.parallel_env(task="CarryPhysics", world_options={"compiled_substeps": "no"})
+    with pytest.raises(ValueError, match=r"control_period / params.dt = 0.05 / 1e-06 s is 50000 steps .* at most 5000"):
+        multi_arm_v0.parallel_env(task="CarryPhysics", world_options={"params": PhysicsParams(dt=1e-6)})

@@ -22,7 +22,14 @@ configs when run as ``python -m baselines.faults``, plus alias bombs,
 deep nesting, huge lists, binary and UTF-16 files), ``random configs`` (random feasible
 teams and task settings, run with random actions), ``actions`` (adversarial values and
 badly typed actions through all three env interfaces), ``long runs`` (a vector env for
-thousands of steps under adversarial actions), ``api misuse`` and ``command line``.
+thousands of steps under adversarial actions), ``api misuse`` and ``command line``; and the
+edges of what a number, a time or a count can be: ``special files`` (FIFOs, devices, folders
+and links to FIFOs as configs and outputs), ``huge numbers`` (whole numbers too large for a
+float in every override and scenario field), ``durations`` (times far below their step and far
+beyond any episode), ``work bounds`` (settings that would make a step take minutes or a batch
+exhaust memory), ``singular paths`` (random teams with a relative arm: ``vd-env check`` and
+``plan`` agree), ``physics steps`` (the expert at physics steps from 1e-4 to 1/200 s keeps its
+grasps) and ``aec env`` (misuse of the AEC env).
 The fast part of this campaign runs in the default test suite (``tests/test_faults.py``).
 """
 
@@ -52,7 +59,8 @@ from .yamlio import MAX_MESSAGE
 #: An answer slower than this (s) counts as ``slow``.
 SLOW_SECONDS = 1.0
 OUTCOMES = ("ok", "crash", "non-finite", "silent", "slow")
-CATEGORIES = ("bad files", "random configs", "actions", "long runs", "api misuse", "command line")
+CATEGORIES = ("bad files", "random configs", "actions", "long runs", "api misuse", "command line", "special files",
+              "huge numbers", "durations", "work bounds", "singular paths", "physics steps", "aec env")
 _F32_MAX = float(np.finfo(np.float32).max)
 
 
@@ -711,6 +719,273 @@ def command_line(report: Report, tmp: Path) -> None:
             report.add(cat, "ok")
 
 
+# ----------------------------------------------------------------------------- edges
+#: Values at the edges of what a number, a time or a count can be: whole numbers too large for
+#: a float, the smallest subnormal, times far below any step and far beyond any episode.
+HUGE_WHOLE = (10**309, -(10**309), 10**400, 10**4000)
+TINY_TIMES = (5e-324, 1e-300, 1e-162, 1e-9)
+HUGE_TIMES = (1e6, 1e300)
+
+
+def _fifo(tmp: Path, name: str) -> Path | None:
+    import os
+
+    if not hasattr(os, "mkfifo"):  # pragma: no cover - not POSIX
+        return None
+    path = tmp / name
+    if not path.exists():
+        os.mkfifo(path)
+    return path
+
+
+def special_files(report: Report, tmp: Path) -> None:
+    """FIFOs, folders and devices given as configs or outputs: refused before ``open()``
+    (a FIFO blocks it until a writer comes, forever in a script)."""
+    from .scenario import load_scenario
+    from .tasks import load_task
+
+    fifo, out_fifo = _fifo(tmp, "fifo.yaml"), _fifo(tmp, "fifo.npz")
+    if fifo is None:  # pragma: no cover
+        return
+    link = tmp / "link.yaml"
+    if not link.exists():
+        link.symlink_to(fifo)
+    specials = [fifo, link, tmp, Path("/dev/null"), Path("/dev/zero")]
+    for path in specials:
+        _run_case(report, "special files", f"load_scenario({path.name or path})", lambda p=path: load_scenario(p),
+                  must_refuse=True)
+        _run_case(report, "special files", f"load_task({path.name or path})", lambda p=path: load_task(p),
+                  must_refuse=True)
+    argvs = [["check", str(fifo)], ["plan", str(link), "--out", str(tmp / "x.npz")],
+             ["render", str(fifo), "--out", str(tmp / "x.png")],
+             ["plan", "paper_fig5", "--duration", "0.1", "--out", str(out_fifo)],
+             ["render", "Carry", "--max-steps", "1", "--out", str(_fifo(tmp, "fifo.png"))]]
+    for argv in argvs:
+        _cli_case(report, "special files", argv, must_refuse=True)
+
+
+def huge_numbers(report: Report, rng: np.random.Generator) -> None:
+    """Whole numbers too large for a float in every numeric override, in all three env kinds,
+    and in the scenario's fields: refused by name, never ``OverflowError``."""
+    from .env.gym import MultiArmGymEnv, MultiArmVectorEnv
+    from .env.parallel import parallel_env
+    from .tasks.spec import override_names
+
+    kinds = {"parallel_env": lambda **kw: parallel_env(task="Carry", **kw),
+             "MultiArmGymEnv": lambda **kw: MultiArmGymEnv(task="Carry", **kw),
+             "MultiArmVectorEnv": lambda **kw: MultiArmVectorEnv(num_envs=2, task="Carry", **kw)}
+    for name in sorted(override_names() - {"law", "arrival_window"}):
+        value = HUGE_WHOLE[int(rng.integers(len(HUGE_WHOLE)))]
+        value = [value, 50, 50] if name == "inertia" else value
+        for kind, make in kinds.items():
+            _run_case(report, "huge numbers", f"{kind}({name}=<{len(str(value))} digits>)",
+                      lambda m=make, n=name, v=value: m(**{n: v}), must_refuse=True)
+    for value in (["50", "50", "50"], [True] * 3, [1e300] * 3, [1e-300] * 3, ["auto"] * 3):
+        _run_case(report, "huge numbers", f"parallel_env(inertia={value!r})",
+                  lambda v=value: parallel_env(task="Carry", inertia=v), must_refuse=True)
+    fig5 = (CONFIG_DIR / "paper_fig5.yaml").read_text()
+    for field_text in ("dt: 0.01 ", "duration: 10.0 ", "target: [0.2,", "links: [0.4,", "K: [100,", "B: [10,",
+                       "grasp: [-0.1,", "size: [0.2,", "base: [-0.8,"):
+        key, rest = field_text.split(": ", 1)
+        digits = HUGE_WHOLE[int(rng.integers(len(HUGE_WHOLE)))]
+        text = fig5.replace(field_text, f"{key}: {'[' if rest.startswith('[') else ''}{digits}"
+                            f"{',' if rest.startswith('[') else ' '}", 1)
+        _run_case(report, "huge numbers", f"scenario {key}: <{len(str(digits))} digits>",
+                  lambda t=text: _load_text(t), must_refuse=True)
+
+
+def _load_text(text: str):
+    from .scenario import scenario_from_dict
+
+    return scenario_from_dict(yaml.safe_load(text), "case.yaml")
+
+
+def durations(report: Report) -> None:
+    """Times far below the step that integrates them and far beyond any episode: arrival times,
+    relative motions, the scenario's dt and duration, the task's timing, through the loaders
+    and the planner built in code."""
+    import dataclasses
+
+    from .env.parallel import parallel_env
+    from .planner import Planner
+    from .scenario import load_scenario
+
+    fig5 = (CONFIG_DIR / "paper_fig5.yaml").read_text()
+    fig6c = (CONFIG_DIR / "paper_fig6c.yaml").read_text()
+    sc5, sc6c = load_scenario(CONFIG_DIR / "paper_fig5.yaml"), load_scenario(CONFIG_DIR / "paper_fig6c.yaml")
+    for value in TINY_TIMES + HUGE_TIMES + (0.0, -1.0):
+        edits = [("arrival_time", fig5.replace("  inertia: [50.0", f"  arrival_time: {value!r}\n  inertia: [50.0", 1)),
+                 ("dt", fig5.replace("dt: 0.01 ", f"dt: {value!r} ", 1)),
+                 ("duration", fig5.replace("duration: 10.0 ", f"duration: {value!r} ", 1)),
+                 ("relative duration", fig6c.replace("duration: 2.0", f"duration: {value!r}", 1))]
+        if value in HUGE_TIMES or value < 0:  # a start time of 0 or a few ns is fine
+            edits.append(("relative t0", fig6c.replace("t0: 0.0", f"t0: {value!r}", 1)))
+        for name, text in edits:
+            _run_case(report, "durations", f"scenario {name}: {value!r}", lambda t=text: _load_text(t), must_refuse=True)
+        if value > 0:
+            _run_case(report, "durations", f"Planner(arrival_time={value!r})",
+                      lambda v=value: Planner(dataclasses.replace(sc5, arrival_time=v)), must_refuse=value < 1e-2 or value > 1e5)
+            motion = dataclasses.replace(sc6c.arms[2].relative_motion, duration=value)
+            arms = sc6c.arms[:2] + (dataclasses.replace(sc6c.arms[2], relative_motion=motion),)
+            _run_case(report, "durations", f"Planner(relative duration={value!r})",
+                      lambda a=arms: Planner(dataclasses.replace(sc6c, arms=a)), must_refuse=value < 1e-2 or value > 1e5)
+        for key in ("hold_time", "control_period", "planner_dt"):
+            if key == "hold_time" and 0 <= value < 1e5:  # holding for no time at all is a valid rule
+                continue
+            _run_case(report, "durations", f"parallel_env({key}={value!r})",
+                      lambda k=key, v=value: parallel_env(task="Carry", **{k: v}), must_refuse=True)
+
+
+def work_bounds(report: Report, tmp: Path) -> None:
+    """Settings that would make one step take minutes or a batch exhaust memory: refused at
+    construction, by name, in well under a second."""
+    from .env.gym import MultiArmVectorEnv
+    from .env.parallel import parallel_env
+    from .tasks import load_task
+
+    for key, value in (("planner_dt", 1e-9), ("planner_dt", 1e-5), ("control_period", 1e6), ("control_period", 11.0)):
+        _run_case(report, "work bounds", f"parallel_env({key}={value!r})",
+                  lambda k=key, v=value: parallel_env(task="Carry", **{k: v}), must_refuse=True)
+    for copies in (10**8, 10**12):
+        _run_case(report, "work bounds", f"MultiArmVectorEnv(num_envs={copies})",
+                  lambda c=copies: MultiArmVectorEnv(num_envs=c), must_refuse=True)
+    _run_case(report, "work bounds", "MultiArmVectorEnv(num_envs=10**6, world='pymunk')",
+              lambda: MultiArmVectorEnv(num_envs=10**6, task="CarryPhysics"), must_refuse=True)
+    physics = (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../paper_fig5.yaml", str(CONFIG_DIR / "paper_fig5.yaml"))
+    for dt in (1e-9, 1e-6, 0.0, 1.0):
+        path = tmp / f"physics_dt_{dt!r}.yaml"
+        path.write_text(physics.replace("torque_limit: 30.0", f"torque_limit: 30.0, dt: {dt!r}"))
+        _run_case(report, "work bounds", f"task physics.params.dt: {dt!r}", lambda p=path: load_task(p), must_refuse=True)
+    for argv in (["bench", "--suite", "planner", "--seconds", "1e300"], ["bench", "--seconds", "601"],
+                 ["plan", "paper_fig5", "--dt", "1e-300", "--out", str(tmp / "x.npz")]):
+        _cli_case(report, "work bounds", argv, must_refuse=True)
+
+
+def singular_paths(report: Report, rng: np.random.Generator, n: int, tmp: Path) -> None:
+    """Random valid teams with a relative arm: ``vd-env check`` and ``vd-env plan`` agree (a
+    plan that opens its closed chain exits 1, and check has said so); a check that passes a
+    plan which then fails counts as a silent accept."""
+    from .scenario.generators import random_scenario
+
+    done = 0
+    for _ in range(20 * n):
+        if done >= n:
+            break
+        try:
+            sc = random_scenario(rng)
+        except RuntimeError:
+            continue
+        if not any(a.relative_motion is not None for a in sc.arms):
+            continue
+        done += 1
+        path = tmp / f"team_{done}.yaml"
+        path.write_text(yaml.safe_dump(scenario_to_dict(sc)))
+        name = f"team {done}"
+        try:
+            check_rc, check_err = _run_cli(["check", str(path)])
+            plan_rc, plan_err = _run_cli(["plan", str(path), "--out", str(path.with_suffix(".npz"))])
+        except Exception as exc:  # noqa: BLE001
+            report.add("singular paths", "crash", f"{name}: {type(exc).__name__}: {str(exc)[:200]}")
+            continue
+        if "Traceback" in check_err + plan_err or plan_rc not in (0, 1) or check_rc not in (0, 1, 2):
+            report.add("singular paths", "crash", f"{name}: check {check_rc}, plan {plan_rc}: {(check_err + plan_err)[-200:]}")
+        elif plan_rc == 1 and check_rc == 0:
+            report.add("singular paths", "silent", f"{name}: check passed, plan opened its chain: {plan_err[-200:]}")
+        else:
+            report.add("singular paths", "ok")
+
+
+def physics_steps(report: Report, steps: int = 30) -> None:
+    """The expert (zero residual) in the physics world at physics steps from 1e-4 to 1/250 s:
+    it keeps every grasp (a torn grasp here is the world's doing, counted as a crash)."""
+    from .env.parallel import parallel_env
+    from .worlds.pymunk.params import PhysicsParams
+
+    for dt in (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 4e-3):
+        def run(dt=dt):
+            env = parallel_env(task="CarryPhysics", world_options={"params": PhysicsParams(dt=dt)}, max_cycles=steps)
+            obs, infos = env.reset(seed=0)
+            finite = _finite_outputs(obs, infos)
+            while env.agents:
+                obs, rewards, _, _, infos = env.step({a: np.zeros(env.action_space(a).shape, np.float32)
+                                                      for a in env.agents})
+                finite = finite and _finite_outputs(obs, rewards, infos)
+            info = next(iter(infos.values()))
+            if info.get("failed"):
+                raise AcceptedThenFailed(f"the expert failed at physics dt {dt:g} s (a grasp tore)")
+            return finite
+        _run_case(report, "physics steps", f"CarryPhysics expert at dt {dt:g} s", run, must_refuse=False)
+
+
+def aec_env(report: Report) -> None:
+    """Misuse of the AEC env: the parallel env's clear errors, never an ``AttributeError`` or a
+    bare ``KeyError`` from PettingZoo's wrapper."""
+    from .env.parallel import env as aec, raw_env
+
+    def zero(e):
+        return np.zeros(e.action_space("arm_0").shape, np.float32)
+
+    def finished(make):
+        e = make(task="Carry", max_cycles=1)
+        e.reset(seed=0)
+        for _ in e.agent_iter():
+            _, _, term, trunc, _ = e.last()
+            e.step(None if term or trunc else zero(e))
+        return e
+
+    def dead_with_action(make):
+        e = make(task="Carry", max_cycles=1)
+        e.reset(seed=0)
+        for _ in range(3):
+            e.step(zero(e))
+        e.step(zero(e))  # the first agent is done: its turn takes None
+
+    for label, make in (("env", aec), ("raw_env", raw_env)):
+        cases = [
+            ("step before reset", lambda m=make: (lambda e: e.step(zero(e)))(m(task="Carry"))),
+            ("observe before reset", lambda m=make: m(task="Carry").observe("arm_0")),
+            ("step after the end", lambda m=make: (lambda e: e.step(zero(e)))(finished(m))),
+            ("step(None) after the end", lambda m=make: finished(m).step(None)),
+            ("an action for a done agent", lambda m=make: dead_with_action(m)),
+            ("NaN action", lambda m=make: _aec_bad_action(m, np.full(4, np.nan, np.float32))),
+            ("wrong shape", lambda m=make: _aec_bad_action(m, np.zeros(3, np.float32))),
+            ("string action", lambda m=make: _aec_bad_action(m, "up")),
+            ("max_cycles=0", lambda m=make: setattr(m(task="Carry"), "max_cycles", 0)),
+        ]
+        for name, fn in cases:
+            _run_case(report, "aec env", f"{label}: {name}", fn, must_refuse=True)
+
+
+def _aec_bad_action(make, action) -> None:
+    e = make(task="Carry")
+    e.reset(seed=0)
+    for _ in range(3):
+        e.step(action)
+
+
+def _cli_case(report: Report, category: str, argv: list[str], *, must_refuse: bool) -> None:
+    """One command line: exit 2 with one ``vd-env`` line when refused, 0 otherwise."""
+    name = "vd-env " + " ".join(a if len(a) < 40 else "..." + a[-20:] for a in argv)
+    start = time.perf_counter()
+    try:
+        rc, err = _run_cli(argv)
+    except Exception as exc:  # noqa: BLE001
+        report.add(category, "crash", f"{name}: {type(exc).__name__}: {str(exc)[:200]}")
+        return
+    elapsed = time.perf_counter() - start
+    last = err.strip().splitlines()[-1] if err.strip() else ""
+    if "Traceback" in err:
+        report.add(category, "crash", f"{name}: {err[-300:]}")
+    elif must_refuse and rc != 2:
+        report.add(category, "silent" if rc == 0 else "crash", f"{name}: exit {rc}")
+    elif must_refuse and not last.startswith("vd-env"):
+        report.add(category, "crash", f"{name}: {err[-200:]}")
+    elif must_refuse and elapsed > SLOW_SECONDS * 5:
+        report.add(category, "slow", f"{name}: {elapsed:.1f} s")
+    else:
+        report.add(category, "ok")
+
+
 # ----------------------------------------------------------------------------- driver
 def campaign(cases: int = 2000, seed: int = 0, *, long_steps: int = 3000, log=print,
              extra_kinds: Sequence[FileKind] = ()) -> Report:
@@ -732,6 +1007,20 @@ def campaign(cases: int = 2000, seed: int = 0, *, long_steps: int = 3000, log=pr
         actions(report, rng, max(1, int(cases * 0.25)))
         log("long runs ...")
         long_runs(report, rng, max(1, cases // 400), long_steps)
+        log("special files ...")
+        special_files(report, tmp)
+        log("huge numbers ...")
+        huge_numbers(report, rng)
+        log("durations ...")
+        durations(report)
+        log("work bounds ...")
+        work_bounds(report, tmp)
+        log("singular paths ...")
+        singular_paths(report, rng, max(1, cases // 100), tmp)
+        log("physics steps ...")
+        physics_steps(report)
+        log("aec env ...")
+        aec_env(report)
     return report
 
 

@@ -168,7 +168,8 @@ def copies_fit(copies: int, bytes_per_copy: float, field: str = "num_envs", *,
     need = copies * bytes_per_copy
     if need > total / 2:
         fit = max(1, int(total / 2 // bytes_per_copy))
-        raise error(f"{field}: {copies} copies need about {need / 2**30:.3g} GiB (about {bytes_per_copy / 1024:.3g} KiB "
+        each = bytes_per_copy / 1024
+        raise error(f"{field}: {copies} copies need about {need / 2**30:.3g} GiB (about {each:.3g} KiB "
                     f"each), more than half of this machine's {total / 2**30:.3g} GiB; use at most {fit} copies")
 
 
@@ -191,7 +192,7 @@ def _name(path: Path) -> str:
 
 
 __all__ = [
-    "MAX_CONTROL_PERIOD", "MAX_LENGTH", "MAX_PARAMETER", "MAX_PHYSICS_SUBSTEPS", "MAX_PLANNER_SUBSTEPS", "MAX_SECONDS", "MIN_PARAMETER",
-    "MIN_STEP", "copies_fit", "flag", "is_real", "mapping", "number", "physical_memory", "regular_file", "seconds",
-    "substeps", "whole", "writable_target",
+    "MAX_CONTROL_PERIOD", "MAX_LENGTH", "MAX_PARAMETER", "MAX_PHYSICS_SUBSTEPS", "MAX_PLANNER_SUBSTEPS",
+    "MAX_SECONDS", "MIN_PARAMETER", "MIN_STEP", "copies_fit", "flag", "is_real", "mapping", "number",
+    "physical_memory", "regular_file", "seconds", "substeps", "whole", "writable_target",
 ]

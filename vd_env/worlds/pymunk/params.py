@@ -16,7 +16,11 @@ import math
 from dataclasses import dataclass, fields
 from typing import Optional, Tuple, Union
 
+from ...validation import MIN_STEP
 from ...yamlio import brief
+
+#: Smallest object mass (kg) and link density (kg/m): a gram, a thousandth of the defaults.
+MIN_MASS = 1e-3
 
 #: Largest ``constraint_correction_rate`` (1/s): ``exp(-rate)`` stays a normal float (> 1e-304).
 MAX_CORRECTION_RATE = 700.0
@@ -133,6 +137,12 @@ class PhysicsParams:
         for name in ("object_moment", "grip_torque"):
             if getattr(self, name) is not None:
                 _set(self, name, _number(name, getattr(self, name), minimum=0.0, strict=True))
+        # masses far below the arms' (0.8 kg per link) leave the solver a mass ratio it cannot
+        # resolve: the object would be thrown about by rounding, not by physics
+        for name, least, unit in (("object_mass", MIN_MASS, "kg"), ("link_density", MIN_MASS, "kg/m"),
+                                  ("dt", MIN_STEP, "s")):
+            if getattr(self, name) < least:
+                raise ValueError(f"{name} must be at least {least:g} {unit}, got {brief(getattr(self, name))}")
         rate = _number("constraint_correction_rate", self.constraint_correction_rate)
         if not 0.0 < rate <= MAX_CORRECTION_RATE:
             raise ValueError(f"constraint_correction_rate must be in (0, {MAX_CORRECTION_RATE:g}] per second "

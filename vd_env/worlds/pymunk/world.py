@@ -106,6 +106,7 @@ from ...kinematics import joint_positions
 from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
 from ..base import World, WorldSnapshot
+from ...validation import MAX_PHYSICS_SUBSTEPS, flag
 from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
@@ -305,18 +306,13 @@ class PymunkWorld(World):
                  grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True,
                  num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
-        self._native = bool(compiled_substeps) and native.available()
+        self._native = flag(compiled_substeps, "compiled_substeps") and native.available()
         if not isinstance(params, PhysicsParams):
             raise TypeError(f"params must be a PhysicsParams, got {type(params).__name__}")
         self.params = params
         self.planner_dt = float(scenario.dt if planner_dt is None else planner_dt)
         self.planner_steps = substeps_for(self.control_period, self.planner_dt)
-        try:
-            self.substeps = substeps_for(self.control_period, params.dt)
-        except ValueError:
-            raise ValueError(
-                f"control_period ({control_period} s) must be a whole multiple of params.dt ({params.dt} s)"
-            ) from None
+        self.substeps = substeps_for(self.control_period, params.dt, step_name="params.dt", limit=MAX_PHYSICS_SUBSTEPS)
         self.dt = self.control_period / self.substeps
         #: pymunk's error_bias: the fraction of a constraint's position error left after 1 s
         self._error_bias = params.error_bias
