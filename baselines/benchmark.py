@@ -1,7 +1,7 @@
 """The benchmark table: every policy on every task over the same seeded episodes, plus
 learning curves from the training runs' logs.
 
-    python -m baselines.benchmark                                   # zero, random, expert on all 12 tasks
+    python -m baselines.benchmark                                   # zero, random, expert on every task
     python -m baselines.benchmark --tasks Carry CarryPointContact --episodes 50 \\
         --models "residual PPO=runs/ppo_residual_pointcontact/final_model.zip" \\
                  "PPO scratch=runs/ppo_absolute_pointcontact/final_model.zip" --out docs/benchmark
@@ -69,17 +69,19 @@ from typing import Any, Callable
 
 import numpy as np
 
+from vd_env.policies import DEFAULT_MODES
 from vd_env.tasks import TASK_NAMES, load_task
 
 from .evaluation import EpisodeResult, make_policy, mean_ci, run_episodes, wilson
 
 DEFAULT_SEED = 10_000
-DEFAULT_OUT = Path("docs/benchmark")
-#: name -> (runner policy, action mode)
+#: where a table goes unless ``--out`` says otherwise: never over the shipped docs/benchmark
+#: (``baselines.suite`` regenerates that one on purpose)
+DEFAULT_OUT = Path("results/benchmark")
+#: name -> (runner policy, action mode): the built-ins in their default modes (the same in
+#: every tool, :data:`vd_env.policies.DEFAULT_MODES`) and the two other-mode variants
 BUILTINS: dict[str, tuple[str, str]] = {
-    "zero": ("zero", "absolute"),
-    "random": ("random", "absolute"),
-    "expert": ("expert", "residual"),
+    **{name: (name, mode) for name, mode in DEFAULT_MODES.items()},
     "expert_absolute": ("expert", "absolute"),
     "random_residual": ("random", "residual"),
 }
@@ -606,7 +608,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m baselines.benchmark", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES, metavar="TASK",
-                   help="tasks for the built-in policies (default: all 12)")
+                   help=f"tasks for the built-in policies (default: all {len(TASK_NAMES)})")
     p.add_argument("--episodes", type=int, default=20, help="episodes per row (default 20)")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"episode k is seeded SEED + k (default {DEFAULT_SEED})")
@@ -614,7 +616,7 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated built-ins ({', '.join(BUILTINS)}); '' for none (default: zero,random,expert)")
     p.add_argument("--models", nargs="*", default=[], metavar="NAME=PATH.zip",
                    help="trained models, each evaluated on its own task")
-    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default docs/benchmark)")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})")
     p.add_argument("--no-table", action="store_true", help="only the curves")
     p.add_argument("--curves", nargs="*", default=None, metavar="RUN_DIR",
                    help="also plot learning curves of these run folders (none listed: every run under --runs)")

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Callable
 
@@ -27,7 +29,7 @@ from vd_env.tasks import TASK_NAMES
 from vd_env.worlds import WORLD_NAMES
 
 from vd_env.env.core import ACTION_MODES
-from vd_env.policies import POLICIES, Policy, make_policy
+from vd_env.policies import POLICIES, Policy, choose_action_mode, make_policy
 
 
 @dataclass
@@ -225,6 +227,11 @@ def evaluate_parallel(policy, task="Carry", n_episodes: int = 10, seed: int = 0,
     own = getattr(policy, "action_mode", None)
     if own is not None and own != action_mode:
         raise ValueError(f"policy was made for action_mode={own!r}, evaluated with {action_mode!r}")
+    if isinstance(task, str):
+        from .policies import task_mismatch
+
+        if (warning := task_mismatch(policy, task)) is not None:
+            warnings.warn(warning, UserWarning, stacklevel=2)
     act = policy.act if hasattr(policy, "act") else policy
     env = multi_arm_v0.parallel_env(task=task, world=world, action_mode=action_mode, **overrides)
     try:
@@ -244,13 +251,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.evaluation", description=__doc__.split("\n\n")[0])
     parser.add_argument("tasks", nargs="+", help=f"task names, or 'all' ({', '.join(TASK_NAMES)})")
     parser.add_argument("--policy", default="expert",
-                        help=f"{', '.join(POLICIES)}, or a model .zip saved by baselines.train / baselines.bc")
+                        help=f"{', '.join(POLICIES)} (zero and random act in absolute mode unless --action-mode says "
+                             f"otherwise), a model .zip saved by baselines.train / baselines.bc, or an exported actor "
+                             f".npz (baselines.benchmarl)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--world", default=None,
                         help="virtual, pymunk, or a comma-separated list (default: each task's own world)")
     parser.add_argument("--action-mode", choices=ACTION_MODES, default=None,
-                        help="default: the model's, else residual")
+                        help="default: a model's own; expert residual; zero and random absolute")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a task override, e.g. --set inertia=auto --set max_cycles=400 (YAML values; repeatable)")
     parser.add_argument("--json", help="also write every summary and episode to this JSON file")
@@ -285,21 +294,27 @@ def main(argv: list[str] | None = None) -> int:
         sets[key] = yaml.safe_load(value)
     model = None
     if args.policy not in POLICIES:
-        if not args.policy.endswith(".zip"):
-            parser.error(f"--policy: {args.policy!r} is neither a built-in policy ({', '.join(POLICIES)}) nor a model .zip")
-        from .policies import load_policy
+        from .policies import is_policy_file, load_policy, task_mismatch
 
+        if not is_policy_file(args.policy):
+            parser.error(f"--policy: {args.policy!r} is neither a built-in policy ({', '.join(POLICIES)}) nor a "
+                         f"model .zip (baselines.train, baselines.bc) or an exported actor .npz (baselines.benchmarl)")
         try:
             model = load_policy(args.policy)
         except (ValueError, OSError) as exc:  # a missing file, a FIFO, a zip that is not a model
             parser.error(f"--policy: {exc}")
-    mode = args.action_mode or (model.meta.get("action_mode") if model is not None else None) or "residual"
+    try:
+        mode = choose_action_mode(args.policy, args.action_mode, model.action_mode if model is not None else None)
+    except ValueError as exc:
+        parser.error(f"--action-mode: {exc}")
     rows = []
     for task in tasks:
         for world in worlds:
             overrides = {}
             if model is not None and task == model.meta.get("task"):
                 overrides = dict(model.meta.get("task_overrides") or {})  # the task the model was trained on
+            if model is not None and (warning := task_mismatch(model, task)):
+                print(f"warning: {warning}", file=sys.stderr)
             env = multi_arm_v0.parallel_env(task=task, world=world, action_mode=mode, **{**overrides, **sets})
             policy = make_policy(args.policy, env, seed=args.seed) if model is None else model.act
             start = time.perf_counter()

@@ -55,8 +55,11 @@ def read_meta(path: str | Path) -> dict[str, Any]:
         return MLPPolicy.read_meta(path)
     if path.suffix != ".zip" and not path.exists():
         path = path.with_suffix(".zip")
-    with zipfile.ZipFile(path) as zf:
-        data = json.loads(zf.read("data").decode())
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a Stable-Baselines3 model zip ({type(exc).__name__}: {exc})") from None
     meta = data.get("vd_meta") or {}
     if not meta.get("algo"):  # infer from the policy class (a model not saved by baselines)
         module = str((data.get("policy_class") or {}).get("__module__", ""))
@@ -151,11 +154,15 @@ class MLPPolicy:
 
     @classmethod
     def load(cls, path: str | Path, **_ignored) -> "MLPPolicy":
-        with np.load(regular_file(path), allow_pickle=False) as data:
-            n = sum(1 for k in data.files if k.startswith("weight_"))
-            weights = [data[f"weight_{k}"] for k in range(n)]
-            biases = [data[f"bias_{k}"] for k in range(n)]
-            meta = json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
+        path = regular_file(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                n = sum(1 for k in data.files if k.startswith("weight_"))
+                weights = [data[f"weight_{k}"] for k in range(n)]
+                biases = [data[f"bias_{k}"] for k in range(n)]
+                meta = json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
+        except (zipfile.BadZipFile, KeyError, ValueError, EOFError) as exc:  # ValueError: not an .npz at all
+            raise ValueError(f"{path}: not an exported actor .npz ({type(exc).__name__}: {exc})") from None
         return cls(weights, biases, meta)
 
     def save(self, path: str | Path) -> Path:
@@ -189,6 +196,25 @@ class MLPPolicy:
         return {a: per[i] for i, a in enumerate(names) if a in observations}
 
 
+#: Suffixes of the policy files every ``--policy`` takes: SB3 zips (baselines.train,
+#: baselines.bc) and exported actors (baselines.benchmarl, the benchmark suite).
+POLICY_FILES = (".zip", ".npz")
+
+
+def is_policy_file(name: str | Path) -> bool:
+    """``name`` names a saved policy (by its suffix), not a built-in."""
+    return Path(str(name)).suffix in POLICY_FILES
+
+
+def task_mismatch(policy, task: str) -> str | None:
+    """Why ``policy`` may not fit ``task`` (it was trained on another task), or None."""
+    trained = (getattr(policy, "meta", None) or {}).get("task")
+    if trained is None or trained == task:
+        return None
+    return (f"the policy was trained on {trained} and runs on {task}: its observations there mean another team, "
+            f"targets or physics")
+
+
 def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_mode: str = "residual",
                 device: str = "cpu"):
     """``"expert"`` (needs ``max_joints``) or a saved model path, as a per-agent policy."""
@@ -198,6 +224,9 @@ def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_
         if max_joints is None:
             raise ValueError("the expert needs max_joints (the task's M)")
         return ExpertPolicy(max_joints, action_mode)
+    if not is_policy_file(path_or_name):
+        raise ValueError(f"{path_or_name}: a policy is 'expert', a model .zip (baselines.train, baselines.bc) "
+                         f"or an exported actor .npz (baselines.benchmarl)")
     regular_file(path_or_name)  # a FIFO would block the loader forever
     if Path(path_or_name).suffix == ".npz":
         return MLPPolicy.load(path_or_name)

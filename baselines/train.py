@@ -303,12 +303,27 @@ def load_config(path: str | Path, sets: list[str] | None = None) -> dict:
     raw = {} if raw is None else raw
     if not isinstance(raw, dict):
         raise TrainConfigError(f"{path}: top level: must be a mapping of config keys")
+    named = False  # a --set run_name
+    budget_set = False
     for item in sets or []:
         if "=" not in item:
             raise TrainConfigError(f"--set {brief(item)}: expected KEY=VALUE")
         key, value = item.split("=", 1)
         _set_dotted(raw, key.strip(), parse_yaml(value, f"--set {brief(item)}", TrainConfigError))
-    return validate_config(raw, str(path))
+        named = named or key.strip() == "run_name"
+        budget_set = budget_set or key.strip() == "total_timesteps"
+    cfg = validate_config(raw, str(path))
+    if budget_set and not named:  # the run's name says its budget, so a run of another budget does not collide
+        cfg["run_name"] = f"{cfg['run_name']}_{budget_label(cfg['total_timesteps'])}"
+    return cfg
+
+
+def budget_label(steps: int) -> str:
+    """``200000`` -> ``200k``, ``2000000`` -> ``2M`` (a run name's budget suffix)."""
+    for size, unit in ((10**6, "M"), (10**3, "k")):
+        if steps >= size and steps % size == 0:
+            return f"{steps // size}{unit}"
+    return str(steps)
 
 
 # ----------------------------------------------------------------------------- building
@@ -356,6 +371,9 @@ def build_model(cfg: dict, env, tensorboard_log: str | None = None):
         except RuntimeError as exc:
             raise TrainConfigError(f"init_from: {cfg['init_from']}: its policy does not fit this config's "
                                    f"policy (same algo, net_arch, team and task needed): {exc}") from None
+        meta = getattr(src, "vd_meta", None) or {}
+        print(f"init_from: the policy starts from the weights of {cfg['init_from']} "
+              f"({meta.get('algo', cfg['algo'])} on {meta.get('task', '?')}, {meta.get('action_mode', '?')} mode)")
         if cfg["algo"] == "ppo" and cfg["init_log_std"] is not None:
             import torch as th
 
@@ -439,7 +457,8 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         threads.set_num_threads(cfg["torch_threads"])
     run_dir = Path(cfg["log_dir"]) / cfg["run_name"]
     if resume is None and run_dir.exists() and any(run_dir.iterdir()) and not overwrite:
-        raise FileExistsError(f"{run_dir} is not empty: pass --overwrite, --resume CHECKPOINT, or another run_name")
+        raise FileExistsError(f"{run_dir} is not empty: pass --overwrite to replace it, --resume CHECKPOINT to go on "
+                              f"training it, or --set run_name=NEW_NAME for a new run")
     if resume is None and overwrite and run_dir.exists():
         _clear_run(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -495,6 +514,12 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         warnings.warn("progress_bar needs tqdm and rich (pip install tqdm rich): training without it")
         progress = False
     remaining = cfg["total_timesteps"] - start_steps
+    chunk = int(getattr(model, "n_steps", 1)) * num_envs  # SB3 stops at the first whole rollout past the budget
+    if remaining > 0 and remaining % chunk:
+        planned = start_steps + -(-remaining // chunk) * chunk
+        print(f"note: {cfg['algo'].upper()} collects {chunk} timesteps per rollout"
+              + (f" (n_steps {model.n_steps} x {num_envs} envs)" if hasattr(model, "n_steps") else "")
+              + f", so total_timesteps {cfg['total_timesteps']} trains {planned}")
     t0 = time.time()
     if remaining > 0:
         model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), reset_num_timesteps=resume is None,

@@ -175,9 +175,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_model(spec: str):
+    """The saved policy ``spec`` names (a .zip or .npz), loaded by the baselines' one loader."""
+    try:
+        from baselines.policies import is_policy_file, load_policy
+    except ImportError as exc:  # pragma: no cover - a wheel without the baselines
+        raise UserError(f"--policy {spec}: loading a model needs the baselines ({exc})") from None
+    if not is_policy_file(spec):
+        raise UserError(f"--policy: {spec!r} is neither a built-in policy (expert, zero, random) nor a model .zip "
+                        f"(baselines.train, baselines.bc) or an exported actor .npz (baselines.benchmarl)")
+    try:
+        return load_policy(spec)
+    except ImportError as exc:  # an SB3 zip without the rl extra
+        raise UserError(f"--policy {spec}: {exc}; install the rl extra: pip install 'vd-env[rl]'") from None
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from .env.parallel import parallel_env
-    from .policies import make_policy
+    from .policies import POLICIES, choose_action_mode, make_policy
     from .render import write_video
     from .tasks import make_task
 
@@ -186,8 +201,15 @@ def cmd_render(args: argparse.Namespace) -> int:
     suffix = Path(args.out).suffix.lower()
     if suffix not in (".gif", ".mp4", ".png"):
         raise ValueError(f"--out must end in .gif, .mp4 or .png (one frame), got {args.out!r}")
-    env = parallel_env(task=task, world=args.world, action_mode=args.action_mode, render_mode="rgb_array")
-    policy = make_policy(args.policy, env, seed=args.seed)
+    model = None if args.policy in POLICIES else _load_model(args.policy)
+    mode = choose_action_mode(args.policy, args.action_mode, model.action_mode if model is not None else None)
+    if model is not None:
+        from baselines.policies import task_mismatch
+
+        if (warning := task_mismatch(model, task.name)) is not None:
+            print(f"vd-env: warning: {warning}", file=sys.stderr)
+    env = parallel_env(task=task, world=args.world, action_mode=mode, render_mode="rgb_array")
+    policy = make_policy(args.policy, env, seed=args.seed) if model is None else model.act
     obs, _ = env.reset(seed=args.seed)
     frames = [env.render()]
     info: dict = {}
@@ -204,7 +226,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     else:
         write_video(frames, args.out, fps=env.metadata["render_fps"])
     outcome = "success" if info.get("success") else ("failed" if info.get("failed") else "not finished")
-    print(f"{args.task} / {args.policy}: {len(frames) - 1} steps, {outcome} -> {args.out}")
+    print(f"{args.task} / {args.policy} ({mode} mode): {len(frames) - 1} steps, {outcome} -> {args.out}")
     return 0
 
 
@@ -242,11 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="short timings and one dt (a smoke run)")
     ren = sub.add_parser("render", help="play one episode of a task and write a video (.gif/.mp4) or a frame (.png)")
     ren.add_argument("task", help="task name, e.g. Carry, or a task YAML")
-    ren.add_argument("--policy", choices=POLICIES, default="expert")
+    ren.add_argument("--policy", default="expert",
+                     help=f"{', '.join(POLICIES)}, a model .zip (baselines.train, baselines.bc) or an exported actor "
+                          f".npz (baselines.benchmarl); default expert")
     ren.add_argument("--out", required=True, help="output file: .gif, .mp4 (needs imageio) or .png")
     ren.add_argument("--seed", type=_whole("--seed", 0), default=0, help="episode seed (>= 0)")
     ren.add_argument("--world", choices=WORLD_NAMES, default=None, help="default: the task's own world")
-    ren.add_argument("--action-mode", choices=ACTION_MODES, default="residual")
+    ren.add_argument("--action-mode", choices=ACTION_MODES, default=None,
+                     help="default: a model's own; expert residual; zero and random absolute (no torque, random torque)")
     ren.add_argument("--max-steps", type=_whole("--max-steps", 1), default=None, help="stop after this many steps")
     ren.add_argument("--frame", type=_whole("--frame", 0), default=40,
                      help="for .png: which step's frame (default 40; past the end: the last)")

@@ -26,6 +26,26 @@ from .env.core import ACTION_MODES, observation_layout
 Policy = Callable[[dict], dict]
 #: The built-in policies :func:`make_policy` knows.
 POLICIES = ("expert", "zero", "random")
+#: What each built-in means unless an action mode is asked for, in every tool (evaluation,
+#: ``vd-env render``, the benchmark table): ``zero`` and ``random`` are torques (absolute mode:
+#: no torque at all, a uniform random one), the expert acts in residual mode (its residual is
+#: zero and the env adds the planner's ``tau^i``). In residual mode ``zero`` *is* the expert.
+DEFAULT_MODES = {"expert": "residual", "zero": "absolute", "random": "absolute"}
+
+
+def choose_action_mode(policy: str, requested: str | None = None, model_mode: str | None = None) -> str:
+    """The action mode a policy runs in: a model's own (``model_mode``; a different
+    ``requested`` is refused), else ``requested``, else the built-in's :data:`DEFAULT_MODES`."""
+    if requested is not None and requested not in ACTION_MODES:
+        raise ValueError(f"action mode must be one of {ACTION_MODES}, got {requested!r}")
+    if model_mode is not None:
+        if requested is not None and requested != model_mode:
+            raise ValueError(f"{policy} was trained in {model_mode} mode; it cannot act in {requested} mode "
+                             f"(drop the action mode or ask for {model_mode})")
+        return model_mode
+    if requested is not None:
+        return requested
+    return DEFAULT_MODES.get(policy, "residual")
 
 
 class ExpertPolicy:

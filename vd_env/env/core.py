@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..first_use import compile_notice
 from ..geometry import pose_errors, wrap_angle
 from ..kinematics import joint_positions
 from ..tasks import Episode, EpisodeDrawer, TaskSpec, joint_mask
@@ -174,7 +175,8 @@ class MultiArmCore:
         options = mapping(world_options, "world_options")
         if world != "virtual":  # a physics world takes the task's physical parameters too
             options = {"params": task.physics.physics_params(), "grasp_types": task.physics.grasp_types, **options}
-        self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
+        with compile_notice():  # building a world may compile its kernels
+            self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
         self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale
         self._hold_steps = max(1, int(round(task.success.hold_time / tm.control_period)))
         # static per-arm parts of the observation
@@ -218,7 +220,9 @@ class MultiArmCore:
         #: the compiled step, or None for the generic path: the whole step in the virtual world; around
         #: the world's own step in a world that keeps the planner's state of what it measures (pymunk)
         measures_plan = type(self.world) is VirtualWorld or hasattr(self.world, "grasp_state")
-        self.fast: CompiledStep | None = CompiledStep(self) if compiled and measures_plan else None
+        with compile_notice():
+            self.fast: CompiledStep | None = CompiledStep(self) if compiled and measures_plan else None
+        self._warm_reset = self._warm_step = False  # the first of each may compile (vd_env.first_use)
 
     @property
     def snap(self) -> WorldSnapshot | None:
@@ -235,6 +239,14 @@ class MultiArmCore:
     def reset(self, index, rngs: list[np.random.Generator]) -> None:
         """Start new episodes in the copies ``index``, drawing copy ``index[k]``'s episode
         from ``rngs[k]``."""
+        if self._warm_reset:
+            return self._reset(index, rngs)
+        with compile_notice():  # the first reset compiles the episode draw's kernels
+            self._reset(index, rngs)
+        self._warm_reset = True
+        return None
+
+    def _reset(self, index, rngs: list[np.random.Generator]) -> None:
         index = np.atleast_1d(np.asarray(index, dtype=np.int64))
         eps = [self._drawer.draw(rng) for rng in rngs]
         stack = lambda name: np.stack([getattr(e, name) for e in eps])  # noqa: E731
@@ -307,6 +319,15 @@ class MultiArmCore:
         raise ValueError(f"action of agent {self.agents[i]!r}{copy} is not finite (joint {j}: {a[b, i, j]})")
 
     def step(self, actions) -> StepResult:
+        """Advance every copy by one control period with ``actions`` (B, n, M)."""
+        if self._warm_step:
+            return self._step(actions)
+        with compile_notice():  # the first step compiles the step's kernels
+            result = self._step(actions)
+        self._warm_step = True
+        return result
+
+    def _step(self, actions) -> StepResult:
         if self.fast is not None:
             return self._compiled_step(actions) if self.fast.virtual else self._around_world_step(actions)
         a = self.check_actions(actions)

@@ -8,6 +8,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..first_use import compile_notice
 from .planner import Planner
 from ..scenario import Scenario
 
@@ -148,10 +149,15 @@ def simulate(
     # a diverging run overflows on its way to inf: record() raises PlannerDivergence (naming
     # the time and the arm) at the first non-finite state, without a trail of warnings
     with np.errstate(over="ignore", invalid="ignore"):
-        record(0)
-        for k in range(1, N):
-            planner.step(state)
-            record(k)
-            if progress is not None and (k % every == 0 or k == n_steps):
+        for k in range(N):
+            if k > 1:
+                planner.step(state)
+                record(k)
+            else:  # the first diagnostics and step compile the kernels (a notice if that takes long)
+                with compile_notice():
+                    if k:
+                        planner.step(state)
+                    record(k)
+            if k and progress is not None and (k % every == 0 or k == n_steps):
                 progress(k, n_steps)
     return Trajectory(target=np.array(scenario.target, dtype=float), **rec)
