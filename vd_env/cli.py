@@ -176,11 +176,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _load_model(spec: str):
-    """The saved policy ``spec`` names (a .zip or .npz), loaded by the baselines' one loader."""
-    try:
-        from baselines.policies import is_policy_file, load_policy
-    except ImportError as exc:  # pragma: no cover - a wheel without the baselines
-        raise UserError(f"--policy {spec}: loading a model needs the baselines ({exc})") from None
+    """The saved policy ``spec`` names (a .zip or .npz), loaded by the one loader every tool uses."""
+    from .policy_files import is_policy_file, load_policy
+
     if not is_policy_file(spec):
         raise UserError(f"--policy: {spec!r} is neither a built-in policy (expert, zero, random) nor a model .zip "
                         f"(baselines.train, baselines.bc) or an exported actor .npz (baselines.benchmarl)")
@@ -204,7 +202,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     model = None if args.policy in POLICIES else _load_model(args.policy)
     mode = choose_action_mode(args.policy, args.action_mode, model.action_mode if model is not None else None)
     if model is not None:
-        from baselines.policies import task_mismatch
+        from .policy_files import task_mismatch
 
         if (warning := task_mismatch(model, task.name)) is not None:
             print(f"vd-env: warning: {warning}", file=sys.stderr)
