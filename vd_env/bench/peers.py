@@ -8,7 +8,8 @@ folder or at the path in ``VD_ENV_PEER_<NAME>`` (set up with the commands in
 
 * ``mpe2``: PettingZoo MPE ``simple_spread`` (3 agents, continuous actions, random actions,
   resets included) against our PettingZoo env on ``Carry`` with the expert;
-* ``vmas``: VMAS ``transport`` with 1024 envs on the CPU (random actions, one torch thread)
+* ``vmas``: VMAS ``transport`` with 1024 envs on the CPU (random actions drawn once before
+  timing, so its agents move, as ours do; one torch thread)
   against our native vector env with 1024 copies;
 * ``pusht``: gym-pusht ``PushT-v0`` (pymunk, state observations, random actions, resets
   included) against our PettingZoo env on ``CarryPhysics`` with the expert, resets included.
@@ -68,8 +69,11 @@ import torch, vmas
 torch.set_num_threads(1)
 env = vmas.make_env("transport", num_envs=1024, device="cpu", continuous_actions=True, seed=0)
 env.reset()
+# random actions drawn once, before timing, as ours are (the agents still move: a constant
+# random force each); get_random_action inside the step charged VMAS ~10% for sampling
+actions = [env.get_random_action(a) for a in env.agents]
 def step():
-    env.step([env.get_random_action(a) for a in env.agents])
+    env.step(actions)
     return 1024
 print(best_rate(step))
 '''),
