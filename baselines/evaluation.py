@@ -294,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         sets[key] = yaml.safe_load(value)
     model = None
     if args.policy not in POLICIES:
-        from .policies import is_policy_file, load_policy, task_mismatch
+        from .policies import check_fit, is_policy_file, load_policy, task_mismatch
 
         if not is_policy_file(args.policy):
             parser.error(f"--policy: {args.policy!r} is neither a built-in policy ({', '.join(POLICIES)}) nor a "
@@ -316,6 +316,11 @@ def main(argv: list[str] | None = None) -> int:
             if model is not None and (warning := task_mismatch(model, task)):
                 print(f"warning: {warning}", file=sys.stderr)
             env = multi_arm_v0.parallel_env(task=task, world=world, action_mode=mode, **{**overrides, **sets})
+            if model is not None:
+                try:
+                    check_fit(model, env)
+                except ValueError as exc:
+                    parser.error(f"--policy: {exc}")
             policy = make_policy(args.policy, env, seed=args.seed) if model is None else model.act
             start = time.perf_counter()
             results = run_episodes(env, policy, args.episodes, seed=args.seed)

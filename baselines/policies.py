@@ -16,6 +16,7 @@ from vd_env.policy_files import (  # noqa: F401  (the policy interface, re-expor
     POLICY_FILES,
     MLPPolicy,
     SB3AgentPolicy,
+    check_fit,
     is_policy_file,
     load_policy,
     read_meta,

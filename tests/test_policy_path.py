@@ -174,3 +174,14 @@ def test_a_long_first_call_says_it_compiles(monkeypatch):
         with first_use.compile_notice():
             time.sleep(0.3)  # said once per process
     assert err.getvalue().count("vd-env: compiling the kernels for this CPU") == 1
+
+
+def test_a_model_that_does_not_fit_the_task_is_refused(actor, tmp_path):
+    """The actor was trained on Carry (3 arms x 4 joints, 41 entries); CarryFourArm has 5 joints."""
+    for argv in (["-m", "baselines.evaluation", "CarryFourArm", "--policy", str(actor), "--episodes", "1"],
+                 ["-m", "vd_env.cli", "render", "CarryFourArm", "--policy", str(actor), "--out", str(tmp_path / "x.png")]):
+        result = _run(*argv)
+        assert result.returncode == 2, result.stderr
+        assert "the policy takes observations of 41 entries and gives actions of 4 (trained on Carry); " \
+               "CarryFourArm's are 46 and 5: it cannot act there" in result.stderr
+        assert "Traceback" not in result.stderr

@@ -207,6 +207,10 @@ def cmd_render(args: argparse.Namespace) -> int:
         if (warning := task_mismatch(model, task.name)) is not None:
             print(f"vd-env: warning: {warning}", file=sys.stderr)
     env = parallel_env(task=task, world=args.world, action_mode=mode, render_mode="rgb_array")
+    if model is not None:
+        from .policy_files import check_fit
+
+        check_fit(model, env)
     policy = make_policy(args.policy, env, seed=args.seed) if model is None else model.act
     obs, _ = env.reset(seed=args.seed)
     frames = [env.render()]

@@ -209,6 +209,20 @@ def task_mismatch(policy, task: str) -> str | None:
             f"targets or physics")
 
 
+def check_fit(policy, env) -> None:
+    """Refuse ``policy`` on a parallel ``env`` whose observations or actions have other sizes
+    than it was trained with (it would fail inside its network at the first step)."""
+    obs_dim, act_dim = getattr(policy, "obs_dim", None), getattr(policy, "act_dim", None)
+    if obs_dim is None or act_dim is None:
+        return
+    scale = env.core.n_agents if getattr(policy, "team", False) else 1
+    want_obs, want_act = env.core.obs_size * scale, env.core.max_joints * scale
+    if (obs_dim, act_dim) != (want_obs, want_act):
+        trained = (getattr(policy, "meta", None) or {}).get("task", "another task")
+        raise ValueError(f"the policy takes observations of {obs_dim} entries and gives actions of {act_dim} "
+                         f"(trained on {trained}); {env.task.name}'s are {want_obs} and {want_act}: it cannot act there")
+
+
 def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_mode: str = "residual",
                 device: str = "cpu"):
     """``"expert"`` (needs ``max_joints``) or a saved model path, as a per-agent policy."""
