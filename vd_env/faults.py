@@ -695,28 +695,8 @@ def _run_cli(argv: list[str]) -> tuple[int, str]:
 
 
 def command_line(report: Report, tmp: Path) -> None:
-    cat = "command line"
     for argv, must in _cli_cases(tmp):
-        name = "vd-env " + " ".join(a if len(a) < 40 else "..." + a[-20:] for a in argv)
-        start = time.perf_counter()
-        try:
-            rc, err = _run_cli(argv)
-        except Exception as exc:  # noqa: BLE001
-            report.add(cat, "crash", f"{name}: {type(exc).__name__}: {str(exc)[:200]}")
-            continue
-        elapsed = time.perf_counter() - start
-        if "Traceback" in err:
-            report.add(cat, "crash", f"{name}: {err[-300:]}")
-        elif must and rc != 2:
-            report.add(cat, "silent" if rc == 0 else "crash", f"{name}: exit {rc}")
-        elif must and not err.strip().splitlines()[-1].startswith("vd-env"):
-            report.add(cat, "crash", f"{name}: {err[-200:]}")
-        elif not must and rc != 0:
-            report.add(cat, "crash", f"{name}: exit {rc}: {err[-200:]}")
-        elif must and (elapsed > SLOW_SECONDS * 5 or len(err) > MAX_MESSAGE + 1500):
-            report.add(cat, "slow", f"{name}: {elapsed:.1f} s, {len(err)} characters")
-        else:
-            report.add(cat, "ok")
+        _cli_case(report, "command line", argv, must_refuse=must)
 
 
 # ----------------------------------------------------------------------------- edges
@@ -964,7 +944,8 @@ def _aec_bad_action(make, action) -> None:
 
 
 def _cli_case(report: Report, category: str, argv: list[str], *, must_refuse: bool) -> None:
-    """One command line: exit 2 with one ``vd-env`` line when refused, 0 otherwise."""
+    """One command line: refused (``must_refuse``) with exit 2 and a last line from ``vd-env``,
+    quickly and briefly; otherwise exit 0. A traceback is a crash either way."""
     name = "vd-env " + " ".join(a if len(a) < 40 else "..." + a[-20:] for a in argv)
     start = time.perf_counter()
     try:
@@ -980,8 +961,10 @@ def _cli_case(report: Report, category: str, argv: list[str], *, must_refuse: bo
         report.add(category, "silent" if rc == 0 else "crash", f"{name}: exit {rc}")
     elif must_refuse and not last.startswith("vd-env"):
         report.add(category, "crash", f"{name}: {err[-200:]}")
-    elif must_refuse and elapsed > SLOW_SECONDS * 5:
-        report.add(category, "slow", f"{name}: {elapsed:.1f} s")
+    elif not must_refuse and rc != 0:
+        report.add(category, "crash", f"{name}: exit {rc}: {err[-200:]}")
+    elif must_refuse and (elapsed > SLOW_SECONDS * 5 or len(err) > MAX_MESSAGE + 1500):
+        report.add(category, "slow", f"{name}: {elapsed:.1f} s, {len(err)} characters")
     else:
         report.add(category, "ok")
 

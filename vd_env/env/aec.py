@@ -20,12 +20,8 @@ BEFORE_RESET = "{what}() called before reset(); call reset() first"
 AFTER_END = "step() called on a finished episode; call reset() first"
 
 
-class MultiArmAECEnv(parallel_to_aec_wrapper):
-    """:class:`~vd_env.env.parallel.MultiArmParallelEnv` as turns (PettingZoo's ``raw_env``)."""
-
-    def __init__(self, parallel: MultiArmParallelEnv):
-        super().__init__(parallel)
-        self._has_reset = False
+class _MaxCycles:
+    """``max_cycles`` of the wrapped env, the same on every view."""
 
     @property
     def max_cycles(self) -> int:
@@ -35,6 +31,14 @@ class MultiArmAECEnv(parallel_to_aec_wrapper):
     @max_cycles.setter
     def max_cycles(self, value: int) -> None:
         self.env.max_cycles = value
+
+
+class MultiArmAECEnv(_MaxCycles, parallel_to_aec_wrapper):
+    """:class:`~vd_env.env.parallel.MultiArmParallelEnv` as turns (PettingZoo's ``raw_env``)."""
+
+    def __init__(self, parallel: MultiArmParallelEnv):
+        super().__init__(parallel)
+        self._has_reset = False
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
         super().reset(seed=seed, options=options)
@@ -66,7 +70,7 @@ class MultiArmAECEnv(parallel_to_aec_wrapper):
         return super().last(observe)
 
 
-class OrderEnforcingAECEnv(OrderEnforcingWrapper):
+class OrderEnforcingAECEnv(_MaxCycles, OrderEnforcingWrapper):
     """PettingZoo's order-enforcing wrapper around :class:`MultiArmAECEnv`, with the parallel
     env's errors (``RuntimeError``) in place of its assertions and a step after the end refused
     rather than warned about."""
@@ -92,11 +96,3 @@ class OrderEnforcingAECEnv(OrderEnforcingWrapper):
         if not self._has_reset:
             raise RuntimeError(BEFORE_RESET.format(what="render"))
         return super().render()
-
-    @property
-    def max_cycles(self) -> int:
-        return self.env.max_cycles
-
-    @max_cycles.setter
-    def max_cycles(self, value: int) -> None:
-        self.env.max_cycles = value
