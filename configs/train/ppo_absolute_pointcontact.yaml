@@ -7,7 +7,7 @@ task: CarryPointContact
 action_mode: absolute
 team: false
 num_copies: 16
-total_timesteps: 10000000     # the benchmark budget (docs/benchmark), the same for residual and absolute
+total_timesteps: 10000000     # a long run; the benchmark trains 1 M (configs/benchmark/learned.yaml), residual and absolute alike
 seed: 0
 hyperparameters:
   n_steps: 256

@@ -1,7 +1,7 @@
 # Absolute PPO on CarryPointContact started from behaviour cloning of the absolute-mode expert
 # (python -m baselines.collect_demos CarryPointContact --episodes 100 --out demos/ --action-mode absolute;
 # python -m baselines.bc demos/CarryPointContact_expert_absolute.npz --out runs/bc_pointcontact
-#   --config configs/train/ppo_absolute_carry.yaml).  Otherwise ppo_absolute_pointcontact.yaml, with a
+#   --config configs/train/ppo_absolute_pointcontact.yaml).  Otherwise ppo_absolute_pointcontact.yaml, with a
 # smaller budget; the BC policy keeps its exploration log std (-1), its value head is pre-fitted.
 algo: ppo
 task: CarryPointContact
