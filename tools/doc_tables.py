@@ -12,6 +12,8 @@ A table made by ``tools/<name>.py`` sits between two markers in its page::
 
 from __future__ import annotations
 
+import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -37,3 +39,18 @@ def write_between(page: str | Path, name: str, table: str) -> None:
     head, rest = text.split(begin, 1)
     tail = rest.split(end, 1)[1]
     page.write_text(f"{head}{begin}\n{table.strip(chr(10))}\n{end}{tail}")
+
+
+def main(name: str, description: str, make: Callable[[], str], argv: list[str] | None = None) -> int:
+    """The command line of ``tools/<name>.py``: print the table ``make()`` gives, or with
+    ``--write PAGE.md`` replace the one between the page's markers."""
+    p = argparse.ArgumentParser(prog=f"python tools/{name}.py", description=description)
+    p.add_argument("--write", metavar="PAGE.md", help="replace the table between the page's markers")
+    args = p.parse_args(argv)
+    text = make()
+    if args.write:
+        write_between(args.write, name, text)
+        print(f"wrote the table into {args.write}")
+    else:
+        print(text, end="")
+    return 0

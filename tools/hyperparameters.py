@@ -12,7 +12,6 @@ file leaves out show too), and for BenchMARL the assignments in ``baselines/benc
 
 from __future__ import annotations
 
-import argparse
 import ast
 import sys
 from pathlib import Path
@@ -23,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
 
-from doc_tables import write_between  # noqa: E402
+import doc_tables  # noqa: E402
 
 SUITE = ROOT / "configs" / "benchmark" / "learned.yaml"
 TRAIN_CONFIGS = ROOT / "configs" / "train"
@@ -180,16 +179,7 @@ def tables() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python tools/hyperparameters.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("--write", metavar="PAGE.md", help="replace the tables between the page's markers")
-    args = p.parse_args(argv)
-    text = tables()
-    if args.write:
-        write_between(args.write, "hyperparameters", text)
-        print(f"wrote the tables into {args.write}")
-    else:
-        print(text, end="")
-    return 0
+    return doc_tables.main("hyperparameters", __doc__.split("\n\n")[0], tables, argv)
 
 
 if __name__ == "__main__":

@@ -10,13 +10,12 @@ checks that the page's table is what this prints.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from doc_tables import write_between  # noqa: E402
+import doc_tables  # noqa: E402
 
 
 def table() -> str:
@@ -47,16 +46,7 @@ def table() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python tools/task_sizes.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("--write", metavar="PAGE.md", help="replace the table between the page's markers")
-    args = p.parse_args(argv)
-    text = table()
-    if args.write:
-        write_between(args.write, "task_sizes", text)
-        print(f"wrote the table into {args.write}")
-    else:
-        print(text, end="")
-    return 0
+    return doc_tables.main("task_sizes", __doc__.split("\n\n")[0], table, argv)
 
 
 if __name__ == "__main__":
