@@ -30,6 +30,7 @@ from vd_env.worlds import WORLD_NAMES
 
 from vd_env.env.core import ACTION_MODES
 from vd_env.policies import POLICIES, Policy, choose_action_mode, make_policy
+from vd_env.policy_files import check_fit, is_policy_file, load_policy, not_a_policy, task_mismatch
 
 
 @dataclass
@@ -228,8 +229,6 @@ def evaluate_parallel(policy, task="Carry", n_episodes: int = 10, seed: int = 0,
     if own is not None and own != action_mode:
         raise ValueError(f"policy was made for action_mode={own!r}, evaluated with {action_mode!r}")
     if isinstance(task, str):
-        from .policies import task_mismatch
-
         if (warning := task_mismatch(policy, task)) is not None:
             warnings.warn(warning, UserWarning, stacklevel=2)
     act = policy.act if hasattr(policy, "act") else policy
@@ -294,11 +293,8 @@ def main(argv: list[str] | None = None) -> int:
         sets[key] = yaml.safe_load(value)
     model = None
     if args.policy not in POLICIES:
-        from .policies import check_fit, is_policy_file, load_policy, task_mismatch
-
         if not is_policy_file(args.policy):
-            parser.error(f"--policy: {args.policy!r} is neither a built-in policy ({', '.join(POLICIES)}) nor a "
-                         f"model .zip (baselines.train, baselines.bc) or an exported actor .npz (baselines.benchmarl)")
+            parser.error(f"--policy: {not_a_policy(args.policy, POLICIES)}")
         try:
             model = load_policy(args.policy)
         except (ValueError, OSError) as exc:  # a missing file, a FIFO, a zip that is not a model

@@ -63,7 +63,6 @@ def _positive(kind: str, maximum: float):
     return parse
 
 
-
 def _singular_note(verdict) -> str:
     """Where a run passed singular postures (for plan's and check's messages)."""
     arms = verdict.singular_arms()
@@ -177,11 +176,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _load_model(spec: str):
     """The saved policy ``spec`` names (a .zip or .npz), loaded by the one loader every tool uses."""
-    from .policy_files import is_policy_file, load_policy
+    from .policies import POLICIES
+    from .policy_files import is_policy_file, load_policy, not_a_policy
 
     if not is_policy_file(spec):
-        raise UserError(f"--policy: {spec!r} is neither a built-in policy (expert, zero, random) nor a model .zip "
-                        f"(baselines.train, baselines.bc) or an exported actor .npz (baselines.benchmarl)")
+        raise UserError(f"--policy: {not_a_policy(spec, POLICIES)}")
     try:
         return load_policy(spec)
     except ImportError as exc:  # an SB3 zip without the rl extra

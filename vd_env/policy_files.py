@@ -195,6 +195,12 @@ class MLPPolicy:
 POLICY_FILES = (".zip", ".npz")
 
 
+def not_a_policy(spec: str, builtins: tuple[str, ...]) -> str:
+    """The one message for a ``--policy`` that names neither a built-in nor a policy file."""
+    return (f"{spec!r} is neither a built-in policy ({', '.join(builtins)}) nor a model .zip (baselines.train, "
+            f"baselines.bc) or an exported actor .npz (baselines.benchmarl)")
+
+
 def is_policy_file(name: str | Path) -> bool:
     """``name`` names a saved policy (by its suffix), not a built-in."""
     return Path(str(name)).suffix in POLICY_FILES
@@ -220,7 +226,8 @@ def check_fit(policy, env) -> None:
     if (obs_dim, act_dim) != (want_obs, want_act):
         trained = (getattr(policy, "meta", None) or {}).get("task", "another task")
         raise ValueError(f"the policy takes observations of {obs_dim} entries and gives actions of {act_dim} "
-                         f"(trained on {trained}); {env.task.name}'s are {want_obs} and {want_act}: it cannot act there")
+                         f"(trained on {trained}); {env.task.name}'s are {want_obs} and {want_act}: "
+                         f"it cannot act there")
 
 
 def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_mode: str = "residual",
@@ -233,8 +240,7 @@ def load_policy(path_or_name: str | Path, max_joints: int | None = None, action_
             raise ValueError("the expert needs max_joints (the task's M)")
         return ExpertPolicy(max_joints, action_mode)
     if not is_policy_file(path_or_name):
-        raise ValueError(f"{path_or_name}: a policy is 'expert', a model .zip (baselines.train, baselines.bc) "
-                         f"or an exported actor .npz (baselines.benchmarl)")
+        raise ValueError(not_a_policy(str(path_or_name), ("expert",)))
     regular_file(path_or_name)  # a FIFO would block the loader forever
     if Path(path_or_name).suffix == ".npz":
         return MLPPolicy.load(path_or_name)
