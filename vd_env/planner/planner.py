@@ -293,8 +293,8 @@ class Planner:
             task_pose: initial task-point pose, (3,) or (B, 3); default the scenario's.
             target: target pose, (3,) or (B, 3); default the scenario's.
             q: initial joints (n, M) or (B, n, M); default each arm's ``q0``.  When you
-               move ``task_pose`` you must pass matching joints (see
-               :func:`vd_env.config.solve_initial_joints`).
+                move ``task_pose`` you must pass matching joints (see
+                :func:`vd_env.scenario.solve_initial_joints`).
         """
         sc = self.scenario
         B, n, M = int(batch_size), self.n_arms, self.max_joints
