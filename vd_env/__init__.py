@@ -5,7 +5,15 @@ The planner (:class:`Planner`) is exact, batched and planar; scenarios are YAML 
 """
 
 from .planner import Diagnostics, Planner, PlannerState
-from .scenario import ArmSpec, ConfigError, RelativeMotion, Scenario, load_scenario, scenario_from_dict, solve_initial_joints
+from .scenario import (
+    ArmSpec,
+    ConfigError,
+    RelativeMotion,
+    Scenario,
+    load_scenario,
+    scenario_from_dict,
+    solve_initial_joints,
+)
 
 __version__ = "0.1.0"
 

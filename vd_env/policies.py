@@ -16,7 +16,7 @@ every agent's observation, so the expert needs nothing else:
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

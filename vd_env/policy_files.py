@@ -93,7 +93,7 @@ class SB3AgentPolicy:
         self.task = self.meta.get("task")
 
     @classmethod
-    def load(cls, path: str | Path, device: str = "cpu", **kwargs) -> "SB3AgentPolicy":
+    def load(cls, path: str | Path, device: str = "cpu", **kwargs) -> SB3AgentPolicy:
         return cls(_load_sb3(path, device=device), **kwargs)
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
@@ -147,7 +147,7 @@ class MLPPolicy:
             return json.loads(str(data["vd_meta"])) if "vd_meta" in data else {}
 
     @classmethod
-    def load(cls, path: str | Path, **_ignored) -> "MLPPolicy":
+    def load(cls, path: str | Path, **_ignored) -> MLPPolicy:
         path = regular_file(path)
         try:
             with np.load(path, allow_pickle=False) as data:

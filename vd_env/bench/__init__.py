@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import importlib
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 #: suite name -> module (under vd_env.bench) with ``run_<suite>_bench`` and ``markdown``
 SUITES: tuple[str, ...] = ("planner", "env", "physics", "machine", "peers")

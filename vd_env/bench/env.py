@@ -6,7 +6,7 @@ virtual world, control period 0.05 s) and counts env steps per second, resets in
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -17,7 +17,6 @@ from typing import Literal
 
 import numpy as np
 
-
 ContactType = Literal["rigid", "point", "relative"]
 CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative")
 #: Number of force/moment components an arm transmits (``l_i``): rigid 3, point 2.
@@ -172,7 +171,7 @@ class Scenario:
     def arm_names(self) -> tuple[str, ...]:
         return tuple(arm.name for arm in self.arms)
 
-    def with_arms(self, arms: tuple[ArmSpec, ...]) -> "Scenario":
+    def with_arms(self, arms: tuple[ArmSpec, ...]) -> Scenario:
         return replace(self, arms=tuple(arms))
 
 
