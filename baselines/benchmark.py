@@ -63,9 +63,10 @@ import math
 import sys
 import time
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -465,8 +466,9 @@ def expert_level(run: RunLog) -> dict:
     """The expert's success rate and mean return on ``run``'s evaluation episodes
     (:func:`baselines.evaluation.evaluate_vec` with ``eval_copies == eval_episodes`` plays
     exactly ``evaluate_parallel``'s episodes with the same seed)."""
-    from .evaluation import evaluate_parallel
     from vd_env.policies import ExpertPolicy
+
+    from .evaluation import evaluate_parallel
 
     cfg = run.config
     n = int(cfg.get("eval_episodes", 16))

@@ -19,18 +19,17 @@ import math
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from vd_env import multi_arm_v0
-from vd_env.tasks import TASK_NAMES
-from vd_env.worlds import WORLD_NAMES
-
 from vd_env.env.core import ACTION_MODES
 from vd_env.policies import POLICIES, Policy, choose_action_mode, make_policy
 from vd_env.policy_files import check_fit, is_policy_file, load_policy, not_a_policy, task_mismatch
+from vd_env.tasks import TASK_NAMES
+from vd_env.worlds import WORLD_NAMES
 
 
 @dataclass

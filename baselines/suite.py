@@ -45,8 +45,16 @@ import numpy as np
 from vd_env.tasks import TASK_NAMES
 from vd_env.yamlio import brief, read_yaml
 
-from .benchmark import (BUILTINS, DEFAULT_SEED, _clean, builtin_spec, evaluate_row, model_spec, summarize_row,
-                        write_table)
+from .benchmark import (
+    BUILTINS,
+    DEFAULT_SEED,
+    _clean,
+    builtin_spec,
+    evaluate_row,
+    model_spec,
+    summarize_row,
+    write_table,
+)
 from .evaluation import EpisodeResult
 
 TRAINERS = ("sb3", "bc", "benchmarl")

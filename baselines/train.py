@@ -63,6 +63,7 @@ import argparse
 import copy
 import importlib.util
 import json
+import math
 import re
 import sys
 import time
@@ -70,8 +71,6 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import math
 
 import numpy as np
 import yaml

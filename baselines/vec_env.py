@@ -38,7 +38,8 @@ reproduces the whole sequence of episodes; copy ``c`` draws exactly the episodes
 from __future__ import annotations
 
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium
 import numpy as np

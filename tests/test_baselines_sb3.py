@@ -19,11 +19,11 @@ from stable_baselines3.common.vec_env import VecEnvWrapper  # noqa: E402
 
 from baselines.callbacks import evaluate_vec
 from baselines.evaluation import evaluate_parallel  # noqa: E402
-from vd_env.policies import ExpertPolicy  # noqa: E402
 from baselines.policies import SB3AgentPolicy, load_model, read_meta  # noqa: E402
 from baselines.train import TrainConfigError, build_model, load_config, main, make_vec_env, train, validate_config  # noqa: E402
 from baselines.vec_env import MultiArmVecEnv  # noqa: E402
 from vd_env.env.gym import MultiArmVectorEnv  # noqa: E402
+from vd_env.policies import ExpertPolicy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "configs" / "train" / "smoke.yaml"

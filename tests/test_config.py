@@ -10,10 +10,10 @@ import pytest
 import yaml
 
 from vd_env import ConfigError, load_scenario, scenario_from_dict, solve_initial_joints
-from vd_env.scenario import check_posture
 from vd_env.geometry import grasp_to_world
 from vd_env.kinematics import forward_kinematics
 from vd_env.resources import CONFIG_DIR
+from vd_env.scenario import check_posture
 
 
 @pytest.fixture

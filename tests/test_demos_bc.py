@@ -15,9 +15,9 @@ th = pytest.importorskip("torch")
 from baselines.bc import behaviour_cloning, discounted_returns  # noqa: E402
 from baselines.collect_demos import collect, dataset_id, load_demos, load_minari  # noqa: E402
 from baselines.evaluation import evaluate_parallel  # noqa: E402
-from vd_env.policies import ExpertPolicy  # noqa: E402
 from baselines.policies import SB3AgentPolicy  # noqa: E402
 from baselines.train import build_model, make_vec_env, validate_config  # noqa: E402
+from vd_env.policies import ExpertPolicy  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

@@ -14,8 +14,8 @@ pytest.importorskip("pettingzoo")
 import vd_env  # noqa: E402,F401  (registers the ids)
 from vd_env import multi_arm_v0  # noqa: E402
 from vd_env.env.core import observation_layout  # noqa: E402
-from vd_env.planner import Planner  # noqa: E402
 from vd_env.env.registration import env_id  # noqa: E402
+from vd_env.planner import Planner  # noqa: E402
 from vd_env.worlds.virtual import substeps_for  # noqa: E402
 
 

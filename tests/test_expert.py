@@ -9,10 +9,10 @@ gymnasium = pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 
 import vd_env  # noqa: E402,F401  (registers the ids)
-from vd_env.policies import ExpertPolicy  # noqa: E402
 from vd_env import multi_arm_v0  # noqa: E402
 from vd_env.env.core import observation_layout  # noqa: E402
 from vd_env.env.registration import env_id  # noqa: E402
+from vd_env.policies import ExpertPolicy  # noqa: E402
 
 MODES = ("residual", "absolute")
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from vd_env import scenario_from_dict
-from vd_env.worlds.pymunk import GRASP_TYPES, PhysicsParams, PymunkWorld
 from vd_env.worlds import VirtualWorld, WorldSnapshot
 from vd_env.worlds.base import World
+from vd_env.worlds.pymunk import GRASP_TYPES, PhysicsParams, PymunkWorld
 
 T = 0.05  # control period (s)
 

@@ -11,7 +11,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from vd_env.scenario import ArmSpec, RelativeMotion, Scenario, Stabilisation
 from vd_env.planner.reference import (
     forward_kinematics,
     jacobian,
@@ -20,6 +19,7 @@ from vd_env.planner.reference import (
     reference_energy,
     relative_motion_profile,
 )
+from vd_env.scenario import ArmSpec, RelativeMotion, Scenario, Stabilisation
 
 BASES = [(-0.8, -0.4, 0.0), (0.8, -0.4, 0.0), (0.5, 0.9, 0.0)]
 # Non-singular postures putting the end points near (-0.1, 0), (0.1, 0), (0, 0.1).

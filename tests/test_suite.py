@@ -12,8 +12,16 @@ import pytest
 
 from baselines.evaluation import EpisodeResult
 from baselines.policies import MLPPolicy, read_meta
-from baselines.suite import (ARTIFACT, SuiteError, aggregate_seeds, iqm, load_suite, main, stratified_bootstrap,
-                             train_commands)
+from baselines.suite import (
+    ARTIFACT,
+    SuiteError,
+    aggregate_seeds,
+    iqm,
+    load_suite,
+    main,
+    stratified_bootstrap,
+    train_commands,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "configs" / "benchmark" / "learned.yaml"
