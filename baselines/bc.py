@@ -141,20 +141,20 @@ def behaviour_cloning(demos, *, out: str | Path | None = None, net_arch=None, ac
         return err.sum() / mask.sum().clamp_min(1.0)
 
     to = lambda x: th.as_tensor(np.asarray(x, dtype=np.float32), device=policy.device)  # noqa: E731
-    O, A = to(tr_obs), to(tr_act)
-    R = to(tr_ret) if tr_ret is not None else None
+    obs_t, act_t = to(tr_obs), to(tr_act)
+    ret_t = to(tr_ret) if tr_ret is not None else None
     ret_scale = float(np.std(tr_ret) + 1e-6) if tr_ret is not None else 1.0
-    N = len(O)
+    N = len(obs_t)
     last, vlast = float("nan"), None
     for epoch in range(epochs):
         perm = th.as_tensor(rng.permutation(N))
         total, vtotal, count = 0.0, 0.0, 0
         for start in range(0, N, batch_size):
             idx = perm[start:start + batch_size]
-            loss = loss_of(O[idx], A[idx])
+            loss = loss_of(obs_t[idx], act_t[idx])
             vloss = None
-            if R is not None:
-                vloss = (((value(O[idx]) - R[idx]) / ret_scale) ** 2).mean()
+            if ret_t is not None:
+                vloss = (((value(obs_t[idx]) - ret_t[idx]) / ret_scale) ** 2).mean()
                 loss_all = loss + vloss
             else:
                 loss_all = loss
@@ -166,9 +166,10 @@ def behaviour_cloning(demos, *, out: str | Path | None = None, net_arch=None, ac
             vtotal += float(vloss.detach()) * len(idx) if vloss is not None else 0.0
             count += len(idx)
         last = total / count
-        vlast = vtotal / count if R is not None else None
+        vlast = vtotal / count if ret_t is not None else None
         if verbose and (epoch % max(1, epochs // 10) == 0 or epoch == epochs - 1):
-            print(f"epoch {epoch + 1}/{epochs}: action mse {last:.3e}" + (f", value mse (scaled) {vlast:.3e}" if vlast is not None else ""))
+            value_part = f", value mse (scaled) {vlast:.3e}" if vlast is not None else ""
+            print(f"epoch {epoch + 1}/{epochs}: action mse {last:.3e}{value_part}")
     policy.set_training_mode(False)
     with th.no_grad():
         val = float(loss_of(to(va_obs), to(va_act))) if len(va_obs) else float("nan")

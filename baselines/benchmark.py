@@ -185,7 +185,7 @@ class _Recorder:
         return h.hexdigest()[:16]
 
     def torque_rms(self) -> list[float]:
-        return [math.sqrt(s / max(n, 1)) for s, n in zip(self.torque_sq, self.steps)]
+        return [math.sqrt(s / max(n, 1)) for s, n in zip(self.torque_sq, self.steps, strict=True)]
 
 
 def _clean(x: Any) -> Any:

@@ -256,7 +256,7 @@ def validate_config(raw: dict, source: str = "config") -> dict:
         raise _err(source, "policy_kwargs.net_arch", f"must be a list of layer sizes (1..65536) or "
                                                      f"{{pi: [...], vf: [...]}}, got {brief(arch)}")
     policy_keys = _signature_keys(policy_cls) - {"self", "observation_space", "action_space", "lr_schedule"}
-    for k, v in cfg["policy_kwargs"].items():
+    for k in cfg["policy_kwargs"]:
         if k not in policy_keys:
             raise _err(source, f"policy_kwargs.{k}", f"not an argument of {policy_cls.__name__}; allowed: {', '.join(sorted(policy_keys))}")
     act = cfg["policy_kwargs"].get("activation_fn")
@@ -489,7 +489,7 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         if _tensorboard_available():
             formats.append("tensorboard")
         elif cfg["verbose"]:
-            warnings.warn("tensorboard is not installed: logging to logs/progress.csv only (pip install tensorboard)")
+            warnings.warn("tensorboard is not installed: logging to logs/progress.csv only (pip install tensorboard)", stacklevel=2)
     model.set_logger(configure(str(logs), formats))
     resolved = {**cfg, "resolved": {"run_dir": str(run_dir), "num_envs": num_envs, "n_agents": env.n_agents,
                                     "obs_size": env.obs_size, "max_joints": env.max_joints,
@@ -510,7 +510,7 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
                                          verbose=min(cfg["verbose"], 1)))
     progress = cfg["progress_bar"]
     if progress and not _progress_bar_available():
-        warnings.warn("progress_bar needs tqdm and rich (pip install tqdm rich): training without it")
+        warnings.warn("progress_bar needs tqdm and rich (pip install tqdm rich): training without it", stacklevel=2)
         progress = False
     remaining = cfg["total_timesteps"] - start_steps
     chunk = int(getattr(model, "n_steps", 1)) * num_envs  # SB3 stops at the first whole rollout past the budget

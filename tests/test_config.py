@@ -56,7 +56,7 @@ def test_ik_returns_the_posture_nearest_the_guess(paper):
     """Scan the one-dimensional self-motion manifold of each 4-link arm analytically."""
     L = 0.4
     raw = yaml.safe_load((CONFIG_DIR / "paper_fig5.yaml").read_text())
-    for arm, raw_arm in zip(paper["fig5"].arms, raw["arms"]):
+    for arm, raw_arm in zip(paper["fig5"].arms, raw["arms"], strict=True):
         guess = np.array(raw_arm["q_guess"], dtype=float)
         target = grasp_to_world(arm.grasp, (0, 0, 0))
         best = np.inf
@@ -80,7 +80,7 @@ def test_fixed_joints_keep_their_configured_angle(paper):
     """Fig. 6(a): the IK solves the free joints only; a locked joint stays at its q_guess
     (the old IK moved arm 0's joint 0 to 2.229 rad and locked it there, out of reach)."""
     raw = yaml.safe_load((CONFIG_DIR / "paper_fig6a.yaml").read_text())
-    for arm, raw_arm in zip(paper["fig6a"].arms, raw["arms"]):
+    for arm, raw_arm in zip(paper["fig6a"].arms, raw["arms"], strict=True):
         for j in arm.fixed_joints:
             assert arm.q0[j] == raw_arm["q_guess"][j]
     assert paper["fig6a"].arms[0].fixed_joints == (0,) and paper["fig6a"].arms[0].q0[0] == 1.2
@@ -95,11 +95,11 @@ def test_unreachable_with_a_fixed_joint_names_it(fig6c_raw):
 
 def test_q0_reads_the_grasp_off_the_posture(paper):
     raw = yaml.safe_load((CONFIG_DIR / "paper_fig5.yaml").read_text())
-    for raw_arm, arm in zip(raw["arms"], paper["fig5"].arms):
+    for raw_arm, arm in zip(raw["arms"], paper["fig5"].arms, strict=True):
         del raw_arm["grasp"], raw_arm["q_guess"]
         raw_arm["q0"] = list(arm.q0)
     sc = scenario_from_dict(raw)
-    for a, b in zip(sc.arms, paper["fig5"].arms):
+    for a, b in zip(sc.arms, paper["fig5"].arms, strict=True):
         assert np.allclose(a.grasp[:2], b.grasp[:2], atol=1e-12)
         assert math.isclose(math.remainder(a.grasp[2] - b.grasp[2], 2 * math.pi), 0, abs_tol=1e-12)
 

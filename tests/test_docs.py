@@ -447,7 +447,7 @@ def test_env_keyword_table_is_complete_and_right():
     rows = _markdown_table(text, "keyword")
     for name, *marks, default, _ in rows:
         name = name.strip("`")
-        for (where, cls), mark in zip(envs.items(), marks):
+        for (where, cls), mark in zip(envs.items(), marks, strict=True):
             params = inspect.signature(cls).parameters
             if mark == "yes":
                 assert name in params or name in task_keywords, f"{name}: not a keyword of {where}"

@@ -149,14 +149,14 @@ def _parallel_episode(task, seed, action_seed, *, scale=0.5, **kw):
 
 def _assert_same_trace(t1, t2):
     assert len(t1) == len(t2)
-    for k, (s1, s2) in enumerate(zip(t1, t2)):
+    for k, (s1, s2) in enumerate(zip(t1, t2, strict=True)):
         assert len(s1) == len(s2)
         obs1, obs2 = s1[0], s2[0]
         assert obs1.keys() == obs2.keys()
         for a in obs1:
             assert obs1[a].dtype == obs2[a].dtype
             assert np.array_equal(obs1[a], obs2[a]), f"step {k}, {a}: observations differ"
-        for part1, part2 in zip(s1[1:], s2[1:]):  # rewards, terminations, truncations, infos
+        for part1, part2 in zip(s1[1:], s2[1:], strict=True):  # rewards, terminations, truncations, infos
             assert _nan_equal(part1) == _nan_equal(part2), f"step {k}: {part1} != {part2}"
 
 
@@ -217,7 +217,7 @@ def test_reseeding_one_instance_repeats_and_unseeded_reset_continues():
         for a in actions:
             if not env.agents:
                 break
-            out.append(env.step(dict(zip(env.agents, a)))[0])
+            out.append(env.step(dict(zip(env.agents, a, strict=True)))[0])
         return out
 
     first = run(5)

@@ -159,14 +159,14 @@ def test_padding_entries_are_ignored():
     for _ in range(5):
         base = {a: rng.uniform(-0.5, 0.5, M) for a in env.agents}
         huge = {a: v.copy() for a, v in base.items()}
-        for a, m in zip(env.possible_agents, n_joints):
+        for a, m in zip(env.possible_agents, n_joints, strict=True):
             huge[a][m:] = 1e6
         obs, rew, *_, infos = env.step(huge)
         obs_ref, rew_ref, *_, _ = ref.step({a: np.where(np.arange(M) < m, v, 0.0)
-                                            for (a, v), m in zip(base.items(), n_joints)})
+                                            for (a, v), m in zip(base.items(), n_joints, strict=True)})
         assert _same_obs(obs, obs_ref) and rew == rew_ref
         assert all(infos[a]["clipped"] == 0 for a in env.possible_agents)
-        for a, m in zip(env.possible_agents, n_joints):
+        for a, m in zip(env.possible_agents, n_joints, strict=True):
             for block in ("sin_q", "cos_q", "qd", "active", "tau"):
                 assert np.all(obs[a][b[block]][m:] == 0), (a, block)
             assert np.all(obs[a][b["active"]][:m] == 1)
@@ -244,7 +244,7 @@ def test_absolute_mode_torque_is_the_scaled_action_alone():
     rng = np.random.default_rng(5)
     while env.agents:
         a = rng.uniform(-0.1, 0.1, (env.core.n_agents, env.core.max_joints))
-        env.step(dict(zip(env.agents, a)))
+        env.step(dict(zip(env.agents, a, strict=True)))
         planner.step(state, substeps, torque_extra=(scale * a * active)[None], planner_torque=False)
         assert np.array_equal(env.core.snap.task_pose, state.task_pose)
         assert np.array_equal(env.core.snap.q, state.q)
@@ -368,7 +368,7 @@ def test_reward_formula(overrides):
         active = env.core.snap.active[0] > 0
         a = rng.uniform(-1.5, 1.5, (env.core.n_agents, env.core.max_joints))
         a[~active] = 1e3  # ignored: neither clipped nor in the mean
-        _, rew, _, _, infos = env.step(dict(zip(env.agents, a)))
+        _, rew, _, _, infos = env.step(dict(zip(env.agents, a, strict=True)))
         info = infos["arm_0"]
         e = _errors(info, env.task)
         effort = np.mean(np.clip(a[active], -1, 1) ** 2)

@@ -213,7 +213,7 @@ def test_native_vector_env_equals_separate_envs_in_pymunk():
         a = rng.uniform(-0.3, 0.3, vec.action_space.shape).astype(np.float32)
         rv = vec.step(a)
         rs = sync.step(a)
-        for x, y in zip(rv[:4], rs[:4]):
+        for x, y in zip(rv[:4], rs[:4], strict=True):
             np.testing.assert_array_equal(x, y)
 
 
@@ -233,7 +233,7 @@ def test_native_vector_env_hands_over_in_pymunk_like_separate_envs():
     events = [None] * n
     for _ in range(300):
         rv, rs = vec.step(zero), sync.step(zero)
-        for x, y in zip(rv[:4], rs[:4]):
+        for x, y in zip(rv[:4], rs[:4], strict=True):
             np.testing.assert_array_equal(x, y)
         for b in np.flatnonzero(rv[2] | rv[3]):  # an episode ended: its events before the autoreset
             if events[b] is None:

@@ -88,7 +88,7 @@ def test_same_episodes_for_every_policy(table):
     a = ev.evaluate_row(ev.builtin_spec("zero"), "Carry", 2, seed=123, keep_episodes=True)
     b = ev.evaluate_row(ev.builtin_spec("expert"), "Carry", 2, seed=123, keep_episodes=True)
     assert [e["seed"] for e in a["episodes_detail"]] == [123, 124]
-    for oa, ob in zip(a["initial_observations"], b["initial_observations"]):
+    for oa, ob in zip(a["initial_observations"], b["initial_observations"], strict=True):
         np.testing.assert_array_equal(oa, ob)
     c = ev.evaluate_row(ev.builtin_spec("expert"), "Carry", 2, seed=125, keep_episodes=True)
     assert not np.array_equal(c["initial_observations"][0], b["initial_observations"][0])

@@ -58,7 +58,7 @@ def test_expert_acts_on_its_own_observation_only(task, mode):
         for a in agents:
             others = [b for b in agents if b != a]
             perm = rng.permutation(others)
-            variant = {a: obs[a], **{b: obs[p] for b, p in zip(others, perm)}}
+            variant = {a: obs[a], **{b: obs[p] for b, p in zip(others, perm, strict=True)}}
             order = rng.permutation(agents)
             others_variants.append((a, {b: variant[b] for b in order}))
         # 2. the other agents' observations perturbed / replaced by noise
@@ -82,7 +82,7 @@ def test_absolute_expert_action_is_the_tau_block(task):
     absolute, residual = ExpertPolicy(M, "absolute"), ExpertPolicy(M, "residual")
     tau = _tau_slice(M)
     for obs in snapshots:
-        for a, o in obs.items():
+        for o in obs.values():
             assert np.array_equal(absolute(o), o[tau])
             assert np.array_equal(residual(o), np.zeros(M, np.float32))
     assert any(np.abs(o[tau]).max() > 1e-3 for obs in snapshots[1:] for o in obs.values())  # not trivially 0

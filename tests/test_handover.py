@@ -155,7 +155,7 @@ def test_determinism_and_pickling_mid_handover():
     b = multi_arm_v0.parallel_env(task="CarryHandover")
     ra, rb = _episode(a, 11), _episode(b, 11)
     assert ra[0] == rb[0]
-    for (oa, *xa), (ob, *xb) in zip(ra[1], rb[1]):
+    for (oa, *xa), (ob, *xb) in zip(ra[1], rb[1], strict=True):
         assert oa.keys() == ob.keys() and all(np.array_equal(oa[k], ob[k]) for k in oa) and xa == xb
     # a copy taken while arm_3 approaches steps like the original through the join and the leave
     env = multi_arm_v0.parallel_env(task="CarryHandover")

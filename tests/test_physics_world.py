@@ -141,7 +141,7 @@ def test_determinism_fresh_space_per_reset(paper):
     assert w.spaces()[1] is not space_before          # a fresh space per reset
     second = run(w)
     fresh = run(PymunkWorld(sc, 2, T))                 # a brand-new world
-    for a, b, c in zip(first, second, fresh):
+    for a, b, c in zip(first, second, fresh, strict=True):
         for name in ("q", "qd", "task_pose", "task_vel", "lam", "tau", "grip_load", "energy"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9, err_msg=name)
             np.testing.assert_allclose(getattr(a, name), getattr(c, name), rtol=0, atol=1e-9, err_msg=name)

@@ -61,7 +61,7 @@ def grasp_from_fk(arm, q, task_pose):
 def make_scenario(contact="rigid", task_pose=(0.0, 0.0, 0.0), fixed=((), (), ()), inertia=(50.0, 50.0, 50.0)):
     task_pose = np.asarray(task_pose, float)
     arms = []
-    for k, (base, q0) in enumerate(zip(BASES, Q0)):
+    for k, (base, q0) in enumerate(zip(BASES, Q0, strict=True)):
         proto = ArmSpec(name=f"arm_{k}", base=base, links=(0.4,) * 4, contact=contact,
                         grasp=(0.0, 0.0, 0.0), q0=q0, fixed_joints=tuple(fixed[k]),
                         K=(100.0, 100.0, 100.0), B=(10.0, 10.0, 10.0, 10.0))
@@ -200,7 +200,7 @@ def test_closed_chain_constraints(contact, law, task_pose):
     scen = make_scenario(contact, task_pose)
     task_vel = np.array([0.05, -0.03, 0.4])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q)]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q, strict=True)]
     out = reference_derivatives(scen, 0.0, task_pose, task_vel, q, qd, TARGET, law=law)
     assert out["task_acc"].shape == (3,)
     check_constraints(scen, out, task_pose, task_vel, q, qd)
@@ -213,7 +213,7 @@ def test_fixed_joints_fig6a():
     scen = make_scenario("rigid", task_pose, fixed=((0,), (0,), ()))
     task_vel = np.array([-0.02, 0.04, -0.1])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng, active=active_of(a)) for a, qi in zip(scen.arms, q)]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng, active=active_of(a)) for a, qi in zip(scen.arms, q, strict=True)]
     out = reference_derivatives(scen, 0.0, task_pose, task_vel, q, qd, TARGET)
     check_constraints(scen, out, task_pose, task_vel, q, qd)
     # explicit `active` equals the default built from fixed_joints
@@ -293,7 +293,7 @@ def test_relative_arm_follows_eq19(profile):
 
     task_vel = np.array([0.05, -0.03, 0.4])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms[:2], q[:2])]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms[:2], q[:2], strict=True)]
     R = rot(task_pose[2])
     qd.append(closed_chain_qd(arm3, q[2], task_pose, task_vel, rng,
                               extra_vel=(cX[:2], np.r_[R @ cXd[:2], cXd[2]])))
@@ -335,11 +335,11 @@ def energy_rates(scen, law, task_pose, task_vel, q, qd):
 
     def H_at(s):
         return reference_energy(scen, task_pose + s * task_vel, task_vel + s * out["task_acc"],
-                                [qi + s * qdi for qi, qdi in zip(q, qd)],
-                                [qdi + s * qddi for qdi, qddi in zip(qd, out["qdd"])], TARGET, law=law)
+                                [qi + s * qdi for qi, qdi in zip(q, qd, strict=True)],
+                                [qdi + s * qddi for qdi, qddi in zip(qd, out["qdd"], strict=True)], TARGET, law=law)
 
     hdot_fd = (H_at(h) - H_at(-h)) / (2 * h)
-    dissipation = -sum(qdi @ np.diag(a.B) @ qdi for a, qdi in zip(scen.arms, qd))
+    dissipation = -sum(qdi @ np.diag(a.B) @ qdi for a, qdi in zip(scen.arms, qd, strict=True))
     return out, hdot_fd, dissipation
 
 
@@ -349,14 +349,14 @@ def test_energy_rate_paper_law_rigid():
     scen = make_scenario("rigid", task_pose)
     task_vel = np.array([0.05, -0.03, 0.4])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q)]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q, strict=True)]
     out, hdot_fd, dissipation = energy_rates(scen, "paper", task_pose, task_vel, q, qd)
     # chain rule, eqs. 29-31
     e = TARGET - task_pose
     e[2] = wrap(e[2])
     hdot = (sum(-task_vel @ np.diag(a.K) @ e for a in scen.arms)
             + task_vel @ np.diag(scen.inertia) @ out["task_acc"]
-            + sum(qdi @ qddi for qdi, qddi in zip(qd, out["qdd"])))
+            + sum(qdi @ qddi for qdi, qddi in zip(qd, out["qdd"], strict=True)))
     assert dissipation < -1e-3
     np.testing.assert_allclose(hdot, dissipation, rtol=1e-9, atol=1e-10)
     np.testing.assert_allclose(hdot_fd, dissipation, rtol=1e-6, atol=1e-8)
@@ -375,7 +375,7 @@ def test_energy_rate_contact_spring(contact):
     scen = make_scenario(contact, task_pose)
     task_vel = np.array([0.05, -0.03, 0.4])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q)]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q, strict=True)]
     out, hdot_fd, dissipation = energy_rates(scen, "contact-spring", task_pose, task_vel, q, qd)
     np.testing.assert_allclose(hdot_fd, dissipation, rtol=1e-6, atol=1e-8)
 
@@ -387,7 +387,7 @@ def test_energy_rate_paper_law_point_contact_is_not_dissipative_in_general():
     scen = make_scenario("point", task_pose)
     task_vel = np.array([0.05, -0.03, 0.4])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q)]
+    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng) for a, qi in zip(scen.arms, q, strict=True)]
     out, hdot_fd, dissipation = energy_rates(scen, "paper", task_pose, task_vel, q, qd)
     e = TARGET - task_pose
     extra = 0.0

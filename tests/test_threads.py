@@ -77,7 +77,7 @@ def test_threads_do_not_change_a_single_bit(monkeypatch):
             trace += [obs, reward, term, trunc]
         runs.append(trace)
     for other in runs[1:]:
-        for a, b in zip(runs[0], other):
+        for a, b in zip(runs[0], other, strict=True):
             np.testing.assert_array_equal(a, b)
 
 

@@ -26,18 +26,18 @@ def test_workers_equal_one_vector_env_step_for_step_through_autoresets():
         assert env.groups == [(0, 2), (2, 5)] or env.groups == [(0, 3), (3, 5)]
         assert env.single_observation_space == ref.single_observation_space
         assert env.action_space.shape == ref.action_space.shape
-        for got, want in zip(env.reset(seed=7), ref.reset(seed=7)):
+        for got, want in zip(env.reset(seed=7), ref.reset(seed=7), strict=True):
             _same(got, want)
         rng = np.random.default_rng(0)
         done = 0
-        for k in range(70):
+        for _ in range(70):
             a = (0.2 * rng.uniform(-1, 1, ref.action_space.shape)).astype(np.float32)
             got, want = env.step(a), ref.step(a)
-            for x, y in zip(got, want):
+            for x, y in zip(got, want, strict=True):
                 _same(x, y)
             done += int(np.sum(want[2] | want[3]))
         assert done >= 5  # every copy ended at least once and was reset by its worker
-        for got, want in zip(env.reset(seed=[1, 2, 3, 4, 5]), ref.reset(seed=[1, 2, 3, 4, 5])):
+        for got, want in zip(env.reset(seed=[1, 2, 3, 4, 5]), ref.reset(seed=[1, 2, 3, 4, 5]), strict=True):
             _same(got, want)
     finally:
         env.close()

@@ -143,7 +143,7 @@ def benchmarl_settings() -> list[tuple[str, str]]:
     train = funcs["train"]
     out = []
     args = train.args
-    for arg, default in zip(args.kwonlyargs, args.kw_defaults):
+    for arg, default in zip(args.kwonlyargs, args.kw_defaults, strict=True):
         if default is not None and arg.arg not in ("verbose",):
             out.append((f"train(..., {arg.arg}=)", ast.unparse(default)))
     for func, owner, label in ((train, "cfg", "ExperimentConfig"), (train, "algorithm_config", "algorithm"),

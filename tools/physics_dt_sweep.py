@@ -71,7 +71,7 @@ def sweep(task: str, dts, episodes: int, seed: int = 0) -> list[dict]:
         eps = [_episode(env, seed + k) for k in range(episodes)]
         wall = time.perf_counter() - start
         env.close()
-        gaps = [_gap(v, e["path"]) for v, e in zip(virtual, eps)]
+        gaps = [_gap(v, e["path"]) for v, e in zip(virtual, eps, strict=True)]
         rows.append({
             "task": task, "dt": dt, "episodes": episodes,
             "success": sum(e["success"] for e in eps) / episodes,

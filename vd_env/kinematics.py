@@ -126,7 +126,7 @@ def ik_solve(base, links, m, want0, want1, want2, q, free, position_only, tol, m
     0 stay put.  ``J`` (3, >= m) and ``theta`` (>= m) are scratch.  Returns the residual."""
     rows = 2 if position_only else 3
     res = np.inf
-    for it in range(max_iter):
+    for _ in range(max_iter):
         acc = base[2]
         x = base[0]
         y = base[1]
@@ -155,10 +155,15 @@ def ik_solve(base, links, m, want0, want1, want2, q, free, position_only, tol, m
             J[2, j] = free[j] if rows == 3 else 0.0
         # damped least squares: dq = J^T (J J^T + mu I)^-1 e
         mu = 1e-6 + 1e-3 * min(res, 1.0)
-        a00 = mu; a01 = 0.0; a02 = 0.0; a11 = mu; a12 = 0.0; a22 = mu if rows == 3 else 1.0
+        a00, a01, a02 = mu, 0.0, 0.0
+        a11, a12, a22 = mu, 0.0, (mu if rows == 3 else 1.0)
         for j in range(m):
-            a00 += J[0, j] * J[0, j]; a01 += J[0, j] * J[1, j]; a02 += J[0, j] * J[2, j]
-            a11 += J[1, j] * J[1, j]; a12 += J[1, j] * J[2, j]; a22 += J[2, j] * J[2, j]
+            a00 += J[0, j] * J[0, j]
+            a01 += J[0, j] * J[1, j]
+            a02 += J[0, j] * J[2, j]
+            a11 += J[1, j] * J[1, j]
+            a12 += J[1, j] * J[2, j]
+            a22 += J[2, j] * J[2, j]
         c00, c01, c02, c11, c12, c22, det = sym3_cofactors(a00, a01, a02, a11, a12, a22)
         y0 = (c00 * ex + c01 * ey + c02 * ep) / det
         y1 = (c01 * ex + c11 * ey + c12 * ep) / det

@@ -171,7 +171,7 @@ class MLPPolicy:
         x = np.asarray(observation, dtype=np.float64)
         if x.shape[-1] != self.obs_dim:
             raise ValueError(f"observation must have {self.obs_dim} entries (the actor's input), got shape {x.shape}")
-        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+        for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = (x @ w.T if self.shared else np.einsum("...ni,noi->...no", x, w)) + b
             if k < len(self.weights) - 1:
                 x = np.tanh(x)

@@ -509,7 +509,7 @@ class Renderer:
             return
         pix = self.to_pixels(j)
         if not arm.coupled:  # a free arm: paler
-            colour = tuple(int(0.45 * c + 0.55 * b) for c, b in zip(colour, BACKGROUND))
+            colour = tuple(int(0.45 * c + 0.55 * b) for c, b in zip(colour, BACKGROUND, strict=True))
         link_w = self._px_width(0.035, 4, 16)
         r_joint = max(3, int(round(0.62 * link_w)))
         # Base: a dark pedestal (triangle on a floor plate) under the first joint.
@@ -522,9 +522,9 @@ class Renderer:
                                                  max(3, int(0.7 * r_joint))))
         # Links: thick anti-aliased lines, darker outline for contrast.
         dark = tuple(int(0.6 * c) for c in colour)
-        for a, b in zip(pix[:-1], pix[1:]):
+        for a, b in zip(pix[:-1], pix[1:], strict=True):
             pg.draw.line(self._canvas, dark, tuple(a), tuple(b), link_w + 2)
-        for a, b in zip(pix[:-1], pix[1:]):
+        for a, b in zip(pix[:-1], pix[1:], strict=True):
             pg.draw.aaline(self._canvas, colour, tuple(a), tuple(b), link_w)
         # Joints (base and each joint; the end point gets the grasp marker).
         locked = np.asarray(arm.locked, dtype=bool).reshape(-1)

@@ -241,7 +241,7 @@ def plot_sticks(scenario: Scenario, traj: Trajectory, path: str | Path, times: S
 def plot_task_point(traj: Trajectory, path: str | Path, name: str) -> Path:
     """x, y and phi of the task point against time, targets dashed (the paper's Fig. 5b)."""
     fig, axes = _new_figure((7.0, 6.0), 3)
-    for ax, j, label in zip(axes, range(3), ("x (m)", "y (m)", "phi (rad)")):
+    for ax, j, label in zip(axes, range(3), ("x (m)", "y (m)", "phi (rad)"), strict=True):
         ax.plot(traj.t, traj.task_pose[:, j], color="C0", lw=1.6, label="task point")
         ax.axhline(traj.target[j], color="k", ls="--", lw=1.0, label="target")
         ax.set_ylabel(label)
@@ -291,7 +291,7 @@ def plot_energy(traj: Trajectory, path: str | Path, name: str) -> Path:
     rises = energy_rises(traj.energy)
     differs = not np.allclose(traj.paper_energy, traj.energy, rtol=1e-12, atol=0.0)
     fig, axes = _new_figure((7.0, 5.5), 2)
-    for ax, log in zip(axes, (False, True)):
+    for ax, log in zip(axes, (False, True), strict=True):
         floor = LOG_FLOOR * abs(float(traj.energy[0])) if log else -np.inf
         ax.plot(traj.t, np.maximum(traj.energy, floor), color="C0", lw=1.6, label="energy of the law")
         if differs:
