@@ -1,10 +1,16 @@
-"""The package as users install it: a plain wheel that carries every task and paper config,
-and a library that never imports the baselines."""
+"""The package as users install it: a plain wheel that holds ``vd_env`` alone (every task and
+paper config inside it; no top-level ``baselines``, the name of OpenAI Baselines on PyPI, and no
+developer tooling), a library that never imports the baselines, and every documented command
+still there: the ``vd-env`` script, ``python -m baselines.*`` from the checkout, ``tools/*.py``."""
 
 from __future__ import annotations
 
 import ast
+import importlib.util
+import os
 import pkgutil
+import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -18,12 +24,22 @@ from vd_env.resources import CONFIG_DIR, PAPER_CASES
 ROOT = Path(__file__).resolve().parent.parent
 
 
+#: What a build reads (and ``baselines/``, to show it stays out); a copy, because setuptools
+#: builds in the source's ``build/``, whose leftovers from an older layout would join the wheel.
+SOURCES = ["setup.py", "pyproject.toml", "README.md", "vd_env", "configs", "baselines"]
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
-    build = tmp_path_factory.mktemp("build")  # keep setuptools' build/ out of the checkout
+    source = tmp_path_factory.mktemp("source")
+    for name in SOURCES:
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__", "*.py[cod]"))
+        else:
+            shutil.copy2(ROOT / name, source / name)
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
-                    str(ROOT)], check=True, capture_output=True, text=True, timeout=600, cwd=build)
+                    str(source)], check=True, capture_output=True, text=True, timeout=600, cwd=source)
     (path,) = out.glob("vd_env-*.whl")
     return path
 
@@ -36,6 +52,13 @@ def test_wheel_holds_every_task_and_paper_config(wheel):
         assert f"vd_env/configs/{case}.yaml" in names
     assert "vd_env/configs/tasks/Carry.yaml" in names and "vd_env/configs/tasks/CarryPhysics.yaml" in names
     assert "vd_env/planner/kernel.py" in names and "vd_env/worlds/pymunk/world.py" in names
+
+
+def test_wheel_holds_vd_env_alone_without_the_developer_tooling(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {n.split("/", 1)[0] for n in names if not n.split("/", 1)[0].endswith((".dist-info", ".data"))}
+    assert top == {"vd_env"}, top  # no baselines/ (nor tests/, tools/)
+    assert "vd_env/bench/planner.py" in names  # the rest of vd-env bench ships
 
 
 def test_wheel_requires_the_env_stack_and_keeps_rendering_optional(wheel):
@@ -72,3 +95,68 @@ def test_vd_env_never_imports_baselines():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"
+
+
+# ----------------------------------------------------------------------------- entry points
+#: Where commands are documented; every ``python -m M`` and ``python tools/X.py`` in them is checked.
+DOCUMENTS = [ROOT / "README.md", ROOT / "baselines" / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+#: Commands that must exist whatever the documents say today.
+REQUIRED_MODULES = {"vd_env.cli", "baselines.train", "baselines.evaluation"}
+
+
+def documented_commands() -> tuple[set[str], set[str]]:
+    """The modules run as ``python -m M`` and the scripts run as ``python tools/X.py`` in the documents."""
+    text = "\n".join(p.read_text() for p in DOCUMENTS)
+    modules = set(re.findall(r"python3? -m ((?:vd_env|baselines)(?:\.\w+)*)", text))
+    scripts = set(re.findall(r"python3? (tools/\w+\.py)", text))
+    return modules | REQUIRED_MODULES, scripts
+
+
+def test_the_wheel_declares_the_vd_env_script(wheel):
+    entry = next(n for n in zipfile.ZipFile(wheel).namelist() if n.endswith("entry_points.txt"))
+    text = zipfile.ZipFile(wheel).read(entry).decode()
+    assert re.search(r"^vd-env\s*=\s*vd_env\.cli:main$", text, re.M), text
+
+
+#: Runs each command as ``python -m M`` / ``python S`` would (runpy), in one process so torch
+#: and numba are imported once; prints ``@@ name exit-status saw-usage`` a line.
+HELP_RUNNER = """
+import contextlib, io, runpy, sys
+for kind, name in COMMANDS:
+    sys.argv = [name, "--help"]
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            if kind == "module":
+                runpy.run_module(name, run_name="__main__", alter_sys=True)
+            else:
+                runpy.run_path(name, run_name="__main__")
+        code = 0
+    except SystemExit as exc:
+        code = exc.code or 0
+    print("@@", name, code, "usage:" in out.getvalue())
+"""
+
+
+def test_every_documented_entry_point_answers_help():
+    """From the checkout's root, as the documents run them: the ``vd-env`` script, each
+    ``python -m`` module (the baselines are not installed, they run from the clone) and each
+    ``tools/`` script prints its usage and exits 0."""
+    modules, scripts = documented_commands()
+    assert {"baselines.suite", "vd_env.paper.extensions"} <= modules and scripts  # the scan finds them
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    script = subprocess.run([str(Path(sys.executable).with_name("vd-env")), "--help"], cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=300)
+    assert script.returncode == 0 and "usage: vd-env" in script.stdout, script.stderr
+    commands = [("module", m) for m in sorted(modules)] + [("script", s) for s in sorted(scripts)]
+    code = f"COMMANDS = {commands!r}\n{HELP_RUNNER}"
+    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    answers = {}
+    for line in result.stdout.splitlines():
+        if line.startswith("@@ "):
+            _, name, status, usage = line.split(" ")
+            answers[name] = (status, usage)
+    assert set(answers) == {name for _, name in commands}, result.stdout[-3000:]
+    assert {name: a for name, a in answers.items() if a != ("0", "True")} == {}
