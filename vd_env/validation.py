@@ -7,6 +7,12 @@ same things the same way, each with one line naming the field and the fix:
 * a number is an ``int`` or ``float`` (or a numpy one), never a ``bool`` or a ``str``; its type
   and size are checked *before* any conversion, so a whole number of 400 digits is refused by
   name instead of raising ``OverflowError`` deep inside the code;
+* a whole number is an ``int``, or a float with no fractional part: YAML, JSON and ``--set``
+  write ``3.0`` for 3, so ``3.0`` is 3 everywhere (tasks, scenarios, training configs, the
+  suite, the command line) and ``3.5`` and ``true`` are refused everywhere;
+* a choice is one of a fixed set of strings, and a flag only ``true`` or ``false``;
+* the command line's text goes through the same rules (:func:`from_text`), so ``--seed 2.5``
+  gets the words a config's ``seed: 2.5`` gets;
 * a time is finite, at least the step that integrates it and at most :data:`MAX_SECONDS`;
 * work per control step is bounded: at most :data:`MAX_PLANNER_SUBSTEPS` RK4 steps and
   :data:`MAX_PHYSICS_SUBSTEPS` physics steps, so that no accepted setting makes one step take
@@ -15,15 +21,17 @@ same things the same way, each with one line naming the field and the fix:
   forever).
 
 Functions raise ``error`` (default :class:`ValueError`; the loaders pass their
-:class:`~vd_env.scenario.ConfigError`) with the message ``"{field}: ..."``.
+:class:`~vd_env.scenario.ConfigError`, the training config its ``TrainConfigError``, the command
+line ``argparse.ArgumentTypeError``) with the message ``"{field}: ..."``.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -58,6 +66,8 @@ _MAX_WHOLE = 10**300
 
 REAL_TYPES = (int, float, np.integer, np.floating)
 
+_Choice = TypeVar("_Choice", bound=str)
+
 
 def is_real(value: Any) -> bool:
     """``value`` is a real number type (not a ``bool``, ``str`` or anything else)."""
@@ -65,9 +75,10 @@ def is_real(value: Any) -> bool:
 
 
 def number(value: Any, field: str, *, minimum: float | None = None, maximum: float | None = None,
-           positive: bool = False, error: type[Exception] = ValueError) -> float:
-    """``value`` as a finite float in ``[minimum, maximum]`` (``positive``: ``> 0`` as well),
-    or ``error("{field}: ...")``.  Type and size are checked before converting."""
+           positive: bool = False, magnitude: float | None = None, error: type[Exception] = ValueError) -> float:
+    """``value`` as a finite float in ``[minimum, maximum]`` (``positive``: ``> 0`` as well;
+    ``magnitude``: ``|value| <= magnitude``), or ``error("{field}: ...")``.  Type and size are
+    checked before converting."""
     if not is_real(value):
         raise error(f"{field}: must be a number, got {type(value).__name__} {brief(value)}")
     if isinstance(value, (int, np.integer)) and abs(int(value)) > _MAX_WHOLE:
@@ -76,6 +87,8 @@ def number(value: Any, field: str, *, minimum: float | None = None, maximum: flo
     x = float(value)
     if not math.isfinite(x):
         raise error(f"{field}: must be finite, got {brief(value)}")
+    if magnitude is not None and abs(x) > magnitude:
+        raise error(f"{field}: must be at most {magnitude:g} in magnitude, got {x:g}")
     if positive and not x > 0:
         raise error(f"{field}: must be positive, got {x:g}")
     if minimum is not None and x < minimum:
@@ -101,6 +114,25 @@ def whole(value: Any, field: str, *, minimum: int | None = None, maximum: int | 
     if maximum is not None and n > maximum:
         raise error(f"{field}: must be at most {maximum}, got {_short_int(n)}")
     return n
+
+
+def choice(value: Any, field: str, choices: Sequence[_Choice], *, error: type[Exception] = ValueError) -> _Choice:
+    """``value`` if it is one of the strings ``choices`` (returned as that member)."""
+    for option in choices:
+        if isinstance(value, str) and value == option:
+            return option
+    raise error(f"{field}: must be one of {', '.join(choices)}, got {brief(value)}")
+
+
+def from_text(text: str) -> int | float | str:
+    """A command-line argument as the value a YAML file would give: ``"3"`` is 3, ``"2.5"`` and
+    ``"3.0"`` are floats, anything else stays a string (which the rules then refuse by name)."""
+    for parse in (int, float):
+        try:
+            return parse(text)
+        except (ValueError, OverflowError):
+            continue
+    return text
 
 
 def seconds(value: Any, field: str, *, at_least: float = MIN_STEP, step_name: str = "the integration step",
@@ -146,9 +178,10 @@ def mapping(value: Any, field: str, *, error: type[Exception] = TypeError) -> di
 
 
 def flag(value: Any, field: str, *, error: type[Exception] = TypeError) -> bool:
-    """``value`` as a bool: only ``True`` or ``False`` (numpy's too)."""
+    """``value`` as a bool: only ``True`` or ``False`` (numpy's too; YAML's ``true`` and
+    ``false``); ``"no"``, ``0`` and ``1`` are refused."""
     if not isinstance(value, (bool, np.bool_)):
-        raise error(f"{field}: must be True or False, got {type(value).__name__} {brief(value)}")
+        raise error(f"{field}: must be true or false, got {type(value).__name__} {brief(value)}")
     return bool(value)
 
 
@@ -193,6 +226,6 @@ def _name(path: Path) -> str:
 
 __all__ = [
     "MAX_CONTROL_PERIOD", "MAX_LENGTH", "MAX_PARAMETER", "MAX_PHYSICS_SUBSTEPS", "MAX_PLANNER_SUBSTEPS",
-    "MAX_SECONDS", "MIN_PARAMETER", "MIN_STEP", "copies_fit", "flag", "is_real", "mapping", "number",
-    "physical_memory", "regular_file", "seconds", "substeps", "whole", "writable_target",
+    "MAX_SECONDS", "MIN_PARAMETER", "MIN_STEP", "choice", "copies_fit", "flag", "from_text", "is_real", "mapping",
+    "number", "physical_memory", "regular_file", "seconds", "substeps", "whole", "writable_target",
 ]
