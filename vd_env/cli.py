@@ -225,7 +225,9 @@ def cmd_render(args: argparse.Namespace) -> int:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Image.fromarray(frames[min(args.frame, len(frames) - 1)]).save(args.out)
     else:
-        write_video(frames, args.out, fps=env.metadata["render_fps"])
+        from .env.view import RENDER_FPS  # the env's metadata["render_fps"]
+
+        write_video(frames, args.out, fps=RENDER_FPS)
     outcome = "success" if info.get("success") else ("failed" if info.get("failed") else "not finished")
     print(f"{args.task} / {args.policy} ({mode} mode): {len(frames) - 1} steps, {outcome} -> {args.out}")
     return 0

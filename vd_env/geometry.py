@@ -16,8 +16,8 @@ import numpy as np
 def wrap_angle(angle):
     """Wrap angles to ``(-pi, pi]`` (works on scalars and arrays; an array comes back new)."""
     if isinstance(angle, (float, int)):  # the scalar path stays in Python floats (called per step)
-        wrapped = (float(angle) + math.pi) % (2.0 * math.pi) - math.pi
-        return math.pi if wrapped == -math.pi else wrapped
+        scalar = (float(angle) + math.pi) % (2.0 * math.pi) - math.pi
+        return math.pi if scalar == -math.pi else scalar
     wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi)
     wrapped -= np.pi
     if wrapped.ndim == 0:

@@ -66,9 +66,11 @@ def _load_sb3(path: str | Path, device: str = "cpu"):
         raise ValueError(f"{path}: cannot tell the algorithm (no vd_meta, unknown policy class)")
     try:
         from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.base_class import BaseAlgorithm
     except ImportError as exc:
         raise ImportError(f"loading an SB3 model needs stable-baselines3 ({exc}); pip install 'vd-env[rl]'") from None
-    return {"ppo": PPO, "sac": SAC}[meta["algo"]].load(str(path), device=device)
+    algos: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
+    return algos[meta["algo"]].load(str(path), device=device)
 
 
 class SB3AgentPolicy:
@@ -161,9 +163,10 @@ class MLPPolicy:
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        arrays = {f"weight_{k}": w for k, w in enumerate(self.weights)}
+        arrays = {"vd_meta": np.array(json.dumps(self.meta))}
+        arrays.update({f"weight_{k}": w for k, w in enumerate(self.weights)})
         arrays.update({f"bias_{k}": b for k, b in enumerate(self.biases)})
-        np.savez(path, vd_meta=np.array(json.dumps(self.meta)), **arrays)
+        np.savez(path, allow_pickle=False, **arrays)  # allow_pickle named: no array can bind to it
         return path
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:

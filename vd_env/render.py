@@ -51,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .geometry import box_corners
 
@@ -509,7 +510,8 @@ class Renderer:
             return
         pix = self.to_pixels(j)
         if not arm.coupled:  # a free arm: paler
-            colour = tuple(int(0.45 * c + 0.55 * b) for c, b in zip(colour, BACKGROUND, strict=True))
+            red, green, blue = (int(0.45 * c + 0.55 * bg) for c, bg in zip(colour, BACKGROUND, strict=True))
+            colour = (red, green, blue)
         link_w = self._px_width(0.035, 4, 16)
         r_joint = max(3, int(round(0.62 * link_w)))
         # Base: a dark pedestal (triangle on a floor plate) under the first joint.
@@ -521,7 +523,8 @@ class Renderer:
         pg.draw.rect(self._canvas, BASE, pg.Rect(int(bx - 0.5 * plate_w), int(by + tri_h), plate_w,
                                                  max(3, int(0.7 * r_joint))))
         # Links: thick anti-aliased lines, darker outline for contrast.
-        dark = tuple(int(0.6 * c) for c in colour)
+        red, green, blue = (int(0.6 * c) for c in colour)
+        dark = (red, green, blue)
         for a, b in zip(pix[:-1], pix[1:], strict=True):
             pg.draw.line(self._canvas, dark, tuple(a), tuple(b), link_w + 2)
         for a, b in zip(pix[:-1], pix[1:], strict=True):
@@ -676,7 +679,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
         raise ValueError("write_video needs at least one frame")
     if fps <= 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    arrs = [np.ascontiguousarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    arrs: list[NDArray[np.uint8]] = [np.ascontiguousarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     shape = arrs[0].shape
     if len(shape) != 3 or shape[2] != 3 or any(a.shape != shape for a in arrs):
         raise ValueError(f"frames must all be uint8 (H, W, 3) of one shape, got {sorted({a.shape for a in arrs})}")
@@ -702,5 +705,6 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
             raise ImportError(
                 "writing .mp4 needs imageio and its ffmpeg plugin: pip install imageio imageio-ffmpeg"
             ) from exc
-        imageio.mimwrite(path, arrs, fps=fps)
+        video: list[ArrayLike] = list(arrs)  # mimwrite's stub takes a list of array-likes
+        imageio.mimwrite(path, video, fps=fps)
     return path

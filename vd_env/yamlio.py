@@ -20,7 +20,7 @@ import os
 import reprlib
 import stat
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -33,7 +33,10 @@ MAX_DEPTH = 32
 #: Longest error message (characters) a loader produces.
 MAX_MESSAGE = 400
 
-_Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+if TYPE_CHECKING:  # one base class for the checker; at run time libyaml's C loader when PyYAML has it
+    _Base = yaml.SafeLoader
+else:
+    _Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _MERGE = "tag:yaml.org,2002:merge"
 
 _repr = reprlib.Repr()
@@ -90,7 +93,7 @@ def _check_events(text: str) -> str | None:
 
     Walks the parser's flat event stream (no recursion, nothing built), keeping the
     expanded size of every anchored node, and stops at the first limit passed."""
-    anchors: dict[str, int] = {}
+    anchors: dict[str | None, int] = {}  # an alias always names an anchor; None never looked up
     stack: list[list] = []  # [anchor, expanded size so far] per open collection
     total = 0
     for event in yaml.parse(text, Loader=_Base):

@@ -8,10 +8,19 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import gymnasium
 import numpy as np
+from numpy.typing import NDArray
 
 from ..env.registration import env_id
 from .timing import best_rate
+
+
+def zero_action(space: gymnasium.spaces.Space) -> NDArray[np.float32]:
+    """All-zero torques (the expert's zero residual) for an env's Box action space."""
+    if not isinstance(space, gymnasium.spaces.Box):
+        raise TypeError(f"expected a Box action space, got {space}")
+    return np.zeros(space.shape, dtype=np.float32)
 
 
 def parallel_env_rate(task: str = "Carry", seconds: float = 1.0, world: str | None = None) -> float:
@@ -33,11 +42,9 @@ def parallel_env_rate(task: str = "Carry", seconds: float = 1.0, world: str | No
 
 
 def gym_env_rate(task: str = "Carry", seconds: float = 1.0) -> float:
-    import gymnasium
-
     env = gymnasium.make(env_id(task))
     env.reset(seed=0)
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    zero = zero_action(env.action_space)
 
     def step() -> int:
         _, _, term, trunc, _ = env.step(zero)
@@ -50,11 +57,9 @@ def gym_env_rate(task: str = "Carry", seconds: float = 1.0) -> float:
 
 
 def vector_env_rate(num_envs: int, task: str = "Carry", seconds: float = 1.0) -> float:
-    import gymnasium
-
     env = gymnasium.make_vec(env_id(task), num_envs=num_envs, vectorization_mode="vector_entry_point")
     env.reset(seed=0)
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    zero = zero_action(env.action_space)
 
     def step() -> int:
         env.step(zero)

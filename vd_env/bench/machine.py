@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..env.registration import env_id
+from .env import zero_action
 from .timing import best_rate
 
 _FIRST_STEP = r'''
@@ -69,7 +70,7 @@ def vector_rate(num_envs: int, seconds: float, num_threads: int | None = None, s
     env = gymnasium.make_vec(env_id("Carry"), num_envs=num_envs, vectorization_mode="vector_entry_point",
                              world_options=options)
     env.reset(seed=0)
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    zero = zero_action(env.action_space)
     saved = (threads.MIN_COPIES_PER_THREAD, threads.CHUNK_COPIES)
     if static_all_threads:
         threads.MIN_COPIES_PER_THREAD, threads.CHUNK_COPIES = 1, 0

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +111,7 @@ def plot_point_contact_settling(path: str | Path, duration: float = 30.0, law: s
     return _save(fig, path)
 
 
-FIGURES = {"point_contact_settling.png": plot_point_contact_settling, "arrival_time.png": plot_arrival}
+FIGURES: dict[str, Callable[[Path], Path]] = {"point_contact_settling.png": plot_point_contact_settling, "arrival_time.png": plot_arrival}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -26,7 +26,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import yaml
@@ -75,7 +75,11 @@ def _require_matplotlib() -> None:
         ) from _MATPLOTLIB_MISSING
 
 
-def _new_figure(figsize: tuple[float, float], nrows: int = 1, *, layout: str | None = "constrained"):
+#: matplotlib's layout engines (None: a fixed layout)
+FigureLayout = Literal["constrained", "compressed", "tight"] | None
+
+
+def _new_figure(figsize: tuple[float, float], nrows: int = 1, *, layout: FigureLayout = "constrained"):
     """A figure with an Agg canvas (no pyplot, no global backend) and its ``nrows`` axes (shared x)."""
     _require_matplotlib()
     fig = Figure(figsize=figsize, layout=layout)
@@ -120,7 +124,7 @@ def _scene_limits(
     return (float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1]))
 
 
-def _scene_figure(scenario: Scenario, traj: Trajectory, width: float, extra_height: float, *, layout: str | None):
+def _scene_figure(scenario: Scenario, traj: Trajectory, width: float, extra_height: float, *, layout: FigureLayout):
     """A figure whose one axes frames the whole run in metres at equal aspect.
 
     The figure's height follows the scene's aspect ratio (plus ``extra_height`` inches for
@@ -337,7 +341,7 @@ def animate(
     scenario: Scenario,
     traj: Trajectory,
     path: str | Path,
-    fps: float = 20.0,
+    fps: int = 20,
     speed: float = 1.0,
     *,
     dpi: int = 80,

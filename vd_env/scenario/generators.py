@@ -12,8 +12,9 @@ import numpy as np
 
 from ..geometry import grasp_to_world
 from ..kinematics import IKError, jacobian, solve_ik
+from ..validation import choice
 from .reach import target_shortfall
-from .spec import ArmSpec, RelativeMotion, Scenario
+from .spec import CONTACT_TYPES, ArmSpec, ContactType, ProfileType, RelativeMotion, Scenario
 
 
 def _box_point(size: tuple[float, float], angle: float) -> tuple[float, float]:
@@ -50,12 +51,12 @@ def ring_scenario(
     n_arms: int,
     *,
     links: tuple[float, ...] | list[tuple[float, ...]] = (0.4, 0.4, 0.4, 0.4),
-    contacts: list[str] | None = None,
+    contacts: list[ContactType] | None = None,
     fixed_joints: list[tuple[int, ...]] | None = None,
     object_size: tuple[float, float] | None = None,
     target: tuple[float, float, float] = (0.1, 0.08, 0.25),
     relative_shift: float = 0.05,
-    relative_profile: str = "quintic",
+    relative_profile: ProfileType = "quintic",
     name: str | None = None,
     dt: float = 0.01,
     duration: float = 10.0,
@@ -112,8 +113,8 @@ def ring_scenario(
         name=name or f"ring-{n_arms}",
         arms=tuple(arms),
         task_pose=(0.0, 0.0, 0.0),
-        target=tuple(float(v) for v in target),
-        object_size=tuple(object_size),
+        target=(float(target[0]), float(target[1]), float(target[2])),
+        object_size=(float(object_size[0]), float(object_size[1])),
         dt=dt,
         duration=duration,
     )
@@ -126,8 +127,9 @@ def random_scenario(rng: np.random.Generator, *, allow_point: bool = True, allow
         n = int(rng.integers(2, 5))
         links = [tuple(float(v) for v in rng.uniform(0.25, 0.45, int(rng.integers(3, 6)))) for _ in range(n)]
         kinds = ["rigid"] + (["point"] if allow_point else []) + (["relative"] if allow_relative else [])
-        contacts = ["rigid"] + [str(rng.choice(kinds)) for _ in range(n - 1)]
-        fixed = []
+        contacts: list[ContactType] = ["rigid"]
+        contacts += [choice(str(rng.choice(kinds)), "contact", CONTACT_TYPES) for _ in range(n - 1)]
+        fixed: list[tuple[int, ...]] = []
         for i in range(n):
             spare = len(links[i]) - (3 if contacts[i] != "point" else 2)
             fixed.append((int(rng.integers(0, len(links[i]))),) if spare > 0 and rng.random() < 0.4 else ())

@@ -18,12 +18,12 @@ from typing import Literal
 import numpy as np
 
 ContactType = Literal["rigid", "point", "relative"]
-CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative")
+CONTACT_TYPES: tuple[ContactType, ...] = ("rigid", "point", "relative")
 #: Number of force/moment components an arm transmits (``l_i``): rigid 3, point 2.
 CONTACT_DOF = {"rigid": 3, "point": 2, "relative": 3}
 
 ProfileType = Literal["bang-bang", "quintic"]
-PROFILES: tuple[str, ...] = ("bang-bang", "quintic")
+PROFILES: tuple[ProfileType, ...] = ("bang-bang", "quintic")
 
 
 @dataclass(frozen=True)

@@ -82,4 +82,5 @@ def tune_inertia(scenario: Scenario, law: str = "paper") -> Scenario:
     d = beta * d
     inertia = np.maximum(floor, d * d / (4.0 * k) - m)
     arms = tuple(replace(a, B=tuple(beta * b for b in a.B)) for a in scenario.arms) if beta > 1.0 else scenario.arms
-    return replace(scenario, arms=arms, inertia=tuple(float(v) for v in inertia), inertia_auto=True)
+    mx, my, mphi = (float(v) for v in inertia)
+    return replace(scenario, arms=arms, inertia=(mx, my, mphi), inertia_auto=True)
