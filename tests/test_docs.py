@@ -52,7 +52,7 @@ GENERATED = {
     "docs/benchmark/headline.md",       # python -m baselines.suite
     "docs/benchmark/training.md",       # python -m baselines.suite
     "docs/results/expert_table.md",     # python -m baselines.evaluation --table
-}
+} | {str(p.relative_to(ROOT)) for p in (ROOT / "docs/tasks").glob("*.md")}  # python tools/task_pages.py
 
 def _train_budget(match: re.Match) -> str:
     """``--set total_timesteps=512 --set checkpoint_freq=6144 --set run_name=<the run the command
@@ -98,6 +98,7 @@ SKIP: list[tuple[str, str]] = [
     (r"^tensorboard ", "a server: it runs until stopped"),
     (r"^python -m baselines\.suite \S+$", "trains every learned row of the table: hours on 2 cores"),
     (r"^python -m baselines\.suite .*--no-train", "evaluates the runs of the whole table (hours to train)"),
+    (r"^mkdocs build", "builds this site from the checkout's mkdocs.yml (.ci/run builds it, --strict)"),
 ]
 
 #: Blocks marked ``docs_slow``: a pattern found in the block (``re.search``, multiline), and what
@@ -119,8 +120,10 @@ NEEDS: list[tuple[str, str, str, str]] = [
      r"^python -m baselines\.train configs/train/ppo_residual_carry\.yaml +#", "the model the Train block makes"),
     ("docs/guide/trained_policy.md", r'load_policy\("runs/my_carry/', r"--set run_name=my_carry$",
      "the run the block above makes"),
-    ("README.md", r'task="my_task\.yaml"|render my_task\.yaml', r"^# my_task\.yaml", "the task file the block above writes"),
-    ("README.md", r"vd-env check my_scenario\.yaml", r"^# my_scenario\.yaml", "the scenario file the block above writes"),
+    ("docs/custom-tasks.md", r'task="my_task\.yaml"|render my_task\.yaml', r"^# my_task\.yaml",
+     "the task file the block above writes"),
+    ("docs/custom-tasks.md", r"vd-env check my_scenario\.yaml", r"^# my_scenario\.yaml",
+     "the scenario file the block above writes"),
 ]
 
 LANGS = {"bash", "sh", "python", "yaml", "text"}
@@ -465,3 +468,33 @@ def test_env_keyword_table_is_complete_and_right():
         assert _literal(default) == actual, f"{name}: Carry-v1 has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()
+
+
+# ---------------------------------------------------------------------------- the site's task pages
+def test_every_task_has_a_current_page():
+    """docs/tasks/: one page per registered task with its picture, the index, mkdocs.yml's task
+    nav, each what tools/task_pages.py writes now (from the registry and the benchmark's tables)."""
+    from vd_env.tasks import TASK_NAMES
+
+    pages = _tool("task_pages")
+    for task in TASK_NAMES:
+        page = ROOT / "docs/tasks" / f"{task}.md"
+        assert page.is_file(), f"no page for {task}: python tools/task_pages.py"
+        text = page.read_text()
+        assert text.startswith(f"# {task}\n")
+        picture = re.search(rf"!\[[^\]]*\]\(\.\./figures/tasks/({task}\.(?:png|gif))\)", text)
+        assert picture and (ROOT / "docs/figures/tasks" / picture.group(1)).is_file(), f"{task}: no picture"
+        assert f"tasks/{task}.md" in pages.read_nav(), f"{task}: not in mkdocs.yml's nav"
+    assert pages.stale() == [], "stale: python tools/task_pages.py"
+
+
+def test_task_pages_report_the_benchmark():
+    """A task page's expert rows are table.json's and expert_table.md's (both worlds), not a copy."""
+    import json
+
+    rows = json.loads((ROOT / "docs/benchmark/table.json").read_text())["rows"]
+    carry = (ROOT / "docs/tasks/CarryPhysics.md").read_text()
+    expert = next(r for r in rows if r["task"] == "CarryPhysics" and r["policy"] == "expert")
+    assert f"| expert (residual) | {expert['world']} | {100 * expert['success_rate']:.0f}% " in carry
+    for world in ("virtual", "pymunk"):
+        assert re.search(rf"^\| {world} \| \d+% \(\d+-\d+%\) \|", carry, re.M), f"no {world} row of the expert table"
