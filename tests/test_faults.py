@@ -1,6 +1,6 @@
-"""Faults and bad input (issue 9): nothing non-finite leaves an env, bad files and bad calls
-are refused with short messages naming the field, never a traceback.  The long form of
-this campaign is ``python -m baselines.faults`` (or ``python -m vd_env.faults`` without the training configs) (see the README's "Reliability")."""
+"""Faults and bad input: nothing non-finite leaves an env, bad files and bad calls are
+refused with short messages naming the field, never a traceback.  The long form of this
+campaign is ``python -m baselines.faults`` (see the README's "Reliability")."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vd_env import faults
+from baselines import faults
 from vd_env.cli import main
 from vd_env.env.core import STATE_LIMIT
 from vd_env.env.gym import MultiArmGymEnv, MultiArmVectorEnv
@@ -477,9 +477,8 @@ def test_a_list_instead_of_the_action_dict():
 
 # ----------------------------------------------------------------------------- the campaign
 def test_a_small_campaign_is_clean():
-    from baselines.faults import training_configs
-
-    report = faults.campaign(cases=20, seed=3, long_steps=60, log=lambda m: None, extra_kinds=[training_configs()])
+    report = faults.campaign(cases=20, seed=3, long_steps=60, log=lambda m: None,
+                             extra_kinds=[faults.training_configs()])
     for outcome in faults.OUTCOMES[1:]:
         assert report.total(outcome) == 0, report.examples[outcome]
     table = report.table()

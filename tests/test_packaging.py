@@ -58,6 +58,9 @@ def test_wheel_holds_vd_env_alone_without_the_developer_tooling(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     top = {n.split("/", 1)[0] for n in names if not n.split("/", 1)[0].endswith((".dist-info", ".data"))}
     assert top == {"vd_env"}, top  # no baselines/ (nor tests/, tools/)
+    # the fault campaign and the peer bench are the repository's tools (baselines.faults, baselines.peers)
+    assert not [n for n in names if re.search(r"(^|/)(faults|peers)\.py$", n)]
+    assert "vd_env/faults.py" not in names and "vd_env/bench/peers.py" not in names
     assert "vd_env/bench/planner.py" in names  # the rest of vd-env bench ships
 
 
@@ -101,7 +104,7 @@ def test_vd_env_never_imports_baselines():
 #: Where commands are documented; every ``python -m M`` and ``python tools/X.py`` in them is checked.
 DOCUMENTS = [ROOT / "README.md", ROOT / "baselines" / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 #: Commands that must exist whatever the documents say today.
-REQUIRED_MODULES = {"vd_env.cli", "baselines.train", "baselines.evaluation"}
+REQUIRED_MODULES = {"vd_env.cli", "baselines.train", "baselines.evaluation", "baselines.faults", "baselines.peers"}
 
 
 def documented_commands() -> tuple[set[str], set[str]]:
@@ -160,3 +163,10 @@ def test_every_documented_entry_point_answers_help():
             answers[name] = (status, usage)
     assert set(answers) == {name for _, name in commands}, result.stdout[-3000:]
     assert {name: a for name, a in answers.items() if a != ("0", "True")} == {}
+
+
+def test_the_campaign_and_the_peer_bench_left_the_library():
+    assert importlib.util.find_spec("vd_env.faults") is None
+    assert importlib.util.find_spec("vd_env.bench.peers") is None
+    for doc in DOCUMENTS:
+        assert "vd_env.faults" not in doc.read_text(), f"{doc.relative_to(ROOT)} still runs python -m vd_env.faults"

@@ -165,7 +165,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
-    suites = set(bench.SUITES) - {"peers"} if args.suite == "all" else {s.strip() for s in args.suite.split(",")}
+    suites = set(bench.SUITES) if args.suite == "all" else {s.strip() for s in args.suite.split(",")}
     results, tables = bench.run(suites, seconds=args.seconds, quick=args.quick)
     md = bench.write(results, tables, args.out)
     print()
@@ -279,7 +279,9 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--frame", type=_whole("--frame", 0), default=40,
                      help="for .png: which step's frame (default 40; past the end: the last)")
     ren.set_defaults(func=cmd_render)
-    bench.add_argument("--suite", default="all", help="comma-separated: planner, env, physics, machine, peers (default: all = the first four; peers needs the peer venvs, see vd_env.bench.peers)")
+    bench.add_argument("--suite", default="all",
+                       help="comma-separated: planner, env, physics, machine (default: all); the field's envs: "
+                            "python -m baselines.peers")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -1,5 +1,11 @@
-"""The ``peers`` suite of ``vd-env bench``: this benchmark's envs against the field's, in one
-run, single-threaded, so that the figures are ratios a reader can trust.
+"""This benchmark's envs against the field's, in one run, single-threaded, so that the
+figures are ratios a reader can trust. After ``vd-env bench --out docs/bench.json``:
+
+    python -m baselines.peers --out docs/bench.json
+
+adds the ``peers`` rows to that JSON and their table to the Markdown beside it
+(``docs/bench.md``), keeping the other suites' figures. It lives beside the baselines, not in
+``vd_env``: it drives other projects' interpreters, which a user of the library never needs.
 
 Peers, each timed in its own interpreter (their pins clash with ours: gym-pusht pins pymunk 6,
 VMAS wants its own torch), found at ``.venvs/peers-<name>/bin/python`` under the current
@@ -24,11 +30,13 @@ apart, the peer steady).
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 #: Alternating rounds per pair (see the module docstring).
 ROUNDS = 3
@@ -132,8 +140,9 @@ def _rate(python: str | Path, code: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def run_peers_bench(*, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> dict:
-    """Ours and each set-up peer, alternately in one run; JSON-ready (ratios first)."""
+def run_peers_bench(*, quick: bool = False, log: Callable[[str], None] = print) -> dict:
+    """Ours and each set-up peer, alternately in one run (one round if ``quick``); JSON-ready
+    (ratios first), under the key ``peers`` of the bench JSON."""
     rows = []
     log(f"against the field's envs (single-threaded, best of {1 if quick else ROUNDS} alternating rounds of the "
         "best of 3 one-second runs, resets included)")
@@ -166,3 +175,44 @@ def markdown(results: dict) -> str:
         lines.append(f"| {r['ratio']:.2f} | {r['ours']} | {r['ours_steps_per_s']:,.0f} | {r['peer_env']} | "
                      f"{r['peer_steps_per_s']:,.0f} |")
     return "\n".join(lines) + "\n"
+
+
+#: Opens the peers' table in the bench's Markdown, so that a later run replaces it.
+MARKER = "<!-- python -m baselines.peers -->"
+
+
+def merge(results: dict, out: str | Path) -> Path:
+    """Merge ``results`` into the bench JSON ``out`` (as ``vd-env bench --out`` writes it: one
+    object, a key per suite) and replace the peers' table in the Markdown beside it, keeping
+    everything else; either file may be missing. Returns the Markdown's path."""
+    out = Path(out)
+    data = json.loads(out.read_text()) if out.exists() else {}
+    if not isinstance(data, dict):
+        raise ValueError(f"--out {out}: not a bench JSON (an object with a key per suite, as vd-env bench writes)")
+    data.update(results)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(data, indent=2) + "\n")
+    md = out.with_suffix(".md")
+    kept = md.read_text().split(MARKER)[0].rstrip("\n") if md.exists() else ""
+    md.write_text((kept + "\n\n" if kept else "") + MARKER + "\n" + markdown(results))
+    return md
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m baselines.peers", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="bench-results/bench.json",
+                        help="the bench JSON to merge into (vd-env bench's --out; the .md beside it gets the table)")
+    parser.add_argument("--quick", action="store_true", help=f"one round per pair instead of {ROUNDS}")
+    args = parser.parse_args(argv)
+    results = run_peers_bench(quick=args.quick, log=lambda m: print(m, file=sys.stderr))
+    if not results["peers"]:
+        print("python -m baselines.peers: no peer is set up (commands above); nothing written", file=sys.stderr)
+        return 1
+    md = merge(results, args.out)
+    print(markdown(results))
+    print(f"merged the peers into {args.out} and {md}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
