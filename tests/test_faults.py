@@ -1,6 +1,6 @@
 """Faults and bad input: nothing non-finite leaves an env, bad files and bad calls are
 refused with short messages naming the field, never a traceback.  The long form of this
-campaign is ``python -m baselines.faults`` (see the README's "Reliability")."""
+campaign is ``python -m baselines.faults`` (see docs/robustness.md)."""
 
 from __future__ import annotations
 
@@ -268,7 +268,7 @@ def test_implicit_multiplication_by_pi(tmp_path):
 
 
 def test_the_readme_scenario_example_reads():
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "custom-tasks.md").read_text()  # the scenario reference (it was the README's)
     block = re.search(r"## Scenario files\s*```yaml\n(.*?)```", text, re.S).group(1)
     raw = yaml.safe_load(block)
     d = yaml.safe_load(FIG5)
