@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vd_env.env.core import observation_layout
+from vd_env.validation import number_arg, whole_arg
 
 
 def _block(max_joints: int, name: str) -> slice:
@@ -194,13 +195,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("demos", help="per-agent .npz from baselines.collect_demos")
     p.add_argument("--out", required=True, help="output folder (bc_model.zip, bc.json)")
     p.add_argument("--config", help="training config whose policy_kwargs (net_arch, activation_fn) to use")
-    p.add_argument("--epochs", type=int, default=100)
-    p.add_argument("--batch-size", type=int, default=256)
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--log-std", type=float, default=-1.0, help="exploration log std saved with the policy")
+    p.add_argument("--epochs", type=whole_arg("--epochs", minimum=1), default=100)
+    p.add_argument("--batch-size", type=whole_arg("--batch-size", minimum=1), default=256)
+    p.add_argument("--lr", type=number_arg("--lr", positive=True), default=1e-3)
+    p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
+    p.add_argument("--log-std", type=number_arg("--log-std"), default=-1.0, help="exploration log std saved with the policy")
     p.add_argument("--no-value", action="store_true", help="do not fit the value head")
-    p.add_argument("--gamma", type=float, default=0.99, help="discount of the value targets")
+    p.add_argument("--gamma", type=number_arg("--gamma", minimum=0.0, maximum=1.0), default=0.99, help="discount of the value targets")
     args = p.parse_args(argv)
     net_arch, act = None, "relu"
     if args.config:

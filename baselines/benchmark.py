@@ -72,6 +72,7 @@ import numpy as np
 
 from vd_env.policies import DEFAULT_MODES
 from vd_env.tasks import TASK_NAMES, load_task
+from vd_env.validation import whole_arg
 
 from .evaluation import EpisodeResult, make_policy, mean_ci, run_episodes, wilson
 
@@ -611,8 +612,8 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES, metavar="TASK",
                    help=f"tasks for the built-in policies (default: all {len(TASK_NAMES)})")
-    p.add_argument("--episodes", type=int, default=20, help="episodes per row (default 20)")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED,
+    p.add_argument("--episodes", type=whole_arg("--episodes", minimum=1), default=20, help="episodes per row (default 20)")
+    p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=DEFAULT_SEED,
                    help=f"episode k is seeded SEED + k (default {DEFAULT_SEED})")
     p.add_argument("--policies", default=",".join(DEFAULT_POLICIES),
                    help=f"comma-separated built-ins ({', '.join(BUILTINS)}); '' for none (default: zero,random,expert)")

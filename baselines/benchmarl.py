@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vd_env.validation import number_arg, whole_arg
+
 try:
     from benchmarl.environments.common import TaskClass
 except ImportError:  # pragma: no cover - the benchmarl extra is missing; main() says so
@@ -249,17 +251,17 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m baselines.benchmarl", description=__doc__.split("\n\n")[0])
     p.add_argument("task", choices=TASK_NAMES)
     p.add_argument("--algorithm", default="mappo", choices=ALGORITHMS)
-    p.add_argument("--frames", type=int, default=100_000, help="env steps to train for")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frames", type=whole_arg("--frames", minimum=1), default=100_000, help="env steps to train for")
+    p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
     p.add_argument("--out", required=True, help="output folder: result.json and BenchMARL's experiment folder")
     p.add_argument("--world", default=None, choices=("virtual", "pymunk"), help="default: the task's own world")
     p.add_argument("--action-mode", default="residual", choices=("residual", "absolute"),
                    help="residual: on top of the planner's torque tau^i (default); absolute: from scratch")
-    p.add_argument("--max-cycles", type=int, default=None)
-    p.add_argument("--n-envs", type=int, default=32, help="batched copies collecting (default 32)")
-    p.add_argument("--initial-std", type=float, default=0.135, help="the policy's initial action std (default 0.135)")
-    p.add_argument("--eval-episodes", type=int, default=10)
-    p.add_argument("--batch-frames", type=int, default=6400, help="env steps collected per iteration (default 6400)")
+    p.add_argument("--max-cycles", type=whole_arg("--max-cycles", minimum=1), default=None)
+    p.add_argument("--n-envs", type=whole_arg("--n-envs", minimum=1), default=32, help="batched copies collecting (default 32)")
+    p.add_argument("--initial-std", type=number_arg("--initial-std", positive=True), default=0.135, help="the policy's initial action std (default 0.135)")
+    p.add_argument("--eval-episodes", type=whole_arg("--eval-episodes", minimum=0), default=10)
+    p.add_argument("--batch-frames", type=whole_arg("--batch-frames", minimum=1), default=6400, help="env steps collected per iteration (default 6400)")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
     if min(args.frames, args.eval_episodes, args.batch_frames, args.n_envs) < 1:

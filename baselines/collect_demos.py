@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from vd_env.policies import ExpertPolicy
+from vd_env.validation import whole_arg
 
 INFO_KEYS = ("position_error", "orientation_error", "constraint_error", "success", "failed")
 
@@ -205,15 +206,15 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(prog="python -m baselines.collect_demos", description=__doc__.split("\n\n")[0])
     p.add_argument("task", choices=TASK_NAMES)
-    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--episodes", type=whole_arg("--episodes", minimum=1), default=50)
     p.add_argument("--out", default=None,
                    help="output folder: the arrays, and the Minari dataset under OUT/minari (default: the dataset "
                         "where Minari looks, $MINARI_DATASETS_PATH or ~/.minari/datasets, and the arrays in demos/)")
-    p.add_argument("--seed", type=int, default=0, help="episode k is seeded seed + k")
+    p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0, help="episode k is seeded seed + k")
     p.add_argument("--action-mode", default="absolute", choices=("residual", "absolute"),
                    help="absolute (default): the expert's action is tau / absolute_scale; residual: it is 0")
     p.add_argument("--world", default=None, choices=("virtual", "pymunk"), help="default: the task's own world")
-    p.add_argument("--max-cycles", type=int, default=None)
+    p.add_argument("--max-cycles", type=whole_arg("--max-cycles", minimum=1), default=None)
     p.add_argument("--no-minari", action="store_true", help="only the per-agent .npz")
     p.add_argument("--overwrite", action="store_true")
     p.add_argument("--quiet", action="store_true")

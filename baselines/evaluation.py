@@ -29,6 +29,7 @@ from vd_env.env.core import ACTION_MODES
 from vd_env.policies import POLICIES, Policy, choose_action_mode, make_policy
 from vd_env.policy_files import check_fit, is_policy_file, load_policy, not_a_policy, task_mismatch
 from vd_env.tasks import TASK_NAMES
+from vd_env.validation import whole_arg
 from vd_env.worlds import WORLD_NAMES
 
 
@@ -252,8 +253,8 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"{', '.join(POLICIES)} (zero and random act in absolute mode unless --action-mode says "
                              f"otherwise), a model .zip saved by baselines.train / baselines.bc, or an exported actor "
                              f".npz (baselines.benchmarl)")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=whole_arg("--episodes", minimum=1), default=100)
+    parser.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
     parser.add_argument("--world", default=None,
                         help="virtual, pymunk, or a comma-separated list (default: each task's own world)")
     parser.add_argument("--action-mode", choices=ACTION_MODES, default=None,

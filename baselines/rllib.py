@@ -33,6 +33,8 @@ import os
 import sys
 from pathlib import Path
 
+from vd_env.validation import number_arg, whole_arg
+
 POLICY = "shared"
 
 try:
@@ -165,23 +167,19 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(prog="python -m baselines.rllib", description=__doc__.split("\n\n")[0])
     p.add_argument("task", choices=TASK_NAMES)
-    p.add_argument("--iterations", type=int, default=10)
-    p.add_argument("--env-runners", type=int, default=2, help="sampling processes (Ray actors)")
+    p.add_argument("--iterations", type=whole_arg("--iterations", minimum=1), default=10)
+    p.add_argument("--env-runners", type=whole_arg("--env-runners", minimum=0), default=2, help="sampling processes (Ray actors)")
     p.add_argument("--out", required=True, help="output folder: result.json, progress.jsonl, checkpoint/")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
     p.add_argument("--address", default=None, help="a running Ray cluster ('auto' or HEAD_IP:6379); default: local")
     p.add_argument("--world", default=None, choices=("virtual", "pymunk"), help="default: the task's own world")
-    p.add_argument("--max-cycles", type=int, default=None)
-    p.add_argument("--train-batch-size", type=int, default=2000, help="env steps per iteration")
-    p.add_argument("--minibatch-size", type=int, default=256)
-    p.add_argument("--num-epochs", type=int, default=5)
-    p.add_argument("--lr", type=float, default=3e-4)
+    p.add_argument("--max-cycles", type=whole_arg("--max-cycles", minimum=1), default=None)
+    p.add_argument("--train-batch-size", type=whole_arg("--train-batch-size", minimum=1), default=2000, help="env steps per iteration")
+    p.add_argument("--minibatch-size", type=whole_arg("--minibatch-size", minimum=1), default=256)
+    p.add_argument("--num-epochs", type=whole_arg("--num-epochs", minimum=1), default=5)
+    p.add_argument("--lr", type=number_arg("--lr", positive=True), default=3e-4)
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    for name in ("iterations", "env_runners", "train_batch_size", "minibatch_size", "num_epochs"):
-        if getattr(args, name) < (0 if name == "env_runners" else 1):
-            print(f"error: --{name.replace('_', '-')} must be at least {0 if name == 'env_runners' else 1}", file=sys.stderr)
-            return 2
     if ParallelPettingZooEnv is None:
         print("error: RLlib is not installed: pip install torch==2.13.0 -e \".[rllib]\"", file=sys.stderr)
         return 2

@@ -39,10 +39,12 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from vd_env.tasks import TASK_NAMES
+from vd_env.validation import choice, whole
 from vd_env.yamlio import brief, read_yaml
 
 from .benchmark import (
@@ -58,6 +60,8 @@ from .benchmark import (
 from .evaluation import EpisodeResult
 
 TRAINERS = ("sb3", "bc", "benchmarl")
+#: BenchMARL algorithms a benchmarl row may name.
+BENCHMARL_ALGORITHMS = ("mappo", "ippo", "masac")
 #: the file each trainer leaves when its run is complete
 ARTIFACT = {"sb3": "final_model.zip", "bc": "bc_model.zip", "benchmarl": "actor.npz"}
 BUDGET_UNIT = {"sb3": "SB3 timesteps (arm steps)", "bc": "epochs over 100 expert demos",
@@ -100,10 +104,9 @@ class Suite:
     rows: list[LearnedRow]
 
 
-def _whole(value, where: str, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise SuiteError(f"{where}: expected a whole number >= {minimum}, got {brief(value)}")
-    return value
+def _whole(value: Any, where: str, minimum: int = 0) -> int:
+    """A whole number of at least ``minimum`` (3.0 is 3), by :func:`vd_env.validation.whole`."""
+    return whole(value, where, minimum=minimum, error=SuiteError)
 
 
 def _config_path(name, where: str) -> str:
@@ -149,9 +152,7 @@ def load_suite(path: str | Path) -> Suite:
         if not isinstance(rid, str) or not rid.replace("_", "").isalnum() or rid in ids:
             raise SuiteError(f"{where}.id: expected a unique name of letters, digits and _, got {brief(rid)}")
         ids.add(rid)
-        trainer = item.get("trainer")
-        if trainer not in TRAINERS:
-            raise SuiteError(f"{where}.trainer: expected one of {list(TRAINERS)}, got {brief(trainer)}")
+        trainer = choice(item.get("trainer"), f"{where}.trainer", TRAINERS, error=SuiteError)
         tasks = item.get("tasks")
         if not isinstance(tasks, list) or not tasks or any(t not in TASK_NAMES for t in tasks):
             raise SuiteError(f"{where}.tasks: expected a list of task names ({', '.join(TASK_NAMES)}), got {brief(tasks)}")
@@ -170,8 +171,8 @@ def load_suite(path: str | Path) -> Suite:
             item = {**item, "config": _config_path(item["config"], where)}
         if trainer in ("sb3", "bc") and not (item.get("config") or configs):
             raise SuiteError(f"{where}.config: an {trainer} row needs a training config")
-        if trainer == "benchmarl" and item.get("algorithm") not in ("mappo", "ippo", "masac"):
-            raise SuiteError(f"{where}.algorithm: expected mappo, ippo or masac, got {brief(item.get('algorithm'))}")
+        if trainer == "benchmarl":
+            choice(item.get("algorithm"), f"{where}.algorithm", BENCHMARL_ALGORITHMS, error=SuiteError)
         rows.append(LearnedRow(id=rid, name=str(item.get("name", rid)), trainer=trainer, tasks=list(tasks),
                                seeds=seeds, config=item.get("config"), configs=dict(configs), budget=budget,
                                algorithm=item.get("algorithm"), init_from=item.get("init_from")))

@@ -63,7 +63,6 @@ import argparse
 import copy
 import importlib.util
 import json
-import math
 import re
 import sys
 import time
@@ -75,6 +74,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from vd_env.validation import choice, flag, number, whole
 from vd_env.yamlio import brief, key_name, parse_yaml, read_yaml, shorten
 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU", "leaky_relu": "LeakyReLU", "silu": "SiLU"}
@@ -123,31 +123,25 @@ def _err(source: str, key: str, msg: str) -> TrainConfigError:
     return TrainConfigError(f"{source}: {key}: {msg}")
 
 
-def _int(source, cfg, key, minimum=None, allow_none=False):
-    v = cfg[key]
-    if v is None and allow_none:
+#: Largest count or hyperparameter a config may give: far beyond any run, and exact as a float.
+MAX_COUNT = 10**15
+
+
+def _int(source: str, cfg: dict, key: str, minimum: int | None = None, allow_none: bool = False) -> None:
+    """``cfg[key]`` as a whole number (3.0 is 3; :func:`vd_env.validation.whole`), in place."""
+    if cfg[key] is None and allow_none:
         return
-    if (isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not math.isfinite(v))
-            or v != int(v)):
-        raise _err(source, key, f"must be an integer, got {brief(v)}")
-    if abs(int(v)) > 10**15:
-        raise _err(source, key, f"is too large, got {brief(v)}")
-    cfg[key] = int(v)
-    if minimum is not None and cfg[key] < minimum:
-        raise _err(source, key, f"must be at least {minimum}, got {v!r}")
+    cfg[key] = whole(cfg[key], f"{source}: {key}", minimum=minimum, maximum=MAX_COUNT, error=TrainConfigError)
 
 
-def _choice(source, cfg, key, choices, allow_none=False):
-    v = cfg[key]
-    if v is None and allow_none:
+def _choice(source: str, cfg: dict, key: str, choices: tuple[str, ...], allow_none: bool = False) -> None:
+    if cfg[key] is None and allow_none:
         return
-    if not isinstance(v, str) or v not in choices:
-        raise _err(source, key, f"must be one of {', '.join(map(str, choices))}, got {brief(v)}")
+    choice(cfg[key], f"{source}: {key}", choices, error=TrainConfigError)
 
 
-def _bool(source, cfg, key):
-    if not isinstance(cfg[key], bool):
-        raise _err(source, key, f"must be true or false, got {brief(cfg[key])}")
+def _bool(source: str, cfg: dict, key: str) -> None:
+    flag(cfg[key], f"{source}: {key}", error=TrainConfigError)
 
 
 def _mapping(source, cfg, key):
@@ -156,6 +150,26 @@ def _mapping(source, cfg, key):
         cfg[key] = {}
     elif not isinstance(v, dict):
         raise _err(source, key, f"must be a mapping, got {brief(v)}")
+
+
+def _net_arch(source: str, arch: Any) -> list[int] | dict[str, list[int]]:
+    """Layer sizes, ``[64, 64]`` or ``{pi: [...], vf: [...]}`` (``qf`` for SAC): each a whole
+    number from 1 to 65536 (64.0 is 64), at most 64 layers per list."""
+    field = f"{source}: policy_kwargs.net_arch"
+    wrong = TrainConfigError(f"{field}: must be a list of layer sizes (1..65536) or {{pi: [...], vf: [...]}}, "
+                             f"got {brief(arch)}")
+
+    def sizes(layers: Any, where: str) -> list[int]:
+        if not isinstance(layers, list) or len(layers) > 64:
+            raise wrong
+        return [whole(u, f"{where}[{k}]", minimum=1, maximum=65536, error=TrainConfigError)
+                for k, u in enumerate(layers)]
+
+    if isinstance(arch, dict):
+        if not all(isinstance(k, str) for k in arch):
+            raise wrong
+        return {k: sizes(v, f"{field}.{k}") for k, v in arch.items()}
+    return sizes(arch, field)
 
 
 def _signature_keys(cls) -> set[str]:
@@ -215,10 +229,8 @@ def validate_config(raw: dict, source: str = "config") -> dict:
     _int(source, cfg, "verbose", 0)
     _choice(source, cfg, "residual_init", ("zero", "ortho"))
     _choice(source, cfg, "sac_warmup", ("policy", "uniform"), allow_none=True)
-    if cfg["init_log_std"] is not None and (isinstance(cfg["init_log_std"], bool)
-                                            or not isinstance(cfg["init_log_std"], (int, float))
-                                            or not -20 <= cfg["init_log_std"] <= 20):
-        raise _err(source, "init_log_std", f"must be a number in [-20, 20], got {brief(cfg['init_log_std'])}")
+    if cfg["init_log_std"] is not None:
+        number(cfg["init_log_std"], f"{source}: init_log_std", minimum=-20, maximum=20, error=TrainConfigError)
     for key in ("log_dir", "device"):
         if not isinstance(cfg[key], str):
             raise _err(source, key, f"must be a string, got {brief(cfg[key])}")
@@ -239,22 +251,18 @@ def validate_config(raw: dict, source: str = "config") -> dict:
         if k not in algo_keys:
             raise _err(source, f"hyperparameters.{k}", f"not an argument of {algo_cls.__name__}; allowed: {', '.join(sorted(algo_keys))}")
     defaults = _signature_defaults(algo_cls)
-    for k, v in cfg["hyperparameters"].items():  # a number where SB3's default is a number, a bool where a bool
-        d = defaults.get(k)
-        if isinstance(d, bool) and not isinstance(v, bool):
-            raise _err(source, f"hyperparameters.{k}", f"must be true or false, got {brief(v)}")
-        if (isinstance(d, (int, float)) and not isinstance(d, bool)
-                and (isinstance(v, bool) or not isinstance(v, (int, float)) or not -1e15 <= v <= 1e15)):
-            raise _err(source, f"hyperparameters.{k}", f"must be a finite number (at most 1e15 in magnitude), got {brief(v)}")
-        if isinstance(d, int) and not isinstance(d, bool) and isinstance(v, float) and v != int(v):
-            raise _err(source, f"hyperparameters.{k}", f"must be a whole number, got {brief(v)}")
+    hyper = cfg["hyperparameters"]
+    for k, v in hyper.items():  # a number where SB3's default is a number, a bool where a bool
+        d, field = defaults.get(k), f"{source}: hyperparameters.{k}"
+        if isinstance(d, bool):
+            flag(v, field, error=TrainConfigError)
+        elif isinstance(d, int):  # a whole number where SB3's default is one: 2048.0 is 2048
+            hyper[k] = whole(v, field, minimum=-MAX_COUNT, maximum=MAX_COUNT, error=TrainConfigError)
+        elif isinstance(d, float):
+            number(v, field, magnitude=MAX_COUNT, error=TrainConfigError)
     arch = cfg["policy_kwargs"].get("net_arch")
-    layers = (arch.get("pi", []) + arch.get("vf", []) + arch.get("qf", []) if isinstance(arch, dict)
-              and all(isinstance(x, list) for x in arch.values()) else arch)
-    if arch is not None and (not isinstance(layers, list) or len(layers) > 64 or not all(
-            isinstance(u, int) and not isinstance(u, bool) and 1 <= u <= 65536 for u in layers)):
-        raise _err(source, "policy_kwargs.net_arch", f"must be a list of layer sizes (1..65536) or "
-                                                     f"{{pi: [...], vf: [...]}}, got {brief(arch)}")
+    if arch is not None:
+        cfg["policy_kwargs"]["net_arch"] = _net_arch(source, arch)
     policy_keys = _signature_keys(policy_cls) - {"self", "observation_space", "action_space", "lr_schedule"}
     for k in cfg["policy_kwargs"]:
         if k not in policy_keys:

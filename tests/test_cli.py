@@ -1,4 +1,5 @@
-"""The command line: `vd-env plan` writes what the issue specifies; bad input never tracebacks."""
+"""The command line: `vd-env plan` writes every step of the run (times, poses, joints, torques);
+bad input never tracebacks."""
 
 from __future__ import annotations
 
@@ -75,8 +76,8 @@ def test_plan_options_change_the_run(tmp_path):
         (["plan", "no_such_config", "--out", "x.npz"], "no scenario file 'no_such_config'"),
         (["plan", "paper_fig5", "--out", "x.txt"], "--out must name a .npz file"),
         (["plan", "paper_fig5", "--out", "missing_dir/x.npz"], "does not exist"),
-        (["plan", "paper_fig5", "--out", "x.npz", "--dt", "-0.1"], "--dt must be a positive number"),
-        (["plan", "paper_fig5", "--out", "x.npz", "--duration", "abc"], "--duration must be a number"),
+        (["plan", "paper_fig5", "--out", "x.npz", "--dt", "-0.1"], "--dt: must be positive"),
+        (["plan", "paper_fig5", "--out", "x.npz", "--duration", "abc"], "--duration: must be a number, got str 'abc'"),
         (["plan", "paper_fig5", "--out", "x.npz", "--law", "magic"], "invalid choice: 'magic'"),
     ],
 )

@@ -146,7 +146,8 @@ def test_unreachable_grasp(fig6c_raw):
     refuse(raw, "arms[0] (arm_0).grasp", "unreachable", "beyond the arm's reach")
 
 
-@pytest.mark.parametrize("index,why", [(4, "out of range"), (-1, "out of range"), (1.5, "integer"), ("a", "integer")])
+@pytest.mark.parametrize("index,why", [(4, "out of range"), (-1, "out of range"), (1.5, "must be a whole number, got 1.5"),
+                                       ("a", "must be a whole number, got str 'a'")])
 def test_fixed_joint_index(fig6c_raw, index, why):
     raw = copy.deepcopy(fig6c_raw)
     raw["arms"][1]["fixed_joints"] = [index]

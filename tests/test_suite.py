@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "configs" / "benchmark" / "learned.yaml"
 
 
-def test_the_shipped_suite_loads_and_covers_the_issue():
+def test_the_shipped_suite_covers_every_physics_task_with_three_seeds():
     """Every physics task has a learned row; MAPPO and IPPO on three tasks each; three seeds."""
     suite = load_suite(SUITE)
     by_id = {r.id: r for r in suite.rows}
@@ -96,7 +96,7 @@ def test_print_commands_lists_what_is_missing(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("rows: [{id: a, trainer: sb3x, tasks: [Carry], budget: 1}]", "rows[0].trainer: expected one of"),
+    ("rows: [{id: a, trainer: sb3x, tasks: [Carry], budget: 1}]", "rows[0].trainer: must be one of sb3, bc, benchmarl"),
     ("rows: [{id: a, trainer: benchmarl, algorithm: mappo, tasks: [Nope], budget: 1}]", "rows[0].tasks"),
     ("rows: [{id: a, trainer: benchmarl, algorithm: mappo, tasks: [Carry]}]", "rows[0].budget: every task"),
     ("rows: [{id: a, trainer: benchmarl, algorithm: dqn, tasks: [Carry], budget: 5}]", "rows[0].algorithm"),
@@ -105,7 +105,8 @@ def test_print_commands_lists_what_is_missing(tmp_path, capsys):
     ("rows: [{id: a, trainer: sb3, config: nope.yaml, tasks: [Carry], budget: 5}]", "does not exist"),
     ("rows: [{id: a, trainer: benchmarl, algorithm: mappo, tasks: [Carry], budget: 5, seeds: [1, 1]}]", "seeds"),
     ("rows: [{id: a, trainer: benchmarl, algorithm: mappo, tasks: [Carry], budget: 5, colour: red}]", "colour"),
-    ("episodes: 0", "episodes: expected a whole number >= 1"),
+    ("episodes: 0", "episodes: must be at least 1, got 0"),
+    ("episodes: 2.5", "episodes: must be a whole number, got 2.5"),
     ("builtins: [expert, oracle]", "builtins must be a list"),
 ])
 def test_bad_suite_files_are_refused_naming_the_field(tmp_path, text, message):

@@ -29,6 +29,8 @@ import numpy as np
 
 from vd_env import multi_arm_v0
 from vd_env.tasks import load_task
+from vd_env.worlds.pymunk import PhysicsParams
+from vd_env.validation import whole_arg
 
 #: physics steps swept (s); each divides the 0.05 s control period
 DTS: tuple[float, ...] = (1e-4, 2e-4, 5e-4, 1 / 1000, 1 / 500, 1 / 200)
@@ -59,7 +61,7 @@ def _gap(virtual: np.ndarray, physics: np.ndarray) -> float:
 def sweep(task: str, dts, episodes: int, seed: int = 0) -> list[dict]:
     """One row per ``dt`` for ``task`` (see the module docstring)."""
     spec = load_task(task)
-    base = spec.physics.physics_params()
+    base = PhysicsParams.from_task(spec)
     env = multi_arm_v0.parallel_env(task=task, world="virtual")
     virtual = [_episode(env, seed + k)["path"] for k in range(episodes)]
     env.close()
@@ -110,8 +112,8 @@ def table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python tools/physics_dt_sweep.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--tasks", default="CarryPhysics,Carry,CarryJointFailure", help="comma-separated task names")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=whole_arg("--episodes", minimum=1), default=20)
+    parser.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
     parser.add_argument("--dt", default=None, help="comma-separated physics steps (s); default: " +
                         ", ".join(_dt_label(d) for d in DTS))
     parser.add_argument("--out", help="also write the Markdown table to this file")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from . import __version__
 from .bench import MAX_SECONDS as MAX_BENCH_SECONDS
-from .validation import MAX_SECONDS, writable_target
+from .validation import MAX_SECONDS, number_arg, whole_arg, writable_target
 
 
 class UserError(Exception):
@@ -24,19 +24,6 @@ class UserError(Exception):
 MAX_PLAN_STEPS = 200_000
 
 
-def _whole(kind: str, minimum: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{kind} must be at least {minimum}, got {value}")
-        return value
-
-    return parse
-
-
 def _scenario(name: str):
     from .resources import config_path
     from .scenario import load_scenario
@@ -45,22 +32,6 @@ def _scenario(name: str):
         return load_scenario(config_path(name))
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
-
-
-def _positive(kind: str, maximum: float):
-    """A positive number of seconds, at most ``maximum``."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number of seconds, got {text!r}") from None
-        if not value > 0 or value == float("inf"):
-            raise argparse.ArgumentTypeError(f"{kind} must be a positive number of seconds, got {text!r}")
-        if value > maximum:
-            raise argparse.ArgumentTypeError(f"{kind} must be at most {maximum:g} s, got {text}")
-        return value
-
-    return parse
 
 
 def _singular_note(verdict) -> str:
@@ -239,15 +210,25 @@ def build_parser() -> argparse.ArgumentParser:
     from .policies import POLICIES
     from .worlds import WORLD_NAMES
 
-    parser = argparse.ArgumentParser(prog="vd-env", description="Virtual-dynamics planner for cooperative multi-arm robots.")
+    parser = argparse.ArgumentParser(
+        prog="vd-env", description="Virtual-dynamics planner for cooperative multi-arm robots."
+    )
     parser.add_argument("--version", action="version", version=f"vd-env {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     plan = sub.add_parser("plan", help="run one scenario and write every step to a .npz file")
     plan.add_argument("config", help="scenario YAML file, or a name in configs/ such as paper_fig5")
     plan.add_argument("--out", required=True, help="output .npz file")
-    plan.add_argument("--duration", type=_positive("--duration", MAX_SECONDS), help="simulated time in s (default: the config's)")
-    plan.add_argument("--dt", type=_positive("--dt", 1.0), help="integration step in s (default: the config's)")
+    plan.add_argument(
+        "--duration",
+        type=number_arg("--duration", positive=True, maximum=MAX_SECONDS),
+        help="simulated time in s (default: the config's)",
+    )
+    plan.add_argument(
+        "--dt",
+        type=number_arg("--dt", positive=True, maximum=1.0),
+        help="integration step in s (default: the config's)",
+    )
     plan.add_argument("--law", choices=LAWS, default="paper", help="virtual torque law (default: paper, eq. 22)")
     plan.set_defaults(func=cmd_plan)
 
@@ -262,8 +243,15 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=cmd_reproduce)
 
     bench = sub.add_parser("bench", help="time the planner and the envs; planner accuracy against dt")
-    bench.add_argument("--out", default="bench-results/bench.json", help="JSON output (a .md table is written beside it)")
-    bench.add_argument("--seconds", type=_positive("--seconds", MAX_BENCH_SECONDS), default=1.0, help="timing budget per figure")
+    bench.add_argument(
+        "--out", default="bench-results/bench.json", help="JSON output (a .md table is written beside it)"
+    )
+    bench.add_argument(
+        "--seconds",
+        type=number_arg("--seconds", positive=True, maximum=MAX_BENCH_SECONDS),
+        default=1.0,
+        help="timing budget per figure",
+    )
     bench.add_argument("--quick", action="store_true", help="short timings and one dt (a smoke run)")
     ren = sub.add_parser("render", help="play one episode of a task and write a video (.gif/.mp4) or a frame (.png)")
     ren.add_argument("task", help="task name, e.g. Carry, or a task YAML")
@@ -271,12 +259,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"{', '.join(POLICIES)}, a model .zip (baselines.train, baselines.bc) or an exported actor "
                           f".npz (baselines.benchmarl); default expert")
     ren.add_argument("--out", required=True, help="output file: .gif, .mp4 (needs imageio) or .png")
-    ren.add_argument("--seed", type=_whole("--seed", 0), default=0, help="episode seed (>= 0)")
+    ren.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0, help="episode seed (>= 0)")
     ren.add_argument("--world", choices=WORLD_NAMES, default=None, help="default: the task's own world")
-    ren.add_argument("--action-mode", choices=ACTION_MODES, default=None,
-                     help="default: a model's own; expert residual; zero and random absolute (no torque, random torque)")
-    ren.add_argument("--max-steps", type=_whole("--max-steps", 1), default=None, help="stop after this many steps")
-    ren.add_argument("--frame", type=_whole("--frame", 0), default=40,
+    ren.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        default=None,
+        help="default: a model's own; expert residual; zero and random absolute (no torque, random torque)",
+    )
+    ren.add_argument(
+        "--max-steps", type=whole_arg("--max-steps", minimum=1), default=None, help="stop after this many steps"
+    )
+    ren.add_argument("--frame", type=whole_arg("--frame", minimum=0), default=40,
                      help="for .png: which step's frame (default 40; past the end: the last)")
     ren.set_defaults(func=cmd_render)
     bench.add_argument("--suite", default="all",

@@ -27,9 +27,10 @@ line ``argparse.ArgumentTypeError``) with the message ``"{field}: ..."``.
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -135,6 +136,24 @@ def from_text(text: str) -> int | float | str:
     return text
 
 
+def whole_arg(field: str, *, minimum: int | None = None, maximum: int | None = None) -> Callable[[str], int]:
+    """An ``argparse`` ``type=`` for a whole number: :func:`whole` on :func:`from_text`."""
+    def parse(text: str) -> int:
+        return whole(from_text(text), field, minimum=minimum, maximum=maximum, error=argparse.ArgumentTypeError)
+
+    return parse
+
+
+def number_arg(field: str, *, minimum: float | None = None, maximum: float | None = None,
+               positive: bool = False) -> Callable[[str], float]:
+    """An ``argparse`` ``type=`` for a number: :func:`number` on :func:`from_text`."""
+    def parse(text: str) -> float:
+        return number(from_text(text), field, minimum=minimum, maximum=maximum, positive=positive,
+                      error=argparse.ArgumentTypeError)
+
+    return parse
+
+
 def seconds(value: Any, field: str, *, at_least: float = MIN_STEP, step_name: str = "the integration step",
             maximum: float = MAX_SECONDS, error: type[Exception] = ValueError) -> float:
     """A time or duration (s): finite, at least ``at_least`` (the step that integrates it,
@@ -227,5 +246,6 @@ def _name(path: Path) -> str:
 __all__ = [
     "MAX_CONTROL_PERIOD", "MAX_LENGTH", "MAX_PARAMETER", "MAX_PHYSICS_SUBSTEPS", "MAX_PLANNER_SUBSTEPS",
     "MAX_SECONDS", "MIN_PARAMETER", "MIN_STEP", "choice", "copies_fit", "flag", "from_text", "is_real", "mapping",
-    "number", "physical_memory", "regular_file", "seconds", "substeps", "whole", "writable_target",
+    "number", "number_arg", "physical_memory", "regular_file", "seconds", "substeps", "whole", "whole_arg",
+    "writable_target",
 ]

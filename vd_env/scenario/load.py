@@ -66,7 +66,7 @@ import numpy as np
 
 from ..geometry import grasp_to_world, wrap_angle
 from ..kinematics import IKError, grasp_from_posture, solve_ik
-from ..validation import MAX_LENGTH, MAX_PARAMETER, MIN_PARAMETER, MIN_STEP, seconds
+from ..validation import MAX_LENGTH, MAX_PARAMETER, MIN_PARAMETER, MIN_STEP, choice, number, seconds, whole
 from ..yamlio import brief, key_name, read_yaml
 from .spec import (
     CONTACT_DOF,
@@ -96,7 +96,10 @@ _MAX_EXPR = 64
 _TOP_KEYS = {"name", "duration", "dt", "task_point", "object", "arms", "stabilisation", "singularity", "description"}
 _TASK_KEYS = {"pose", "target", "inertia", "arrival_time"}
 _OBJECT_KEYS = {"size"}
-_ARM_KEYS = {"name", "base", "links", "contact", "grasp", "q_guess", "q0", "fixed_joints", "K", "B", "relative_motion", "start", "home"}
+_ARM_KEYS = {"name", "base", "links", "contact", "grasp", "q_guess", "q0", "fixed_joints", "K", "B", "relative_motion",
+             "start", "home"}
+#: How an arm starts: holding the object, or away from it (design doc §12).
+_STARTS = ("coupled", "free")
 _MOTION_KEYS = {"start", "end", "t0", "duration", "profile"}
 
 
@@ -111,7 +114,11 @@ class _Ctx:
         self.source = source
 
     def fail(self, field: str, message: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {field}: {message}")
+        return ConfigError(f"{self.where(field)}: {message}")
+
+    def where(self, field: str) -> str:
+        """The field as :mod:`vd_env.validation` names it: ``"{source}: {field}"``."""
+        return f"{self.source}: {field}"
 
 
 # ----------------------------------------------------------------------------- numbers
@@ -136,38 +143,37 @@ _IMPLICIT_PI = re.compile(r"(?<![\w.])(\d+(?:\.\d*)?|\.\d+)\s*(?=pi\b)")
 
 
 def _number(ctx: _Ctx, field: str, value: Any, bound: float = MAX_PARAMETER) -> float:
-    """A number (or an expression of pi) of magnitude at most ``bound``."""
-    if isinstance(value, bool) or value is None:
-        raise ctx.fail(field, f"must be a number, got {brief(value)}")
-    try:
-        if isinstance(value, (int, float)):
-            result = float(value)
-        elif isinstance(value, str):
+    """A number (or an expression of pi) of magnitude at most ``bound``: the expression is this
+    file format's own; the rules are :func:`vd_env.validation.number`'s."""
+    if isinstance(value, str):
+        try:
             if len(value) > _MAX_EXPR:
                 raise ValueError("too long")
-            text = _IMPLICIT_PI.sub(r"\1*", value.strip())
-            result = _eval_expr(ast.parse(text, mode="eval").body)
-        else:
-            raise ctx.fail(field, f"must be a number, got {type(value).__name__} {brief(value)}")
-    except OverflowError:
-        raise ctx.fail(field, f"is too large to be a number of this scenario, got {brief(value)}") from None
-    except (SyntaxError, ValueError, ZeroDivisionError, RecursionError, MemoryError):
-        raise ctx.fail(field, f"must be a number or an expression of pi such as 'pi/6' or '4pi/3', got {brief(value)}") from None
-    if not math.isfinite(result):
-        raise ctx.fail(field, f"must be finite, got {brief(value)}")
-    if abs(result) > bound:
-        raise ctx.fail(field, f"must be at most {bound:g} in magnitude, got {result:g}")
-    return result
+            value = _eval_expr(ast.parse(_IMPLICIT_PI.sub(r"\1*", value.strip()), mode="eval").body)
+        except OverflowError:
+            raise ctx.fail(field, f"is too large to be a number of this scenario, got {brief(value)}") from None
+        except (SyntaxError, ValueError, ZeroDivisionError, RecursionError, MemoryError):
+            raise ctx.fail(field, "must be a number or an expression of pi such as 'pi/6' or '4pi/3', "
+                                  f"got {brief(value)}") from None
+    return number(value, ctx.where(field), magnitude=bound, error=ConfigError)
 
 
 def _positive(ctx: _Ctx, field: str, value: Any, bound: float = MAX_PARAMETER, minimum: float = 0.0) -> float:
     """A number in ``(0, bound]``, and at least ``minimum`` when that is given."""
     x = _number(ctx, field, value, bound)
-    if x <= 0:
-        raise ctx.fail(field, f"must be positive, got {x:g}")
-    if x < minimum:
-        raise ctx.fail(field, f"must be at least {minimum:g}, got {x:g}")
-    return x
+    return number(x, ctx.where(field), positive=True, minimum=minimum or None, error=ConfigError)
+
+
+def _pose(ctx: _Ctx, field: str, value: Any) -> tuple[float, float, float]:
+    """A pose ``[x, y, phi]`` (m, m, rad), each entry at most :data:`MAX_LENGTH` in magnitude."""
+    x, y, phi = _length(ctx, field, value, 3)
+    return x, y, phi
+
+
+def _as_pose(values: Any) -> tuple[float, float, float]:
+    """Three numbers (a pose computed from a posture) as a tuple of floats."""
+    x, y, phi = (float(v) for v in values)
+    return x, y, phi
 
 
 def _length(ctx: _Ctx, field: str, value: Any, n: int | None = None, *, positive: bool = False) -> tuple[float, ...]:
@@ -213,15 +219,13 @@ def _relative_motion(ctx: _Ctx, field: str, raw: Any) -> RelativeMotion:
     for key in ("start", "end"):
         if key not in raw:
             raise ctx.fail(f"{field}.{key}", "is required (a pose [x, y, phi] in the task frame)")
-    profile = raw.get("profile", "bang-bang")
-    if not isinstance(profile, str) or profile not in PROFILES:
-        raise ctx.fail(f"{field}.profile", f"must be one of {', '.join(PROFILES)}, got {brief(profile)}")
+    profile = choice(raw.get("profile", "bang-bang"), ctx.where(f"{field}.profile"), PROFILES, error=ConfigError)
     t0 = _number(ctx, f"{field}.t0", raw.get("t0", 0.0))
     if t0 < 0:
         raise ctx.fail(f"{field}.t0", f"must be >= 0, got {t0:g}")
     return RelativeMotion(  # its times are checked against dt with the scenario's (check_times)
-        start=_length(ctx, f"{field}.start", raw["start"], 3),
-        end=_length(ctx, f"{field}.end", raw["end"], 3),
+        start=_pose(ctx, f"{field}.start", raw["start"]),
+        end=_pose(ctx, f"{field}.end", raw["end"]),
         t0=t0,
         duration=_positive(ctx, f"{field}.duration", raw.get("duration", 2.0)),
         profile=profile,
@@ -237,27 +241,26 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
     for key in ("base", "links"):
         if key not in raw:
             raise ctx.fail(f"{where}.{key}", "is required")
-    base = _length(ctx, f"{where}.base", raw["base"], 3)
+    base = _pose(ctx, f"{where}.base", raw["base"])
     links = _length(ctx, f"{where}.links", raw["links"], positive=True)
     m = len(links)
     if m == 0:
         raise ctx.fail(f"{where}.links", "must list at least one link length")
-    contact = raw.get("contact", "rigid")
-    if not isinstance(contact, str) or contact not in CONTACT_TYPES:
-        raise ctx.fail(f"{where}.contact", f"must be one of {', '.join(CONTACT_TYPES)}, got {brief(contact)}")
-    K = _gains(ctx, f"{where}.K", raw.get("K", [100.0] * 3), 3)
+    contact = choice(raw.get("contact", "rigid"), ctx.where(f"{where}.contact"), CONTACT_TYPES, error=ConfigError)
+    kx, ky, kphi = _gains(ctx, f"{where}.K", raw.get("K", [100.0] * 3), 3)
     B = _gains(ctx, f"{where}.B", raw.get("B", [10.0] * m), m)
 
     fixed_raw = raw.get("fixed_joints")
     fixed_raw = [] if fixed_raw is None else fixed_raw
     if not isinstance(fixed_raw, (list, tuple)):
-        raise ctx.fail(f"{where}.fixed_joints", f"must be a list of joint indices such as [0] (or []), got {brief(fixed_raw)}")
+        raise ctx.fail(f"{where}.fixed_joints",
+                       f"must be a list of joint indices such as [0] (or []), got {brief(fixed_raw)}")
     fixed: list[int] = []
-    for k, j in enumerate(fixed_raw):
-        if isinstance(j, bool) or not isinstance(j, int):
-            raise ctx.fail(f"{where}.fixed_joints[{k}]", f"must be an integer joint index, got {brief(j)}")
+    for k, raw_index in enumerate(fixed_raw):
+        j = whole(raw_index, ctx.where(f"{where}.fixed_joints[{k}]"), error=ConfigError)
         if not 0 <= j < m:
-            raise ctx.fail(f"{where}.fixed_joints[{k}]", f"joint index {j} is out of range for an arm with {m} joints (0..{m - 1})")
+            raise ctx.fail(f"{where}.fixed_joints[{k}]",
+                           f"joint index {j} is out of range for an arm with {m} joints (0..{m - 1})")
         if j in fixed:
             raise ctx.fail(f"{where}.fixed_joints", f"joint {j} is listed twice")
         fixed.append(j)
@@ -279,9 +282,7 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
         raise ctx.fail(f"{where}.relative_motion", f"is only allowed with contact: relative (this arm is {contact})")
 
     has_grasp, has_q0 = "grasp" in raw, "q0" in raw
-    start = raw.get("start", "coupled")
-    if not isinstance(start, str) or start not in ("coupled", "free"):
-        raise ctx.fail(f"{where}.start", f"must be coupled or free, got {brief(start)}")
+    start = choice(raw.get("start", "coupled"), ctx.where(f"{where}.start"), _STARTS, error=ConfigError)
     home = _length(ctx, f"{where}.home", raw["home"], m) if "home" in raw else ()
     if start == "free":  # design doc §12: it starts at q0, away from the object, and will take grasp
         if contact == "relative" or not (has_grasp and has_q0):
@@ -295,13 +296,13 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
         raise ctx.fail(f"{where}.q_guess", "is only used with grasp; with q0 the initial posture is exact")
     if start == "free":
         q0 = np.array(_length(ctx, f"{where}.q0", raw["q0"], m))
-        grasp = _length(ctx, f"{where}.grasp", raw["grasp"], 3)
+        grasp = _pose(ctx, f"{where}.grasp", raw["grasp"])
     elif has_q0:
         q0 = np.array(_length(ctx, f"{where}.q0", raw["q0"], m))
-        grasp = tuple(float(v) for v in grasp_from_posture(base, links, q0, task_pose))
+        grasp = _as_pose(grasp_from_posture(base, links, q0, task_pose))
     else:
         if has_grasp:
-            grasp = _length(ctx, f"{where}.grasp", raw["grasp"], 3)
+            grasp = _pose(ctx, f"{where}.grasp", raw["grasp"])
         elif motion is not None:
             grasp = motion.start
         else:
@@ -314,9 +315,10 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
             q0 = solve_ik(base, links, grasp_to_world(grasp, task_pose), q_guess, position_only=m < 3, free=free)
         except IKError as exc:
             hint = f"q_guess of the fixed joints {fixed}, " if fixed else ""
-            raise ctx.fail(f"{where}.grasp", f"unreachable: {exc}; move the base, lengthen the links or change {hint}q_guess") from None
+            raise ctx.fail(f"{where}.grasp", f"unreachable: {exc}; move the base, lengthen the links or change "
+                                             f"{hint}q_guess") from None
         if m < 3:  # position-only IK: the orientation is whatever the posture gives
-            grasp = tuple(float(v) for v in grasp_from_posture(base, links, q0, task_pose))
+            grasp = _as_pose(grasp_from_posture(base, links, q0, task_pose))
 
     if motion is not None:
         dpos = math.hypot(grasp[0] - motion.start[0], grasp[1] - motion.start[1])
@@ -332,10 +334,10 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
         base=base,
         links=links,
         contact=contact,
-        grasp=tuple(float(v) for v in grasp),
+        grasp=_as_pose(grasp),
         q0=tuple(float(v) for v in q0),
         fixed_joints=tuple(fixed),
-        K=K,
+        K=(kx, ky, kphi),
         B=B,
         relative_motion=motion,
         start=start,
@@ -360,16 +362,16 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
     task = _mapping(ctx, "task_point", raw.get("task_point"), _TASK_KEYS)
     if "target" not in task:
         raise ctx.fail("task_point.target", "is required (the target pose [x, y, phi])")
-    pose = _length(ctx, "task_point.pose", task.get("pose", [0.0, 0.0, 0.0]), 3)
-    target = _length(ctx, "task_point.target", task["target"], 3)
+    pose = _pose(ctx, "task_point.pose", task.get("pose", [0.0, 0.0, 0.0]))
+    target = _pose(ctx, "task_point.target", task["target"])
     auto = task.get("inertia") == "auto"
-    inertia = (50.0,) * 3 if auto else _gains(ctx, "task_point.inertia", task.get("inertia", [50.0] * 3), 3,
-                                                 MAX_PARAMETER)
+    mx, my, mphi = (50.0,) * 3 if auto else _gains(ctx, "task_point.inertia", task.get("inertia", [50.0] * 3), 3,
+                                                   MAX_PARAMETER)
     arrival = task.get("arrival_time")
     if arrival is not None:  # at least dt and at most MAX_SECONDS: check_times, below
         arrival = _positive(ctx, "task_point.arrival_time", arrival)
     obj = _mapping(ctx, "object", raw.get("object"), _OBJECT_KEYS)
-    size = _length(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
+    width, height = _length(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
     stab_raw = _mapping(ctx, "stabilisation", raw.get("stabilisation"), {"kp", "kd"})
     stab = Stabilisation(
         kp=_number(ctx, "stabilisation.kp", stab_raw.get("kp", Stabilisation.kp), math.inf),
@@ -403,8 +405,8 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
         arms=arms,
         task_pose=pose,
         target=target,
-        inertia=inertia,
-        object_size=size,
+        inertia=(mx, my, mphi),
+        object_size=(width, height),
         duration=duration,
         dt=dt,
         stabilisation=stab,
