@@ -1,14 +1,15 @@
-"""The compiled env step of the virtual world (vd_env.env.compiled) against the generic numpy
-path it replaces, side by side over whole episodes: every observation, reward, termination,
-truncation and info must be the same bits."""
+"""The compiled env step (vd_env.env.compiled) against the same rules written in numpy over the
+world's snapshot (tests/oracles/numpy_step.py), side by side over whole episodes in both worlds:
+every observation, reward, termination, truncation and info must be the same bits."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-import vd_env.env.core as core_module
-from vd_env.env import compiled
+from oracles.numpy_step import NumpyStepCore, numpy_step
+
+from vd_env.env import compiled, layout
 from vd_env.env.core import MultiArmCore
 from vd_env.env.gym import MultiArmVectorEnv
 from vd_env.env.parallel import parallel_env
@@ -34,10 +35,9 @@ def assert_same_tree(x, y, where):
 
 
 def generic_env(monkeypatch, **kwargs):
-    with monkeypatch.context() as m:
-        m.setattr(core_module, "COMPILED", False)
+    with numpy_step(monkeypatch):
         env = parallel_env(**kwargs)
-    assert env.core.fast is None
+    assert isinstance(env.core, NumpyStepCore) and env.core.fast is None
     return env
 
 
@@ -116,10 +116,9 @@ def test_vector_env_compiled_equals_generic(task, copies, monkeypatch):
     assert threads.use_parallel_entry(copies) == (copies == 20)
     mode = "absolute" if task == "Carry" else "residual"
     fast = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)
-    with monkeypatch.context() as m:
-        m.setattr(core_module, "COMPILED", False)
+    with numpy_step(monkeypatch):
         slow = MultiArmVectorEnv(copies, task=task, action_mode=mode, max_cycles=60)
-    assert fast.core.fast is not None and slow.core.fast is None
+    assert isinstance(slow.core, NumpyStepCore) and not isinstance(fast.core, NumpyStepCore)
     rng = np.random.default_rng(1)
     assert_same_tree(dict(enumerate(fast.reset(seed=3))), dict(enumerate(slow.reset(seed=3))), "reset")
     for step in range(150):
@@ -132,7 +131,7 @@ def test_a_diverged_copy_is_handled_alike():
     from vd_env.tasks import make_task
 
     task = make_task("Carry")
-    cores = [MultiArmCore(task, 2, compiled=c) for c in (True, False)]
+    cores = [MultiArmCore(task, 2), NumpyStepCore(task, 2)]
     for c in cores:
         c.reset(np.arange(2), [np.random.default_rng(s) for s in (0, 1)])
         c.world.state.qd[1, 0, 0] = 1e13
@@ -157,24 +156,33 @@ def test_a_non_finite_action_is_refused_before_anything_moves():
     assert same(core.world.state.q, before.q) and same(core.steps, np.zeros(2, np.int64))
 
 
-def test_the_kernels_scales_are_the_cores():
-    assert compiled.STATE_LIMIT == core_module.STATE_LIMIT
-    assert (compiled.OFFSET_SCALE, compiled.ERROR_SCALE, compiled.VELOCITY_SCALE, compiled.ANGULAR_VELOCITY_SCALE,
-            compiled.FORCE_SCALE, compiled.BASE_SCALE, compiled.QD_SCALE) == (
-        core_module.OFFSET_SCALE, core_module.ERROR_SCALE, core_module.VELOCITY_SCALE,
-        core_module.ANGULAR_VELOCITY_SCALE, core_module.FORCE_SCALE, core_module.BASE_SCALE, core_module.QD_SCALE)
-    assert compiled.INFO_FLOAT + compiled.INFO_BOOL  # every info key the kernel tables hold is an info key
-    core = MultiArmCore(__import__("vd_env.tasks", fromlist=["make_task"]).make_task("Carry"), 1)
-    core.reset(np.arange(1), [np.random.default_rng(0)])
-    assert set(compiled.INFO_FLOAT + compiled.INFO_BOOL) <= set(core.info_arrays())
+def test_the_kernels_tables_are_the_documented_layout():
+    """The kernel writes each block of observation_layout and each info key at its place: a
+    reordered block or a dropped key fails here, not silently in a policy's input."""
+    from vd_env.tasks import make_task
+
+    for task_name in ("Carry", "CarryHandover"):
+        core = MultiArmCore(make_task(task_name), 1)
+        core.reset(np.arange(1), [np.random.default_rng(0)])
+        blocks = layout.observation_layout(core.max_joints, core.has_presence)
+        assert core.observations().shape == (1, core.n_agents, sum(size for _, size, _ in blocks))
+        oracle = NumpyStepCore(make_task(task_name), 1)
+        oracle.reset(np.arange(1), [np.random.default_rng(0)])
+        start = 0
+        for name, size, _ in blocks:  # block by block, so a failure names the block
+            assert same(core.observations()[..., start:start + size], oracle.observations()[..., start:start + size]), name
+            start += size
+        infos = core.infos(0)
+        assert tuple(infos) == layout.AGENT_INFO_KEYS[:-1]  # all but the agent's own "clipped"
+        assert set(layout.INFO_FLOAT + layout.INFO_BOOL + layout.PER_ARM_INFO) <= set(infos)
+        assert_same_tree(core.info_arrays(), oracle.info_arrays(), task_name)
 
 
 def test_gymnasium_env_compiled_equals_generic(monkeypatch):
     from vd_env.env.gym import MultiArmGymEnv
 
     fast = MultiArmGymEnv(task="CarryLockedJoint")
-    with monkeypatch.context() as m:
-        m.setattr(core_module, "COMPILED", False)
+    with numpy_step(monkeypatch):
         slow = MultiArmGymEnv(task="CarryLockedJoint")
     rng = np.random.default_rng(2)
     for seed in range(2):

@@ -99,11 +99,14 @@ def test_gym_env_refuses_a_step_after_the_end():
 @pytest.mark.parametrize("compiled", [False, True])
 def test_the_guard_covers_everything_observed(monkeypatch, compiled):
     """A copy whose velocity (not only pose, q or lambda) blows up is failed and observed as zeros
-    (the generic path through the world's snapshot, the compiled one through the state it senses)."""
-    import vd_env.env.core as core_module
+    (the compiled step through the state it senses, the numpy oracle through the world's snapshot)."""
+    from oracles.numpy_step import numpy_step
 
-    monkeypatch.setattr(core_module, "COMPILED", compiled)
-    env = MultiArmGymEnv()
+    if compiled:
+        env = MultiArmGymEnv()
+    else:
+        with numpy_step(monkeypatch):
+            env = MultiArmGymEnv()
     env.reset(seed=0)
     world = env.core.world
     assert (env.core.fast is not None) == compiled

@@ -10,11 +10,9 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("pymunk")
-
-from vd_env import multi_arm_v0  # noqa: E402
-from vd_env.tasks import load_task  # noqa: E402
-from vd_env.worlds.pymunk import PhysicsParams  # noqa: E402
+from vd_env import multi_arm_v0
+from vd_env.tasks import load_task
+from vd_env.worlds.pymunk import PhysicsParams
 
 
 def test_constraint_correction_is_a_rate_per_second():
@@ -41,7 +39,7 @@ def test_every_constraint_corrects_at_the_rate():
 def test_the_expert_keeps_its_grasps_at_dt_1e_4(seed):
     """At dt = 1e-4 s the expert's welds used to break within 1-9 control steps (3 seeds of 3);
     now 30 steps (1.5 s, the fast part of the motion) hold every grasp, the chain shut."""
-    params = dataclasses.replace(load_task("CarryPhysics").physics.physics_params(), dt=1e-4)
+    params = dataclasses.replace(PhysicsParams.from_task(load_task("CarryPhysics")), dt=1e-4)
     env = multi_arm_v0.parallel_env(task="CarryPhysics", max_cycles=30, world_options={"params": params})
     env.reset(seed=seed)
     worst = 0.0

@@ -29,8 +29,8 @@ import numpy as np
 
 from vd_env import multi_arm_v0
 from vd_env.tasks import load_task
-from vd_env.worlds.pymunk import PhysicsParams
 from vd_env.validation import whole_arg
+from vd_env.worlds.pymunk import PhysicsParams
 
 #: physics steps swept (s); each divides the 0.05 s control period
 DTS: tuple[float, ...] = (1e-4, 2e-4, 5e-4, 1 / 1000, 1 / 500, 1 / 200)

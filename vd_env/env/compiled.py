@@ -26,6 +26,7 @@ It is the generic path's arithmetic, operation for operation, so that both give 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -33,21 +34,117 @@ from numba import njit, prange
 from ..geometry import wrap_angle_compiled as _np_wrap
 from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, COUNT_REFERENCES, POINT, _evaluate_copy, _rk4_copy,
                               project_one)
+from .layout import (ANGULAR_VELOCITY_SCALE, BASE_SCALE, ERROR_SCALE, FORCE_SCALE, INFO_BOOL, INFO_FLOAT, OFFSET_SCALE,
+                     QD_SCALE, STATE_LIMIT, VELOCITY_SCALE)
 
-#: Layout of the float configuration vector ``cf`` (see :func:`pack_config` in ``fast.py``).
+#: Layout of the float configuration vector ``cf`` (:class:`~vd_env.env.fast.CompiledStep` fills
+#: it from the task): a vector indexed by these names rather than a record of scalars, because
+#: the env's ``max_cycles`` may change between steps and a vector is one argument to type per call.
 (CF_SCALE, CF_PLANNER_WEIGHT, CF_POS_TOL, CF_ORI_TOL, CF_MAX_CERR, CF_MAX_SPEED, CF_POS_SCALE, CF_ORI_SCALE,
  CF_PROGRESS, CF_EFFORT, CF_BONUS, CF_PENALTY, CF_REFUND, CF_PERIOD, CF_WIN_LO, CF_WIN_HI, CF_ABS_SCALE, CF_DT,
  CF_JOIN_POS, CF_JOIN_ORI, CF_JOIN_SPEED, CF_SIZE) = range(22)
 #: Layout of the int configuration vector ``ci``.
 (CI_HOLD, CI_MAX_CYCLES, CI_SUBSTEPS, CI_WINDOW, CI_PRESENCE, CI_HANDOVER, CI_HAS_JOIN, CI_HAS_LEAVE, CI_PROJECT,
  CI_LAW_PAPER, CI_SIZE) = range(11)
-#: Columns of the float and bool info tables (what ``infos`` reports, in its order).
-INFO_FLOAT = ("position_error", "orientation_error", "constraint_error", "energy", "time_to_target")
-INFO_BOOL = ("success", "failed", "chain_broken", "overspeed", "joint_failed", "object_lost")
 
-STATE_LIMIT = 1e12  # = vd_env.env.core.STATE_LIMIT (not imported: core imports this module)
-OFFSET_SCALE, ERROR_SCALE, VELOCITY_SCALE, ANGULAR_VELOCITY_SCALE, FORCE_SCALE, BASE_SCALE, QD_SCALE = (
-    0.5, 0.2, 0.2, 0.5, 50.0, 1.0, 2.0)  # = core's observation scales (checked by the tests)
+
+# ---------------------------------------------------------------------------- the records
+class State(NamedTuple):
+    """The planner's state of every copy (:class:`~vd_env.planner.PlannerState`'s arrays):
+    what the world measures, advanced in place by the virtual world's step."""
+
+    t: np.ndarray  # (B,)
+    task_pose: np.ndarray  # (B, 3) oX^c
+    task_vel: np.ndarray  # (B, 3)
+    q: np.ndarray  # (B, n, M)
+    qd: np.ndarray  # (B, n, M)
+    target: np.ndarray  # (B, 3)
+    active: np.ndarray  # (B, n, M) 1 free, 0 locked or padding
+    mode: np.ndarray  # (B, n) int64 COUPLED / RELEASED / APPROACHING
+    start: np.ndarray  # (B, 3) the task pose at reset
+    arrival: np.ndarray  # (B,) the arrival time of each copy's target
+
+
+class Sensed(NamedTuple):
+    """The snapshot of every copy (:class:`~vd_env.worlds.WorldSnapshot`'s fields) and the
+    sensing's scratch, written by :func:`_sense_copy`."""
+
+    t: np.ndarray  # (B,)
+    task_pose: np.ndarray  # (B, 3)
+    task_vel: np.ndarray  # (B, 3)
+    target: np.ndarray  # (B, 3)
+    q: np.ndarray  # (B, n, M)
+    qd: np.ndarray  # (B, n, M)
+    active: np.ndarray  # (B, n, M)
+    lam: np.ndarray  # (B, n, 3) lambda^i (eq. 19)
+    tau: np.ndarray  # (B, n, M) tau^i (eq. 22) with no residual
+    end_pose: np.ndarray  # (B, n, 3)
+    pose_error: np.ndarray  # (B, 3) target - task pose, angle wrapped
+    constraint_error: np.ndarray  # (B,) closed-chain error (m)
+    energy: np.ndarray  # (B,) the energy function H
+    task_acc: np.ndarray  # (B, 3) scratch
+    qdd: np.ndarray  # (B, n, M) scratch
+    diag: np.ndarray  # (B, n, 12) scratch: end poses, grasp points, s_ij
+    zero_torque: np.ndarray  # (B, n, M) zeros: no residual in the sensing
+    inertia: np.ndarray  # (3,) the task point's virtual inertia
+    gain_per_arm: np.ndarray  # (n, 3) each arm's holding gain K^i
+
+
+class Episodes(NamedTuple):
+    """Each copy's episode bookkeeping (:class:`~vd_env.env.core.MultiArmCore`'s arrays)."""
+
+    steps: np.ndarray  # (B,) int64
+    within: np.ndarray  # (B,) int64: steps in a row inside the tolerances
+    success: np.ndarray  # (B,) bool
+    time_to_target: np.ndarray  # (B,) s; NaN until success
+    failure_step: np.ndarray  # (B,) int64: the step of a scheduled joint failure, or -1
+    failure_joint: np.ndarray  # (B, 2) int64: its arm and joint
+    clipped_total: np.ndarray  # (B, n) int64
+    diverged: np.ndarray  # (B,) bool
+    chain_broken: np.ndarray  # (B,) bool
+    overspeed: np.ndarray  # (B,) bool
+    prev_error: np.ndarray  # (B,) the reward's error e at the last step
+    initial_error: np.ndarray  # (B,) e at reset
+    coupled: np.ndarray  # (B, n) bool
+    joined: np.ndarray  # (B,) bool
+    left: np.ndarray  # (B,) bool
+    world_failed: np.ndarray  # (B,) bool
+
+
+class Outputs(NamedTuple):
+    """What a step returns and reports, per copy."""
+
+    reward: np.ndarray  # (B,)
+    terminated: np.ndarray  # (B,) bool
+    truncated: np.ndarray  # (B,) bool
+    success: np.ndarray  # (B,) bool: succeeded at this step
+    failed: np.ndarray  # (B,) bool
+    clipped: np.ndarray  # (B, n) int64: action entries clipped at this step
+    torque: np.ndarray  # (B, n, M): the joint torque u of the actions
+    position_error: np.ndarray  # (B,)
+    orientation_error: np.ndarray  # (B,)
+    info_float: np.ndarray  # (B, len(INFO_FLOAT))
+    info_bool: np.ndarray  # (B, len(INFO_BOOL)) bool
+    info_arm: np.ndarray  # (B, n, 4) bool: grasp_ok, grasp_broke, grasp_slipped, coupled
+    obs: np.ndarray  # (B, n, D) float32
+
+
+class Grasps(NamedTuple):
+    """What the world measures beside the planner's state (:meth:`World.grasp_state` and the
+    step's events; constant in a world without bodies)."""
+
+    state: np.ndarray  # (B, n, 3) bool: ok, broke at this step, slipped at this step
+    lost: np.ndarray  # (B,) bool: the object was lost at this step
+    grip_load: np.ndarray  # (B, n) fraction of each grasp's strength
+
+
+class Fixed(NamedTuple):
+    """The parts of the observation that do not change within an episode."""
+
+    joint_exists: np.ndarray  # (n, M) bool
+    base: np.ndarray  # (n, 2) each arm's base
+    contact: np.ndarray  # (n, 4) one-hot contact type
+    obstacle: np.ndarray  # (B, 3) centre of the first obstacle and a flag
 
 
 # ---------------------------------------------------------------------------- numpy's arithmetic
@@ -101,12 +198,13 @@ def _out_of_range(x):
 
 # ---------------------------------------------------------------------------- arms that join (§12)
 @njit(cache=True, _nrt=COUNT_REFERENCES)
-def _arrived(b, X, V, q, qd, mode, P, join_pos, join_ori, join_speed, flat, out):
+def _arrived(b, S, P, join_pos, join_ori, join_speed, flat, out):
     """:meth:`Planner.arrived` of copy ``b`` into ``out`` (n,) bool: approaching arms within the
     join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
-    n_joints, links, base, contact, grasp = P[0], P[1], P[2], P[5], P[6]
-    Xb = X[b]
-    Vb = V[b]
+    n_joints, links, base, contact, grasp = P[0], P[1], P[2], P[5], P[6]  # the planner's parameter tuple
+    q, qd, mode = S.q, S.qd, S.mode
+    Xb = S.task_pose[b]
+    Vb = S.task_vel[b]
     c = math.cos(Xb[2])
     s_ = math.sin(Xb[2])
     any_arrived = False
@@ -152,24 +250,21 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     the planner's ``lambda``, ``tau`` and end poses at the state with no residual, the pose error,
     the closed-chain error and the energy; the state copied beside them.  Returns whether any
     observed quantity is out of range (the divergence guard)."""
-    t, X, V, q, qd, target, active, mode, start, arrival = S
-    (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
-     cerr, energy, task_acc, qdd, diag, zero_extra, inertia, gain_arm) = O
-    n_joints = P[0]
-    n = n_joints.shape[0]
-    M = P[1].shape[1]
-    _evaluate_copy(b, t, X, V, q, qd, target, active, mode, zero_extra, 1.0, start, arrival, P, ws,
-                   task_acc, qdd, lam, tau, diag, DIAG_POSES)
-    snap_t[b] = t[b]
+    X, V, q, qd, target, mode = S.task_pose, S.task_vel, S.q, S.qd, S.target, S.mode
+    lam, tau, end_pose, pose_error, diag, gain_arm = O.lam, O.tau, O.end_pose, O.pose_error, O.diag, O.gain_per_arm
+    n, M = q.shape[1], q.shape[2]
+    _evaluate_copy(b, S.t, X, V, q, qd, target, S.active, mode, O.zero_torque, 1.0, S.start, S.arrival, P, ws,
+                   O.task_acc, O.qdd, lam, tau, diag, DIAG_POSES)
+    O.t[b] = S.t[b]
     for j in range(3):
-        snap_pose[b, j] = X[b, j]
-        snap_vel[b, j] = V[b, j]
-        snap_target[b, j] = target[b, j]
+        O.task_pose[b, j] = X[b, j]
+        O.task_vel[b, j] = V[b, j]
+        O.target[b, j] = target[b, j]
     for i in range(n):
         for k in range(M):
-            snap_q[b, i, k] = q[b, i, k]
-            snap_qd[b, i, k] = qd[b, i, k]
-            snap_active[b, i, k] = active[b, i, k]
+            O.q[b, i, k] = q[b, i, k]
+            O.qd[b, i, k] = qd[b, i, k]
+            O.active[b, i, k] = S.active[b, i, k]
     pe0 = target[b, 0] - X[b, 0]
     pe1 = target[b, 1] - X[b, 1]
     pe2 = _np_wrap(target[b, 2] - X[b, 2])
@@ -178,7 +273,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     pose_error[b, 2] = pe2
     # kinetic: 0.5 sum(inertia Xdot^2) + 0.5 sum(qdot^2) (numpy's pairwise order over the (n, M) block)
     for j in range(3):
-        scratch[j] = inertia[j] * (V[b, j] * V[b, j])
+        scratch[j] = O.inertia[j] * (V[b, j] * V[b, j])
     kin_task = _np_sum(scratch, 0, 3)
     for i in range(n):
         for k in range(M):
@@ -199,7 +294,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
                 sv = diag[b, i, 6 + j]
                 scratch[i * 3 + j] = gain_arm[i, j] * (1.0 if mode[b, i] == COUPLED else 0.0) * (sv * sv)
         potential = 0.5 * _np_sum(scratch, 0, 3 * n)
-    energy[b] = potential + kinetic
+    O.energy[b] = potential + kinetic
     worst = 0.0
     for i in range(n):
         cpl = 1.0 if mode[b, i] == COUPLED else 0.0
@@ -209,9 +304,9 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
         worst = d if i == 0 else _np_max(worst, d)
         for j in range(3):
             end_pose[b, i, j] = diag[b, i, j]
-    cerr[b] = worst
-    # the divergence guard (core._OBSERVED; grip_load is zero here)
-    bad = _out_of_range(energy[b]) or _out_of_range(worst)
+    O.constraint_error[b] = worst
+    # the divergence guard over everything observed (the grasps' loads: _loads_out_of_range)
+    bad = _out_of_range(O.energy[b]) or _out_of_range(worst)
     for j in range(3):
         bad = bad or _out_of_range(X[b, j]) or _out_of_range(V[b, j]) or _out_of_range(pose_error[b, j])
     for i in range(n):
@@ -225,24 +320,22 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
 @njit(cache=True, _nrt=COUNT_REFERENCES)
 def _zero_observed(b, O):
     """Zero copy ``b``'s observed quantities in the snapshot (a diverged copy observes zeros)."""
-    (snap_t, snap_pose, snap_vel, snap_target, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error,
-     cerr, energy, task_acc, qdd, diag, zero_extra, inertia, gain_arm) = O
-    snap_pose[b, :] = 0.0
-    snap_vel[b, :] = 0.0
-    snap_q[b, :, :] = 0.0
-    snap_qd[b, :, :] = 0.0
-    lam[b, :, :] = 0.0
-    tau[b, :, :] = 0.0
-    end_pose[b, :, :] = 0.0
-    pose_error[b, :] = 0.0
-    cerr[b] = 0.0
-    energy[b] = 0.0
+    O.task_pose[b, :] = 0.0
+    O.task_vel[b, :] = 0.0
+    O.q[b, :, :] = 0.0
+    O.qd[b, :, :] = 0.0
+    O.lam[b, :, :] = 0.0
+    O.tau[b, :, :] = 0.0
+    O.end_pose[b, :, :] = 0.0
+    O.pose_error[b, :] = 0.0
+    O.constraint_error[b] = 0.0
+    O.energy[b] = 0.0
 
 
 @njit(cache=True, _nrt=COUNT_REFERENCES)
 def _errors_copy(b, O, cf, pos_err, ori_err):
     """:func:`~vd_env.geometry.pose_errors` of the snapshot and the reward's error ``e``."""
-    snap_pose, snap_target = O[1], O[3]
+    snap_pose, snap_target = O.task_pose, O.target
     d0 = snap_target[b, 0] - snap_pose[b, 0]
     d1 = snap_target[b, 1] - snap_pose[b, 1]
     pos = math.hypot(d0, d1)
@@ -257,8 +350,8 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
     """:meth:`MultiArmCore.observations` of copy ``b`` (see :func:`vd_env.env.core.observation_layout`),
     float32; returns False if any entry is not finite (then the copy observes zeros)."""
     snap_pose, snap_vel, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error = (
-        O[1], O[2], O[4], O[5], O[6], O[7], O[8], O[9], O[10])
-    exists, base, contact, obstacle = static
+        O.task_pose, O.task_vel, O.q, O.qd, O.active, O.lam, O.tau, O.end_pose, O.pose_error)
+    exists, base, contact, obstacle = static.joint_exists, static.base, static.contact, static.obstacle
     n, M = exists.shape
     D = obs.shape[2]
     abs_scale = cf[CF_ABS_SCALE]
@@ -317,9 +410,9 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
 
 @njit(cache=True, inline="always")
 def _loads_out_of_range(b, G):
-    """Whether a grasp load of copy ``b`` (``G[2]``, the one observed quantity that is not the
-    planner's) is beyond the divergence guard."""
-    load = G[2]
+    """Whether a grasp load of copy ``b`` (the one observed quantity that is not the planner's)
+    is beyond the divergence guard."""
+    load = G.grip_load
     for i in range(load.shape[1]):
         if _out_of_range(load[b, i]):
             return True
@@ -327,31 +420,29 @@ def _loads_out_of_range(b, G):
 
 
 @njit(cache=True, _nrt=COUNT_REFERENCES)
-def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
-    """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`); ``G`` = (grasp (B, n, 3)
-    bool: ok, broke, slipped this step; lost (B,) bool: the object lost this step; grip_load
-    (B, n)), the world's (constant in the virtual world: every grasp holds, no load)."""
-    cerr, energy = O[11], O[12]
-    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
-     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
-    info_f[b, 0] = pos_err[b]
-    info_f[b, 1] = ori_err[b]
-    info_f[b, 2] = cerr[b]
-    info_f[b, 3] = energy[b]
-    ttt = time_to_target[b]
-    info_f[b, 4] = np.inf if ttt != ttt else ttt
-    info_b[b, 0] = success[b]
-    info_b[b, 1] = world_failed[b] or diverged[b] or chain_broken[b] or overspeed[b]
-    info_b[b, 2] = chain_broken[b]
-    info_b[b, 3] = overspeed[b]
-    info_b[b, 4] = failure_step[b] >= 0 and steps[b] >= failure_step[b]
-    grasp, lost = G[0], G[1]
-    info_b[b, 5] = lost[b]
-    for i in range(coupled.shape[1]):
+def _write_infos(b, O, E, G, R):
+    """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`, columns
+    :data:`~vd_env.env.layout.INFO_FLOAT` and ``INFO_BOOL``) from the sensing ``O``, the
+    bookkeeping ``E`` and the world's grasps ``G``."""
+    info_f, info_b, arm_b = R.info_float, R.info_bool, R.info_arm
+    info_f[b, 0] = R.position_error[b]
+    info_f[b, 1] = R.orientation_error[b]
+    info_f[b, 2] = O.constraint_error[b]
+    info_f[b, 3] = O.energy[b]
+    ttt = E.time_to_target[b]
+    info_f[b, 4] = np.inf if ttt != ttt else ttt  # "not yet": inf in every env (a NaN never equals itself)
+    info_b[b, 0] = E.success[b]
+    info_b[b, 1] = E.world_failed[b] or E.diverged[b] or E.chain_broken[b] or E.overspeed[b]
+    info_b[b, 2] = E.chain_broken[b]
+    info_b[b, 3] = E.overspeed[b]
+    info_b[b, 4] = E.failure_step[b] >= 0 and E.steps[b] >= E.failure_step[b]
+    grasp = G.state
+    info_b[b, 5] = G.lost[b]
+    for i in range(E.coupled.shape[1]):
         arm_b[b, i, 0] = grasp[b, i, 0]
         arm_b[b, i, 1] = grasp[b, i, 1]
         arm_b[b, i, 2] = grasp[b, i, 2]
-        arm_b[b, i, 3] = coupled[b, i]
+        arm_b[b, i, 3] = E.coupled[b, i]
 
 
 # ---------------------------------------------------------------------------- the step
@@ -359,11 +450,8 @@ def _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b):
 def _act_copy(b, actions, S, P, cf, E, R, scratch):
     """Copy ``b``'s actions as joint torques into ``R``'s torque (locked joints, padding and free
     arms ignore theirs, §12; clipped to [-1, 1] and counted); returns the reward's effort."""
-    t, X, V, q, qd, target, active, mode, start, arrival = S
-    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
-     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
-    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
-    n, M = P[1].shape
+    active, coupled, clipped_total, clipped, torque = S.active, E.coupled, E.clipped_total, R.clipped, R.torque
+    n, M = torque.shape[1], torque.shape[2]
     scale = cf[CF_SCALE]
     # actions -> torques: locked joints, padding and free arms ignore theirs (§12); clip, count
     n_active = 0
@@ -388,11 +476,9 @@ def _act_copy(b, actions, S, P, cf, E, R, scratch):
 def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
     """The virtual world's step of copy ``b`` with ``R``'s torque, and what the env does right
     after it: the step count, who holds the object, a scheduled joint failure."""
-    t, X, V, q, qd, target, active, mode, start, arrival = S
-    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
-     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
-    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
-    n, M = P[1].shape
+    t, X, V, q, qd, target, active, mode = S.t, S.task_pose, S.task_vel, S.q, S.qd, S.target, S.active, S.mode
+    steps, coupled = E.steps, E.coupled
+    n = q.shape[1]
     # the world's step: RK4 with the projection; an approaching arm joins at the end of the step it arrives in
     substeps = ci[CI_SUBSTEPS]
     project = ci[CI_PROJECT] != 0
@@ -400,14 +486,13 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
     for i in range(n):
         if mode[b, i] == APPROACHING:
             approaching = True
-    diag_dummy = O[13]  # a float (., 3) array RK4 never writes (no diagnostics inside it)
+    diag_dummy = O.task_acc  # a float (., 3) array RK4 never writes (no diagnostics inside it)
     # one call site of the (inlined) integrator: all substeps at once, or one by one while an arm approaches
     calls, per_call = (substeps, 1) if approaching else (1, substeps)
     for _ in range(calls):
-        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, torque, cf[CF_PLANNER_WEIGHT], start,
-                  arrival, P, project, ws, diag_dummy)
-        if approaching and _arrived(b, X, V, q, qd, mode, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED],
-                                    scratch, arrived):
+        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, R.torque, cf[CF_PLANNER_WEIGHT],
+                  S.start, S.arrival, P, project, ws, diag_dummy)
+        if approaching and _arrived(b, S, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
             for i in range(n):
                 if arrived[i]:
                     mode[b, i] = COUPLED
@@ -420,13 +505,13 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
             now = mode[b, i] == COUPLED
             if now != (mode_before[b, i] == COUPLED):
                 if now:
-                    joined[b] = True
+                    E.joined[b] = True
                 else:
-                    left[b] = True
+                    E.left[b] = True
             coupled[b, i] = now
     # a scheduled joint failure: lock it, and project the impulse onto the chains twice (§8)
-    if steps[b] == failure_step[b]:
-        i, k = failure_joint[b, 0], failure_joint[b, 1]
+    if steps[b] == E.failure_step[b]:
+        i, k = E.failure_joint[b, 0], E.failure_joint[b, 1]
         active[b, i, k] = 0.0
         qd[b, i, k] = 0.0
         if project:
@@ -438,11 +523,9 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
 def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     """After any world's step of copy ``b``: sensing, the divergence guard (over the grasps'
     loads in ``G`` too), success, reward, termination, observation and infos."""
-    t, X, V, q, qd, target, active, mode, start, arrival = S
-    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
-     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
-    reward, terminated, truncated, step_success, step_failed, clipped, torque, pos_err, ori_err, info_f, info_b, arm_b, obs = R
-    n, M = P[1].shape
+    steps, within, success, diverged, prev_error = E.steps, E.within, E.success, E.diverged, E.prev_error
+    pos_err, ori_err = R.position_error, R.orientation_error
+    n, M = S.q.shape[1], S.q.shape[2]
     # sensing, the divergence guard
     if _sense_copy(b, S, P, cf, ci, ws, O, scratch) or _loads_out_of_range(b, G):
         diverged[b] = True
@@ -451,9 +534,9 @@ def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     # success: held for hold_time (after the handover), begun inside the arrival window
     done = True
     if ci[CI_HAS_JOIN]:
-        done = done and joined[b]
+        done = done and E.joined[b]
     if ci[CI_HAS_LEAVE]:
-        done = done and left[b]
+        done = done and E.left[b]
     inside = pos_err[b] < cf[CF_POS_TOL] and ori_err[b] < cf[CF_ORI_TOL] and done
     within[b] = within[b] + 1 if inside else 0
     hold = ci[CI_HOLD]
@@ -462,32 +545,32 @@ def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
         begun = _np_round9(float(steps[b] - within[b] + 1) * cf[CF_PERIOD])
         ok = ok and begun >= cf[CF_WIN_LO] and begun <= cf[CF_WIN_HI]
     if ok and not success[b]:
-        time_to_target[b] = _np_round9(float(steps[b] - hold + 1) * cf[CF_PERIOD])
+        E.time_to_target[b] = _np_round9(float(steps[b] - hold + 1) * cf[CF_PERIOD])
     success[b] = success[b] or ok
-    if O[11][b] > cf[CF_MAX_CERR]:
-        chain_broken[b] = True
-    fastest = abs(O[5][b, 0, 0])
+    if O.constraint_error[b] > cf[CF_MAX_CERR]:
+        E.chain_broken[b] = True
+    fastest = abs(O.qd[b, 0, 0])
     for i in range(n):
         for k in range(M):
-            fastest = _np_max(fastest, abs(O[5][b, i, k]))
+            fastest = _np_max(fastest, abs(O.qd[b, i, k]))
     if fastest > cf[CF_MAX_SPEED]:
-        overspeed[b] = True
-    failed = world_failed[b] or diverged[b] or chain_broken[b] or overspeed[b]
+        E.overspeed[b] = True
+    failed = E.world_failed[b] or diverged[b] or E.chain_broken[b] or E.overspeed[b]
     # reward (core.MultiArmCore.step's formula, grouped as there)
     progress = 0.0 if diverged[b] else prev_error[b] - error
     r = cf[CF_PROGRESS] * progress - cf[CF_EFFORT] * effort
     r = r + cf[CF_BONUS] * (1.0 if ok else 0.0) - cf[CF_PENALTY] * (1.0 if failed else 0.0)
-    paid = initial_error[b] - prev_error[b] + progress
+    paid = E.initial_error[b] - prev_error[b] + progress
     r = r - cf[CF_REFUND] * cf[CF_PROGRESS] * paid * (1.0 if failed else 0.0)
     prev_error[b] = error
-    reward[b] = r
-    terminated[b] = ok or failed
-    step_success[b] = ok
-    step_failed[b] = failed
-    truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
-    if not _observe_copy(b, O, ci, cf, static, coupled, obs):
+    R.reward[b] = r
+    R.terminated[b] = ok or failed
+    R.success[b] = ok
+    R.failed[b] = failed
+    R.truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
+    if not _observe_copy(b, O, ci, cf, static, E.coupled, R.obs):
         diverged[b] = True  # the last net (unreachable with the bounds above)
-    _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b)
+    _write_infos(b, O, E, G, R)
 
 
 
@@ -563,17 +646,14 @@ def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch):
     """The snapshot, errors, observation and infos of the copies ``index`` just reset; the
     initial error ``e_0`` is written to ``prev_error`` and ``initial_error``.  Returns the
     number of those copies whose state is out of range (the caller refuses the draw)."""
-    (steps, within, success, time_to_target, failure_step, failure_joint, clipped_total, diverged, chain_broken,
-     overspeed, prev_error, initial_error, coupled, joined, left, world_failed) = E
-    pos_err, ori_err, info_f, info_b, arm_b, obs = R[7], R[8], R[9], R[10], R[11], R[12]
     n_bad = 0
     for b in index:
         if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]) or _loads_out_of_range(b, G):
             n_bad += 1
-        e = _errors_copy(b, O, cf, pos_err, ori_err)
-        prev_error[b] = e
-        initial_error[b] = e
-        if not _observe_copy(b, O, ci, cf, static, coupled, obs):
-            diverged[b] = True
-        _write_infos(b, O, E, G, pos_err, ori_err, info_f, info_b, arm_b)
+        e = _errors_copy(b, O, cf, R.position_error, R.orientation_error)
+        E.prev_error[b] = e
+        E.initial_error[b] = e
+        if not _observe_copy(b, O, ci, cf, static, E.coupled, R.obs):
+            E.diverged[b] = True
+        _write_infos(b, O, E, G, R)
     return n_bad

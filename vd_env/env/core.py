@@ -29,12 +29,13 @@ Arms that leave and join (task ``handover``, design doc §12): :attr:`MultiArmCo
 times (the release not before the join), a free arm ignores its action, and success counts
 only once the schedule is done (the hold time runs from then).
 
-Two paths compute all this: compiled code (:mod:`vd_env.env.compiled`, through
-:class:`vd_env.env.fast.CompiledStep`), for the virtual world one call per step over the
-whole batch, for the pymunk world one call before and one after the world's own step; and
-the numpy code below around the world's ``step`` and ``snapshot``, for any world.  They give
-the same bits (``tests/test_compiled_step.py``); ``compiled=False`` or :data:`COMPILED` picks
-the numpy code everywhere.
+The rules above exist once, in compiled code (:mod:`vd_env.env.compiled`, through
+:class:`vd_env.env.fast.CompiledStep`), and every world runs the same sequence: act (actions
+to torques), the world's step, finish (sensing, guard, success, reward, termination,
+observation, infos).  In a world whose step is the planner's RK4 (the virtual world) the three
+are one compiled call over the whole batch; in any other (pymunk) the world's own step runs
+between the compiled act and finish.  ``tests/oracles/numpy_step.py`` writes the same rules
+in numpy over the world's snapshot, and the tests hold the two to the same bits.
 
 Nothing non-finite leaves: a copy any of whose observed quantities (pose, velocities, joints,
 forces, torques, errors, energy) is not finite or exceeds :data:`STATE_LIMIT` in magnitude
@@ -49,35 +50,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..first_use import compile_notice
-from ..geometry import pose_errors, wrap_angle
+from ..geometry import pose_errors
 from ..kinematics import joint_positions
 from ..tasks import Episode, EpisodeDrawer, TaskSpec, joint_mask
-from ..worlds import WORLD_NAMES, VirtualWorld, WorldSnapshot, world_class
 from ..validation import copies_fit, mapping, whole
+from ..worlds import WorldSnapshot, world_class, world_names
 from .compiled import first_bad_action as _first_bad_action
 from .fast import CompiledStep
+from .layout import (ANGULAR_VELOCITY_SCALE, BASE_SCALE, CONTACT_TYPES, ERROR_SCALE, FORCE_SCALE, OFFSET_SCALE,
+                     PER_ARM_INFO, QD_SCALE, STATE_LIMIT, VELOCITY_SCALE, observation_layout, observation_size)
 
-#: Contact types in the one-hot of the observation, in this order.
-CONTACT_TYPES: tuple[str, ...] = ("rigid", "point", "relative", "friction")
-#: Normalisation of the observation (divide by these).
-QD_SCALE = 2.0  # rad/s
-OFFSET_SCALE = 0.5  # m, end point relative to the task point
-ERROR_SCALE = 0.2  # m, task-point position error
-VELOCITY_SCALE = 0.2  # m/s, task-point linear velocity
-ANGULAR_VELOCITY_SCALE = 0.5  # rad/s
-FORCE_SCALE = 50.0  # N, lambda
-BASE_SCALE = 1.0  # m, the arm's base relative to the task point
 ACTION_MODES = ("residual", "absolute")
-#: Default of ``MultiArmCore(compiled=None)``: the compiled step for the virtual world.
-COMPILED = True
-#: info keys with one entry per arm: (B, n) in :meth:`MultiArmCore.info_arrays`, the agent's
-#: own entry in the parallel env's ``infos[agent]``
-PER_ARM_INFO = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
-#: A copy whose observed state exceeds this magnitude (m, rad, rad/s, N, N m) has diverged.
-STATE_LIMIT = 1e12
-#: What the divergence guard checks, and zeroes in a diverged copy.
-_OBSERVED = ("task_pose", "task_vel", "q", "qd", "lam", "tau", "end_pose", "pose_error", "constraint_error", "energy",
-             "grip_load")
+__all__ = ["ACTION_MODES", "ANGULAR_VELOCITY_SCALE", "BASE_SCALE", "CONTACT_TYPES", "ERROR_SCALE", "FORCE_SCALE",
+           "MultiArmCore", "OFFSET_SCALE", "PER_ARM_INFO", "QD_SCALE", "STATE_LIMIT", "StepResult", "VELOCITY_SCALE",
+           "action_array", "observation_layout", "observation_size"]
 
 
 def action_array(value, what: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -99,32 +85,6 @@ def action_array(value, what: str, shape: tuple[int, ...]) -> np.ndarray:
     return a.astype(float, copy=False)
 
 
-def observation_layout(max_joints: int, presence: bool = False) -> list[tuple[str, int, str]]:
-    """``(name, size, meaning)`` of each block of an agent's observation, in order; with
-    ``presence`` (tasks whose arms leave and join, design doc §12) a last block flags a coupled
-    arm, and every block of an absent (free) arm is zero."""
-    M = max_joints
-    return [
-        ("sin_q", M, "sin of joint angles (0 at padding)"),
-        ("cos_q", M, "cos of joint angles (0 at padding)"),
-        ("qd", M, f"joint velocities / {QD_SCALE} rad/s"),
-        ("active", M, "1 for a free joint, 0 for a locked joint or padding"),
-        ("tau", M, "planner torque tau^i (eq. 22) / absolute_scale"),
-        ("end_offset", 3, f"end point minus task point: x, y / {OFFSET_SCALE} m, angle (wrapped) / pi"),
-        ("pose_error", 3, f"target minus task point: x, y / {ERROR_SCALE} m, angle (wrapped) / pi"),
-        ("task_velocity", 3, f"task point velocity: x, y / {VELOCITY_SCALE} m/s, angle / {ANGULAR_VELOCITY_SCALE} rad/s"),
-        ("lambda", 3, f"lambda^i: force x, y and moment / {FORCE_SCALE}"),
-        ("base_offset", 2, f"arm base minus task point / {BASE_SCALE} m"),
-        ("obstacle", 3, f"obstacle centre minus task point / {OFFSET_SCALE} m, and 1 if there is one (else 0, 0, 0)"),
-        ("contact", len(CONTACT_TYPES), "one-hot contact type: " + ", ".join(CONTACT_TYPES)),
-    ] + ([("present", 1, "1 if the arm is coupled (an agent now), else 0 (and the whole observation 0)")]
-         if presence else [])
-
-
-def observation_size(max_joints: int, presence: bool = False) -> int:
-    return sum(size for _, size, _ in observation_layout(max_joints, presence))
-
-
 @dataclass
 class StepResult:
     """Per-copy outcome of :meth:`MultiArmCore.step` (B,) unless noted."""
@@ -143,20 +103,20 @@ class MultiArmCore:
     Args:
         task: the task.
         batch_size: number of copies.
-        world: ``"virtual"`` or ``"pymunk"``; default the task's ``world``.
+        world: a world's name (:func:`vd_env.worlds.world_names`: ``"virtual"``, ``"pymunk"``);
+            default the task's ``world``.
         action_mode: ``"residual"`` (default) or ``"absolute"``.
-        world_options: extra keyword arguments of the world class.
-        compiled: step the virtual world in one compiled call (:mod:`vd_env.env.compiled`);
-            default :data:`COMPILED`.  Other worlds always take the generic path.
+        world_options: extra keyword arguments of the world class (over what it takes from the
+            task, :meth:`vd_env.worlds.World.task_options`).
     """
 
     def __init__(self, task: TaskSpec, batch_size: int = 1, *, world: str | None = None, action_mode: str = "residual",
-                 world_options: dict | None = None, compiled: bool | None = None):
+                 world_options: dict | None = None):
         world = task.world if world is None else world
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        if world not in WORLD_NAMES:
-            raise ValueError(f"world must be one of {WORLD_NAMES}, got {world!r}")
+        if world not in world_names():
+            raise ValueError(f"world must be one of {world_names()}, got {world!r}")
         self.task = task
         self.scenario = sc = task.scenario
         self.batch_size = B = whole(batch_size, "batch_size (num_envs)", minimum=1, error=ValueError)
@@ -172,9 +132,7 @@ class MultiArmCore:
         self.has_presence = task.handover is not None or any(a.start == "free" for a in sc.arms)
         self.obs_size = observation_size(M, self.has_presence)
         tm = task.timing
-        options = mapping(world_options, "world_options")
-        if world != "virtual":  # a physics world takes the task's physical parameters too
-            options = {"params": task.physics.physics_params(), "grasp_types": task.physics.grasp_types, **options}
+        options = {**world_class(world).task_options(task), **mapping(world_options, "world_options")}
         with compile_notice():  # building a world may compile its kernels
             self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
         self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale
@@ -216,19 +174,17 @@ class MultiArmCore:
         self.coupling_events: list[list[dict]] = [[] for _ in range(B)]
         self._joined = np.zeros(B, dtype=bool)
         self._left = np.zeros(B, dtype=bool)
-        compiled = COMPILED if compiled is None else bool(compiled)
-        #: the compiled step, or None for the generic path: the whole step in the virtual world; around
-        #: the world's own step in a world that keeps the planner's state of what it measures (pymunk)
-        measures_plan = type(self.world) is VirtualWorld or hasattr(self.world, "grasp_state")
+        #: the compiled step: the whole step in a world whose step is the planner's RK4, around the
+        #: world's own step in any other
         with compile_notice():
-            self.fast: CompiledStep | None = CompiledStep(self) if compiled and measures_plan else None
+            self.fast: CompiledStep = CompiledStep(self)
         self._warm_reset = self._warm_step = False  # the first of each may compile (vd_env.first_use)
 
     @property
     def snap(self) -> WorldSnapshot | None:
-        """The world's snapshot after the last reset or step (None before the first reset); on
-        the compiled path built from its buffers when first asked for."""
-        if self._snap is None and self._ready and self.fast is not None:
+        """The world's snapshot after the last reset or step (None before the first reset), built
+        from the compiled step's buffers when first asked for."""
+        if self._snap is None and self._ready:
             self._snap = self.fast.snapshot()
         return self._snap
 
@@ -255,8 +211,6 @@ class MultiArmCore:
             self._rngs[b] = rngs[k]
             self.obstacles[b] = eps[k].obstacles
         self.world.set_obstacles(index, [e.obstacles for e in eps])
-        if self.fast is not None:
-            self.fast.set_obstacles(index, [e.obstacles for e in eps])
         self._push_left[index] = 0.0
         for b in index:
             self._step_events[b] = []
@@ -278,36 +232,20 @@ class MultiArmCore:
         for b in index:
             self.coupling_events[b] = []
         self._ready = True
-        if self.fast is not None:
-            self._snap = None
-            if not self.fast.reset(index):
-                raise ValueError(self._bad_draw())
-            return
-        self.snap = self.world.snapshot()
-        if self._out_of_range(self.snap)[index].any():
+        self._sense_reset(index)
+
+    def _sense_reset(self, index: np.ndarray) -> None:
+        """Sense, observe and score the copies ``index`` just reset (the initial error ``e_0``)."""
+        self.fast.set_obstacles(index, [self.episodes[b].obstacles for b in index])
+        self._snap = None
+        if not self.fast.reset(index):
             raise ValueError(self._bad_draw())
-        self._errors = pos, ori = pose_errors(self.snap.target, self.snap.task_pose)
-        self.prev_error[index] = self._error(pos[index], ori[index])
-        self.initial_error[index] = self.prev_error[index]
 
     def _bad_draw(self) -> str:
         return (f"task {self.task.name}: the drawn initial state is not finite or beyond {STATE_LIMIT:g} "
                 f"in magnitude; check the scenario's and the task's numbers")
 
-    def _error(self, pos: np.ndarray, ori: np.ndarray) -> np.ndarray:
-        """The reward's dimensionless pose error ``e`` from position and orientation errors."""
-        r = self.task.reward
-        return pos / r.position_scale + ori / r.orientation_scale
-
     # ------------------------------------------------------------------ stepping
-    def check_actions(self, actions) -> np.ndarray:
-        """Actions as a (B, n, M) float array; NaN or inf raises naming the agent."""
-        a = self._action_array(actions)
-        bad = ~np.isfinite(a)
-        if bad.any():
-            self._refuse_action(a, np.argwhere(bad)[0])
-        return a
-
     def _action_array(self, actions) -> np.ndarray:
         if not self._ready:
             raise RuntimeError("step() called before reset(); call reset() first")
@@ -328,59 +266,12 @@ class MultiArmCore:
         return result
 
     def _step(self, actions) -> StepResult:
-        if self.fast is not None:
-            return self._compiled_step(actions) if self.fast.virtual else self._around_world_step(actions)
-        a = self.check_actions(actions)
-        active = (self.snap.active > 0) & self.coupled[..., None]  # a free arm follows its own dynamics (§12)
-        a = np.where(active, a, 0.0)
-        over = (a > 1.0) | (a < -1.0)
-        clipped = over.sum(axis=2)
-        self.clipped_total += clipped
-        a = np.clip(a, -1.0, 1.0)
-        self._step_world(self.scale * a)
-        with np.errstate(over="ignore", invalid="ignore"):
-            snap = self.world.snapshot()
-        diverged = self._out_of_range(snap)
-        if diverged.any():  # never let NaN or inf out: report the copy as failed, observe zeros
-            self._diverged |= diverged
-            for name in _OBSERVED:
-                getattr(snap, name)[diverged] = 0.0
-        self.snap = snap
-        self._errors = pos, ori = pose_errors(snap.target, snap.task_pose)
-        error = self._error(pos, ori)
-        s = self.task.success
-        inside = (pos < s.position_tolerance) & (ori < s.orientation_tolerance) & self.handover_done  # held after it
-        self.within = np.where(inside, self.within + 1, 0)
-        success = self.within >= self._hold_steps
-        if s.arrival_window is not None:  # the hold must begin inside the window (early or late is not success)
-            begun = np.round((self.steps - self.within + 1) * self.task.timing.control_period, 9)
-            success &= (begun >= s.arrival_window[0]) & (begun <= s.arrival_window[1])
-        newly = success & ~self.success
-        # rounded so that 96 steps of 0.05 s read 4.8 s, not 4.800000000000001
-        if newly.any():
-            self.time_to_target[newly] = np.round((self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period, 9)
-        self.success |= success
-        self._chain_broken |= snap.constraint_error > s.max_constraint_error
-        self._overspeed |= np.abs(snap.qd).max(axis=(1, 2)) > s.max_joint_speed
-        failed = self.failed
-        r = self.task.reward
-        n_active = np.maximum(active.sum(axis=(1, 2)), 1)
-        effort = (a**2).sum(axis=(1, 2)) / n_active
-        progress = np.where(self._diverged, 0.0, self.prev_error - error)  # a zeroed state is no progress
-        reward = r.progress * progress - r.effort * effort
-        reward = reward + r.success_bonus * success - r.failure_penalty * failed
-        # v1: a failed episode gives back (a fraction of) all the progress it was paid
-        paid = self.initial_error - self.prev_error + progress
-        reward = reward - r.failure_refund * r.progress * paid * failed
-        self.prev_error = error
-        terminated = success | failed
-        truncated = (self.steps >= self.task.timing.max_cycles) & ~terminated
-        return StepResult(reward, terminated, truncated, success, failed, clipped)
+        return self._compiled_step(actions) if self.world.steps_in_kernel else self._around_world_step(actions)
 
     def _step_world(self, torque: np.ndarray) -> None:
-        """The world's step with ``torque`` and what surrounds it on every path but the virtual
-        world's compiled one: pushes, the handover schedule and its events, the step count, the
-        world's events of this step, a scheduled joint failure."""
+        """The world's step with ``torque`` and what surrounds it in a world that steps itself:
+        pushes, the handover schedule and its events, the step count, the world's events of this
+        step, a scheduled joint failure."""
         self._disturb()
         before = [len(ev) for ev in self.world.events]
         if self.handover is not None:
@@ -420,8 +311,7 @@ class MultiArmCore:
     def _around_world_step(self, actions) -> StepResult:
         """:meth:`step` for a world that steps itself (pymunk): the actions' torques and the
         sensing, guard, reward, observation and infos compiled (:meth:`CompiledStep.act`,
-        :meth:`CompiledStep.finish`), the world's step between them as :meth:`step` has it
-        (:meth:`_step_world`); the same results."""
+        :meth:`CompiledStep.finish`), the world's step between them (:meth:`_step_world`)."""
         fast = self.fast
         a = np.ascontiguousarray(self._action_array(actions))
         bad = fast.act(a)
@@ -475,16 +365,6 @@ class MultiArmCore:
                                             "arm": int(i), "kind": kind})
             (self._joined if kind == "join" else self._left)[b] = True
 
-    @staticmethod
-    def _out_of_range(snap: WorldSnapshot) -> np.ndarray:
-        """Copies (B,) with any observed quantity non-finite or beyond :data:`STATE_LIMIT`."""
-        B = snap.task_pose.shape[0]
-        x = np.concatenate([getattr(snap, name).reshape(B, -1) for name in _OBSERVED], axis=1)
-        if -STATE_LIMIT <= x.min() and x.max() <= STATE_LIMIT:  # the usual case: two reductions (NaN fails them)
-            return np.zeros(B, dtype=bool)
-        with np.errstate(invalid="ignore"):
-            return ~(np.abs(x) <= STATE_LIMIT).all(axis=1)
-
     def _disturb(self) -> None:
         """Start, continue or end random pushes on the objects (task ``physics.disturbance``;
         only worlds with an ``external_wrench``).  Drawn from each copy's episode generator."""
@@ -513,52 +393,12 @@ class MultiArmCore:
         """Copies whose episode has failed: a grasp broke (physics), the closed chain opened
         past ``max_constraint_error``, a joint exceeded ``max_joint_speed``, or the state
         diverged (B,)."""
-        world_failed = self.fast.world_failed if self.fast is not None else self.snap.failed
-        return world_failed | self._diverged | self._chain_broken | self._overspeed
+        return self.fast.world_failed | self._diverged | self._chain_broken | self._overspeed
 
     # ------------------------------------------------------------------ observing
     def observations(self) -> np.ndarray:
         """Every agent's observation, (B, n, obs_size) float32 (see :func:`observation_layout`)."""
-        if self.fast is not None:
-            return self.fast.observations()
-        s = self.snap
-        B, n = self.batch_size, self.n_agents
-        exists = self._joint_exists[None]
-        sin_q = np.where(exists, np.sin(s.q), 0.0)
-        cos_q = np.where(exists, np.cos(s.q), 0.0)
-        offset = s.end_pose - s.task_pose[:, None, :]
-        offset[..., :2] /= OFFSET_SCALE
-        offset[..., 2] = wrap_angle(offset[..., 2]) / np.pi
-        err = s.pose_error.copy()
-        err[:, :2] /= ERROR_SCALE
-        err[:, 2] /= np.pi
-        vel = s.task_vel.copy()
-        vel[:, :2] /= VELOCITY_SCALE
-        vel[:, 2] /= ANGULAR_VELOCITY_SCALE
-        base = (self._base[None] - s.task_pose[:, None, :2]) / BASE_SCALE
-        obstacle = np.zeros((B, 3))
-        for b in range(B):
-            if self.obstacles[b]:
-                obstacle[b, :2] = (self.obstacles[b][0].mean(axis=0) - s.task_pose[b, :2]) / OFFSET_SCALE
-                obstacle[b, 2] = 1.0
-        per_arm_shared = lambda x: np.broadcast_to(x[:, None, :], (B, n, x.shape[1]))  # noqa: E731
-        obs = np.concatenate(
-            [
-                sin_q, cos_q, s.qd / QD_SCALE, s.active, s.tau / self.task.action.absolute_scale,
-                offset, per_arm_shared(err), per_arm_shared(vel), s.lam / FORCE_SCALE, base, per_arm_shared(obstacle),
-                np.broadcast_to(self._contact[None], (B, n, self._contact.shape[1])),
-            ],
-            axis=2,
-        )
-        if self.has_presence:  # absent (free) arms observe zeros and a presence flag 0
-            obs = np.concatenate([obs * self.coupled[..., None], self.coupled[..., None].astype(float)], axis=2)
-        with np.errstate(over="ignore", invalid="ignore"):
-            obs = obs.astype(np.float32)
-        bad = ~np.isfinite(obs).all(axis=(1, 2))
-        if bad.any():  # a last net (the bounds above make it unreachable): fail the copy, observe zeros
-            self._diverged |= bad
-            obs[bad] = 0.0
-        return obs
+        return self.fast.observations()
 
     def info_arrays(self) -> dict[str, np.ndarray]:
         """Every copy's diagnostics as arrays: the same keys, shapes and dtypes at every step,
@@ -568,53 +408,17 @@ class MultiArmCore:
         seed tests: ``data_equivalence``) never take NaN as equal to NaN.  Grasp events are
         flags *on the step they happen*: ``grasp_broke`` / ``grasp_slipped`` (per arm) and
         ``object_lost``; the full log with substep times is ``world.events[b]``."""
-        if self.fast is not None:
-            return self.fast.info_arrays()
-        s = self.snap
-        pos, ori = self._errors  # of this snapshot, computed once by reset / step
-        B, n = self.batch_size, self.n_agents
-        broke, slipped, lost = np.zeros((B, n), dtype=bool), np.zeros((B, n), dtype=bool), np.zeros(B, dtype=bool)
-        for b, events in enumerate(self._step_events):
-            for e in events:
-                if e["kind"] == "lost" or e["arm"] < 0:
-                    lost[b] = True
-                else:
-                    (broke if e["kind"] == "break" else slipped)[b, e["arm"]] = True
-        return {
-            "position_error": pos,
-            "orientation_error": ori,
-            "constraint_error": s.constraint_error.copy(),
-            "energy": s.energy.copy(),
-            "success": self.success.copy(),
-            "failed": self.failed,
-            "chain_broken": self._chain_broken.copy(),
-            "overspeed": self._overspeed.copy(),
-            "time_to_target": np.where(np.isnan(self.time_to_target), np.inf, self.time_to_target),
-            "steps": self.steps.copy(),
-            "joint_failed": (self.failure_step >= 0) & (self.steps >= self.failure_step),
-            "grasp_ok": s.grasp_ok.astype(bool),
-            "grasp_broke": broke,
-            "grasp_slipped": slipped,
-            "coupled": self.coupled.copy(),
-            "object_lost": lost,
-        }
+        return self.fast.info_arrays()
 
     def infos(self, b: int) -> dict:
         """The diagnostics of copy ``b``: :meth:`info_arrays` at ``b`` as Python scalars
         (``float``, ``bool``, ``int``) and bool arrays (n,) for :data:`PER_ARM_INFO`."""
-        if self.fast is not None:
-            return self.fast.infos(b)
-        return {key: value[b].copy() if key in PER_ARM_INFO else value[b].item()
-                for key, value in self.info_arrays().items()}
+        return self.fast.infos(b)
 
     def agent_infos(self, b: int, clipped) -> list[dict]:
         """Each agent's ``infos`` of copy ``b`` (the parallel env's): :meth:`infos` with the agent's
         own entries of :data:`PER_ARM_INFO` as bools and its ``clipped`` count (``clipped`` (n,))."""
-        if self.fast is not None:
-            return self.fast.agent_infos(b, clipped)
-        base = self.infos(b)
-        return [{**base, **{key: bool(base[key][i]) for key in PER_ARM_INFO}, "clipped": int(clipped[i])}
-                for i in range(self.n_agents)]
+        return self.fast.agent_infos(b, clipped)
 
     # ------------------------------------------------------------------ drawing
     def scene(self, b: int, trail: np.ndarray):

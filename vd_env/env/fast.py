@@ -13,28 +13,24 @@ from __future__ import annotations
 import numpy as np
 
 from .. import threads
-from ..worlds import VirtualWorld, WorldSnapshot
+from ..worlds import WorldSnapshot
 from . import compiled as K
-
-#: Every agent's info keys, in the order the generic path gives them.
-AGENT_INFO_KEYS = ("position_error", "orientation_error", "constraint_error", "energy", "success", "failed",
-                   "chain_broken", "overspeed", "time_to_target", "steps", "joint_failed", "grasp_ok", "grasp_broke",
-                   "grasp_slipped", "coupled", "object_lost", "clipped")
-_ARM_INFO = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
+from .layout import AGENT_INFO_KEYS, INFO_BOOL, INFO_FLOAT, PER_ARM_INFO
 
 
 class CompiledStep:
-    """The compiled step of ``core``.  Over a :class:`~vd_env.worlds.virtual.VirtualWorld` the
-    whole step is one call; over a world that steps itself but keeps the planner's state of
-    what it measures (:class:`~vd_env.worlds.pymunk.PymunkWorld`: ``world.planner``,
-    ``world.state`` and ``world.grasp_state()``), :meth:`act` before the world's step and
-    :meth:`finish` after it do the rest, in the same arithmetic as the generic path."""
+    """The compiled step of ``core``.  Over a world whose step is the planner's RK4
+    (:attr:`World.steps_in_kernel`: the virtual world) the whole step is one call; over any
+    other world (pymunk) :meth:`act` before the world's own step and :meth:`finish` after it do
+    the rest, from the planner state the world measures (``world.planner``, ``world.state``,
+    ``world.grasp_state()``)."""
 
     def __init__(self, core):
         self.core = core
         world = core.world
         planner = world.planner
-        self.virtual = type(world) is VirtualWorld
+        #: the whole step in one compiled call (the world's step is the planner's RK4)
+        self.virtual = world.steps_in_kernel
         B, n, M, D = core.batch_size, core.n_agents, core.max_joints, core.obs_size
         task = core.task
         s, r, tm = task.success, task.reward, task.timing
@@ -64,30 +60,31 @@ class CompiledStep:
         ci[K.CI_PROJECT] = planner.projection
         ci[K.CI_LAW_PAPER] = planner.law == "paper"
         self.cf, self.ci = cf, ci
-        # the snapshot and sensing (O), the outputs (R), static observation parts
         f = lambda *shape: np.zeros(shape)  # noqa: E731
-        self.O = (f(B), f(B, 3), f(B, 3), f(B, 3), f(B, n, M), f(B, n, M), f(B, n, M),  # t, pose, vel, target, q, qd, active
-                  f(B, n, 3), f(B, n, M), f(B, n, 3), f(B, 3), f(B), f(B),  # lam, tau, end_pose, pose_error, cerr, energy
-                  f(B, 3), f(B, n, M), f(B, n, 12), f(B, n, M),  # task_acc, qdd, diag, zero torque (scratch)
-                  np.asarray(planner._inertia, float).copy(), np.ascontiguousarray(planner._holding_gain_per_arm, float))
+        self.O = K.Sensed(
+            t=f(B), task_pose=f(B, 3), task_vel=f(B, 3), target=f(B, 3), q=f(B, n, M), qd=f(B, n, M),
+            active=f(B, n, M), lam=f(B, n, 3), tau=f(B, n, M), end_pose=f(B, n, 3), pose_error=f(B, 3),
+            constraint_error=f(B), energy=f(B), task_acc=f(B, 3), qdd=f(B, n, M), diag=f(B, n, 12),
+            zero_torque=f(B, n, M), inertia=np.asarray(planner._inertia, float).copy(),
+            gain_per_arm=np.ascontiguousarray(planner._holding_gain_per_arm, float))
         self.torque = np.zeros((B, n, M))
         if self.virtual:
             world._torque = self.torque  # the virtual world's record of its last torque
-        self.R = (f(B), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, bool),
-                  np.zeros((B, n), np.int64), self.torque, f(B), f(B),  # reward .. clipped, torque, pos, ori errors
-                  f(B, len(K.INFO_FLOAT)), np.zeros((B, len(K.INFO_BOOL)), bool), np.zeros((B, n, 4), bool),
-                  np.zeros((B, n, D), np.float32))
+        self.R = K.Outputs(
+            reward=f(B), terminated=np.zeros(B, bool), truncated=np.zeros(B, bool), success=np.zeros(B, bool),
+            failed=np.zeros(B, bool), clipped=np.zeros((B, n), np.int64), torque=self.torque, position_error=f(B),
+            orientation_error=f(B), info_float=f(B, len(INFO_FLOAT)), info_bool=np.zeros((B, len(INFO_BOOL)), bool),
+            info_arm=np.zeros((B, n, 4), bool), obs=np.zeros((B, n, D), np.float32))
         self.obstacle = f(B, 3)  # centre of the first obstacle and a flag, per copy
-        self.static = (np.ascontiguousarray(core._joint_exists), np.ascontiguousarray(core._base, float),
-                       np.ascontiguousarray(core._contact, float), self.obstacle)
+        self.static = K.Fixed(joint_exists=np.ascontiguousarray(core._joint_exists),
+                              base=np.ascontiguousarray(core._base, float),
+                              contact=np.ascontiguousarray(core._contact, float), obstacle=self.obstacle)
         self.world_failed = np.zeros(B, bool)
         # what the world measures beside the planner's state: per arm (grasp ok, broke, slipped this
         # step), the object lost this step, the grasps' loads
-        self.grasp = np.zeros((B, n, 3), bool)
+        self.G = K.Grasps(state=np.zeros((B, n, 3), bool), lost=np.zeros(B, bool), grip_load=f(B, n))
+        self.grasp, self.lost, self.grip_load = self.G
         self.grasp[..., 0] = True
-        self.lost = np.zeros(B, bool)
-        self.grip_load = f(B, n)
-        self.G = (self.grasp, self.lost, self.grip_load)
         self.effort = f(B)
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
         self.arrived = np.zeros((B, n), bool)
@@ -96,15 +93,18 @@ class CompiledStep:
         self._params = planner._params
 
     # ------------------------------------------------------------------ kernel calls
-    def _state(self):
+    def _state(self) -> K.State:
         s = self.core.world.state
-        return (s.t, s.task_pose, s.task_vel, s.q, s.qd, s.target, s.active, s.mode, s.start, s.arrival)
+        return K.State(t=s.t, task_pose=s.task_pose, task_vel=s.task_vel, q=s.q, qd=s.qd, target=s.target,
+                       active=s.active, mode=s.mode, start=s.start, arrival=s.arrival)
 
-    def _book(self):
+    def _book(self) -> K.Episodes:
         c = self.core
-        return (c.steps, c.within, c.success, c.time_to_target, c.failure_step, c.failure_joint, c.clipped_total,
-                c._diverged, c._chain_broken, c._overspeed, c.prev_error, c.initial_error, c.coupled, c._joined,
-                c._left, self.world_failed)
+        return K.Episodes(steps=c.steps, within=c.within, success=c.success, time_to_target=c.time_to_target,
+                          failure_step=c.failure_step, failure_joint=c.failure_joint, clipped_total=c.clipped_total,
+                          diverged=c._diverged, chain_broken=c._chain_broken, overspeed=c._overspeed,
+                          prev_error=c.prev_error, initial_error=c.initial_error, coupled=c.coupled,
+                          joined=c._joined, left=c._left, world_failed=self.world_failed)
 
     def set_obstacles(self, index, obstacles) -> None:
         for b, obs in zip(index, obstacles):
@@ -165,46 +165,47 @@ class CompiledStep:
     def result(self):
         """(reward, terminated, truncated, success, failed, clipped) of the last step, fresh arrays."""
         R = self.R
-        return R[0].copy(), R[1].copy(), R[2].copy(), R[3].copy(), R[4].copy(), R[5].copy()
+        return R.reward.copy(), R.terminated.copy(), R.truncated.copy(), R.success.copy(), R.failed.copy(), \
+            R.clipped.copy()
 
     def snapshot(self) -> WorldSnapshot:
         O = self.O
-        B, n = self.core.batch_size, self.core.n_agents
-        return WorldSnapshot(t=O[0].copy(), task_pose=O[1].copy(), task_vel=O[2].copy(), target=O[3].copy(),
-                             q=O[4].copy(), qd=O[5].copy(), active=O[6].copy(), lam=O[7].copy(), tau=O[8].copy(),
-                             end_pose=O[9].copy(), pose_error=O[10].copy(), constraint_error=O[11].copy(),
-                             energy=O[12].copy(), grasp_ok=self.grasp[..., 0].copy(),
+        return WorldSnapshot(t=O.t.copy(), task_pose=O.task_pose.copy(), task_vel=O.task_vel.copy(),
+                             target=O.target.copy(), q=O.q.copy(), qd=O.qd.copy(), active=O.active.copy(),
+                             lam=O.lam.copy(), tau=O.tau.copy(), end_pose=O.end_pose.copy(),
+                             pose_error=O.pose_error.copy(), constraint_error=O.constraint_error.copy(),
+                             energy=O.energy.copy(), grasp_ok=self.grasp[..., 0].copy(),
                              grip_load=np.where(self.core._diverged[:, None], 0.0, self.grip_load),
                              failed=self.world_failed.copy())
 
     def errors(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.R[7].copy(), self.R[8].copy()
+        return self.R.position_error.copy(), self.R.orientation_error.copy()
 
     def observations(self) -> np.ndarray:
-        return self.R[12].copy()
+        return self.R.obs.copy()
 
     def info_arrays(self) -> dict[str, np.ndarray]:
-        f, bo, arm = self.R[9], self.R[10], self.R[11]
-        out = {key: f[:, j].copy() for j, key in enumerate(K.INFO_FLOAT[:4])}
-        out.update((key, bo[:, j].copy()) for j, key in enumerate(K.INFO_BOOL[:4]))
+        f, bo, arm = self.R.info_float, self.R.info_bool, self.R.info_arm
+        out = {key: f[:, j].copy() for j, key in enumerate(INFO_FLOAT[:4])}
+        out.update((key, bo[:, j].copy()) for j, key in enumerate(INFO_BOOL[:4]))
         out["time_to_target"] = f[:, 4].copy()
         out["steps"] = self.core.steps.copy()
         out["joint_failed"] = bo[:, 4].copy()
-        out.update((key, arm[:, :, j].copy()) for j, key in enumerate(_ARM_INFO))
+        out.update((key, arm[:, :, j].copy()) for j, key in enumerate(PER_ARM_INFO))
         out["object_lost"] = bo[:, 5].copy()
         return out
 
-    def _shared(self, b: int) -> list:
-        f, bo = self.R[9][b].tolist(), self.R[10][b].tolist()
+    def _shared(self, b: int) -> tuple[list, bool]:
+        f, bo = self.R.info_float[b].tolist(), self.R.info_bool[b].tolist()
         return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], bo[5]
 
     def infos(self, b: int) -> dict:
         head, lost = self._shared(b)
-        arm = self.R[11][b]
+        arm = self.R.info_arm[b]
         return dict(zip(AGENT_INFO_KEYS, head + [arm[:, j].copy() for j in range(4)] + [lost]))
 
     def agent_infos(self, b: int, clipped) -> list[dict]:
         head, lost = self._shared(b)
-        rows = self.R[11][b].tolist()
+        rows = self.R.info_arm[b].tolist()
         counts = np.asarray(clipped).tolist()
         return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + [lost, counts[i]])) for i in range(len(rows))]

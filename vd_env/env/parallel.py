@@ -200,7 +200,7 @@ class MultiArmParallelEnv(ParallelEnv):
         batch = np.zeros((1, self.core.n_agents, M))
         for i, agent in enumerate(self.possible_agents):
             if agent in self.agents:  # an absent arm's action, if given, is ignored (design doc §12)
-                batch[0, i] = action_array(actions[agent], f"action of agent {agent!r}", (M,))  # NaN / inf is refused, naming the agent, by core.check_actions
+                batch[0, i] = action_array(actions[agent], f"action of agent {agent!r}", (M,))  # NaN / inf is refused, naming the agent, by the core's step
         result = self.core.step(batch)
         self._obs = self.core.observations()[0]
         self._view.record()

@@ -48,6 +48,7 @@ import yaml
 from ..resources import TASK_DIR, config_path
 from ..scenario import ConfigError, Scenario, load_scenario
 from ..scenario.load import MAX_NAME, _Ctx, _number
+from ..worlds import DEFAULT_WORLD, world_class, world_names
 from ..yamlio import MAX_MESSAGE, brief, key_name, read_yaml, shorten
 from .spec import (
     ActionScale,
@@ -65,14 +66,14 @@ from .spec import (
 
 
 def _discover() -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(every shipped task, the physics ones): virtual-world tasks first, then pymunk ones,
-    alphabetical within each.  Reads only each file's ``world`` key."""
+    """(every shipped task, the physics ones): tasks of the default (virtual) world first, then
+    those of a world with bodies, alphabetical within each.  Reads only each file's ``world`` key."""
     worlds = {}
     for path in sorted(TASK_DIR.glob("*.yaml")):
         raw = yaml.safe_load(path.read_text()) or {}
-        worlds[path.stem] = str(raw.get("world", "virtual")) if isinstance(raw, dict) else "virtual"
-    names = tuple(sorted(worlds, key=lambda t: (worlds[t] != "virtual", t)))
-    return names, tuple(t for t in names if worlds[t] == "pymunk")
+        worlds[path.stem] = str(raw.get("world", DEFAULT_WORLD)) if isinstance(raw, dict) else DEFAULT_WORLD
+    names = tuple(sorted(worlds, key=lambda t: (worlds[t] != DEFAULT_WORLD, t)))
+    return names, tuple(t for t in names if worlds[t] != DEFAULT_WORLD)
 
 
 #: The shipped tasks (``configs/tasks/*.yaml``).
@@ -128,13 +129,8 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
     params = raw.get("params")
     params = {} if params is None else params
     if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
-        raise ConfigError(f"{source}: physics.params: must be a mapping of PhysicsParams fields")
-    from ..worlds.pymunk.params import PhysicsParams
-
-    try:  # validate now, with PhysicsParams' own messages
-        PhysicsParams(**params).torque_limits(scenario.max_joints)  # one per joint index, if a list
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{source}: physics.params: {brief(exc) if len(str(exc)) > 300 else exc}") from None
+        raise ConfigError(f"{source}: physics.params: must be a mapping of the physics world's parameters "
+                          f"(pymunk: PhysicsParams fields)")
     kinds = raw.get("grasp_types")
     if kinds is not None:
         if (not isinstance(kinds, list) or len(kinds) != scenario.n_arms
@@ -301,7 +297,7 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
         reward=_section(source, raw, "reward", Reward),
         action=_section(source, raw, "action", ActionScale),
         law=str(raw.get("law", "paper")),
-        world=str(raw.get("world", "virtual")),
+        world=str(raw.get("world", DEFAULT_WORLD)),
         physics=_physics(source, raw.get("physics"), scenario),
         handover=_handover(source, raw.get("handover"), scenario),
     )
@@ -314,7 +310,7 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
                               f"{length:g} s): the joint would never fail")
         if failure_time[1] > 1e6:
             raise ConfigError(f"{source}: randomise.joint_failure.time: t_max must be at most 1e6 s, got {failure_time[1]:g}")
-    _check_physics_world(spec, source)
+    _check_worlds(spec, source)
     check_reach(spec, source)
     return spec
 
@@ -352,24 +348,14 @@ def _handover(source: str, raw: Any, scenario: Scenario) -> HandoverSpec | None:
     return HandoverSpec(join=out.get("join"), leave=out.get("leave"))
 
 
-def _check_physics_world(spec: TaskSpec, source: str) -> None:
-    """What the physics world would refuse when built: grasp types, and a control period that
-    is not a whole number of physics steps (pymunk tasks)."""
-    from ..worlds.pymunk.world import _resolve_grasp_types
-    from ..validation import MAX_PHYSICS_SUBSTEPS
-    from ..worlds.virtual import substeps_for
-
-    if spec.physics.grasp_types is not None:
+def _check_worlds(spec: TaskSpec, source: str) -> None:
+    """What a world would refuse when built from the task (:meth:`vd_env.worlds.World.check_task`):
+    its own world in full, every other world what the file gives it (``world=`` may pick any)."""
+    for name in world_names():
         try:
-            _resolve_grasp_types(spec.scenario, spec.physics.grasp_types)
-        except ValueError as exc:
-            raise ConfigError(f"{source}: physics.{exc}") from None
-    if spec.world == "pymunk":
-        dt = spec.physics.physics_params().dt
-        try:
-            substeps_for(spec.timing.control_period, dt, step_name="physics.params.dt", limit=MAX_PHYSICS_SUBSTEPS)
-        except ValueError as exc:
-            raise ConfigError(f"{source}: timing.{exc}") from None
+            world_class(name).check_task(spec, own=name == spec.world)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{source}: {exc}") from None
 
 
 #: At load, episodes are drawn until :data:`_PROBE_EPISODES` are found; if that takes more than

@@ -18,7 +18,7 @@ import numpy as np
 from ..planner import LAWS
 from ..scenario import ConfigError, Scenario, check_times, stable_dt
 from ..scenario.tuning import tune_inertia
-from ..worlds import WORLD_NAMES, substeps_for
+from ..worlds import DEFAULT_WORLD, substeps_for, world_names
 from ..validation import MAX_CONTROL_PERIOD, MAX_PARAMETER, MAX_SECONDS, MIN_PARAMETER, MIN_STEP, number, seconds, whole
 from ..yamlio import brief
 
@@ -128,18 +128,15 @@ class DisturbanceSpec:
 
 @dataclass(frozen=True)
 class PhysicsSpec:
-    """The physics world's settings of a task: :class:`~vd_env.physics.params.PhysicsParams`
-    fields (``params``), per-arm ``grasp_types`` overrides, an obstacle, disturbances."""
+    """What a task gives a world with bodies (:attr:`vd_env.worlds.World.has_bodies`): the
+    world's parameters (``params``, checked and used by the world: for pymunk the fields of
+    :class:`~vd_env.worlds.pymunk.PhysicsParams`), per-arm ``grasp_types`` overrides, an
+    obstacle, disturbances."""
 
     params: tuple[tuple[str, Any], ...] = ()
     grasp_types: tuple[str | None, ...] | None = None
     obstacle: ObstacleSpec | None = None
     disturbance: DisturbanceSpec | None = None
-
-    def physics_params(self):
-        from ..worlds.pymunk.params import PhysicsParams
-
-        return PhysicsParams(**dict(self.params))
 
 
 @dataclass(frozen=True)
@@ -167,7 +164,7 @@ class TaskSpec:
     reward: Reward = field(default_factory=Reward)
     action: ActionScale = field(default_factory=ActionScale)
     law: str = "paper"
-    world: str = "virtual"
+    world: str = DEFAULT_WORLD
     physics: PhysicsSpec = field(default_factory=PhysicsSpec)
     handover: HandoverSpec | None = None
 
@@ -289,7 +286,7 @@ def validate_task(spec: TaskSpec, source: str) -> None:
         v = getattr(spec.reward, name)
         if not lo <= v <= hi:
             raise ConfigError(f"{source}: reward.{name}: must be between {lo:g} and {hi:g}, got {v:g}")
-    if not isinstance(spec.world, str) or spec.world not in WORLD_NAMES:
-        raise ConfigError(f"{source}: world: must be one of {', '.join(WORLD_NAMES)}, got {brief(spec.world)}")
+    if not isinstance(spec.world, str) or spec.world not in world_names():
+        raise ConfigError(f"{source}: world: must be one of {', '.join(world_names())}, got {brief(spec.world)}")
     if not isinstance(spec.law, str) or spec.law not in LAWS:
         raise ConfigError(f"{source}: law: must be one of {', '.join(LAWS)}, got {brief(spec.law)}")

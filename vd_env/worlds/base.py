@@ -5,9 +5,25 @@ period at a time.  The environment (:mod:`vd_env.env`) only talks to this interf
 planner's own virtual dynamics (:class:`~vd_env.worlds.virtual.VirtualWorld`) and pymunk
 contact physics (:class:`~vd_env.worlds.pymunk.PymunkWorld`) are interchangeable.
 
-Optional features (obstacles, external pushes, grasp events, contact points, physical grasp
-types) are declared here with defaults that mean "this world has none", so the environment
-never probes a world with ``hasattr``.
+What the tasks and the environment need of a world is declared here, so they never import a
+world's module, test its type or probe its attributes:
+
+* **the plan it measures**: every world keeps the planner (:attr:`World.planner`) and its
+  state as the world measures it (:attr:`World.state`, a :class:`~vd_env.planner.PlannerState`);
+  the environment's compiled step (:mod:`vd_env.env.compiled`) senses, rewards and observes
+  from them, the same rules in every world;
+* **who integrates it**: :attr:`World.steps_in_kernel` is True for a world whose step *is* the
+  planner's RK4 (the virtual world): the environment then runs the whole step in one compiled
+  call; any other world's :meth:`World.step` runs between the compiled act and finish;
+* **its grasps**: :meth:`World.grasp_state` (every grasp holds in a world without bodies);
+* **its part of a task file**: :meth:`World.check_task` refuses what the world would refuse
+  when built from a task, naming the field, and :meth:`World.task_options` turns the task's
+  ``physics`` section into the world's keyword arguments;
+* **capabilities** with defaults that mean "this world has none": :attr:`World.has_bodies`
+  (obstacles, external pushes, grasp events, contact points, physical grasp types).
+
+A new world is a module with a :class:`World` subclass and one line in
+:data:`vd_env.worlds.WORLDS` (or :func:`vd_env.worlds.register_world`).
 
 Torque convention (both worlds): the environment passes a joint torque ``u`` per copy, arm
 and joint, and a flag ``planner_torque``.  With ``planner_torque=True`` (residual mode) the
@@ -20,10 +36,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..scenario import Scenario
+
+if TYPE_CHECKING:
+    from ..planner import Planner, PlannerState
+    from ..tasks.spec import TaskSpec
 
 
 @dataclass
@@ -84,6 +105,16 @@ class World(ABC):
 
     #: short name used in ``world=`` arguments and task ids
     name: str = ""
+    #: the world's step is the planner's own RK4 (:meth:`~vd_env.planner.Planner.step`) and
+    #: nothing else, so the environment integrates it inside its compiled step
+    steps_in_kernel: bool = False
+    #: the world has bodies: obstacles collide, pushes move the object, grasps can break or
+    #: slip, contacts can be drawn (a task's ``physics`` section means something to it)
+    has_bodies: bool = False
+    #: the planner whose state :attr:`state` is; its parameters are the compiled step's
+    planner: "Planner"
+    #: the planner's state as the world measures it (B copies), updated by :meth:`step`
+    state: "PlannerState"
     #: estimated memory of one copy (bytes): a fixed part and a part per joint slot (arms x
     #: the most joints), measured with ``tracemalloc`` over batches of 64 and 2048 copies of
     #: the shipped tasks (the virtual world: 5.9-9.3 KB per copy) and rounded up; the env
@@ -95,6 +126,17 @@ class World(ABC):
     def copy_bytes(cls, scenario: Scenario) -> float:
         """Estimated memory (bytes) one copy of ``scenario`` takes in this world."""
         return cls.copy_bytes_fixed + cls.copy_bytes_per_joint * scenario.n_arms * scenario.max_joints
+
+    @classmethod
+    def check_task(cls, task: "TaskSpec", *, own: bool) -> None:
+        """Raise a ValueError naming the task's field (e.g. ``physics.params.dt: ...``) for what
+        this world would refuse when built from ``task``.  ``own``: the task names this world;
+        otherwise check only what the task's file gives every world (``world=`` may pick any)."""
+
+    @classmethod
+    def task_options(cls, task: "TaskSpec") -> dict[str, Any]:
+        """The keyword arguments this world takes from ``task`` (its ``physics`` section)."""
+        return {}
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float):
         self.scenario = scenario
@@ -115,6 +157,13 @@ class World(ABC):
         """Place static polygons (world frame) in the copies ``index``; a world without
         bodies ignores them (the planner knows nothing of obstacles)."""
 
+    def grasp_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the world measures beside the planner's state: ``grasp_ok`` (B, n) bool,
+        ``grip_load`` (B, n) as a fraction of each grasp's strength, ``failed`` (B,) bool (a
+        grasp broke, the object was lost).  A world without bodies: every grasp holds, no load."""
+        B, n = self.batch_size, self.n_arms
+        return np.ones((B, n), dtype=bool), np.zeros((B, n)), np.zeros(B, dtype=bool)
+
     def contact_points(self, b: int) -> np.ndarray | None:
         """World points (k, 2) where bodies of copy ``b`` touch now; None if the world has no contacts."""
         return None
@@ -134,9 +183,13 @@ class World(ABC):
     def lock_joints(self, mask: np.ndarray) -> None:
         """Lock the joints where ``mask`` (B, n, M) is True from now on (joint failure)."""
 
-    @abstractmethod
     def snapshot(self) -> WorldSnapshot:
-        """The observable state of every copy (fresh arrays the caller may keep)."""
+        """The observable state of every copy (fresh arrays the caller may keep): the measured
+        planner state, the planner's sensing of it (``tau^i`` and ``lambda^i`` with no residual:
+        what each arm's own subsystem computes and what the expert would apply) and the grasps."""
+        grasp_ok, grip_load, failed = self.grasp_state()
+        return WorldSnapshot.from_planner(self.state, self.planner.sense(self.state), grasp_ok=grasp_ok,
+                                          grip_load=grip_load, failed=failed)
 
     # arms that leave and join (design doc §12); a world without them refuses
     def coupling(self) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 from ..planner import Planner, PlannerState
 from ..scenario import Scenario
 from ..validation import MAX_PLANNER_SUBSTEPS, substeps
-from .base import World, WorldSnapshot
+from .base import World
 
 
 def substeps_for(control_period: float, step: float, *, step_name: str = "planner_dt",
@@ -36,6 +36,7 @@ class VirtualWorld(World):
     """
 
     name = "virtual"
+    steps_in_kernel = True
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *, planner_dt: float,
                  law: str = "paper", num_threads: int | None = None):
@@ -77,12 +78,3 @@ class VirtualWorld(World):
 
     def approach(self, mask) -> None:
         self.planner.approach(self.state, mask)
-
-    def snapshot(self) -> WorldSnapshot:
-        s = self.state
-        # tau^i and lambda^i are the planner's at the current state with no residual: what
-        # each arm's own subsystem computes and what the expert would apply.
-        sense = self.planner.sense(s)
-        B, n = self.batch_size, self.n_arms
-        return WorldSnapshot.from_planner(s, sense, grasp_ok=np.ones((B, n), dtype=bool), grip_load=np.zeros((B, n)),
-                                          failed=np.zeros(B, dtype=bool))

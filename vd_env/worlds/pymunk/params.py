@@ -216,6 +216,11 @@ class PhysicsParams:
             return tl
         return (float(tl),) * max_joints
 
+    @classmethod
+    def from_task(cls, task) -> "PhysicsParams":
+        """The parameters a task's ``physics.params`` give (defaults for the rest)."""
+        return cls(**dict(task.physics.params))
+
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 

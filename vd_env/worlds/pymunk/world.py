@@ -97,7 +97,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import pymunk
@@ -105,13 +105,15 @@ import pymunk
 from ...kinematics import joint_positions
 from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
-from ..base import World, WorldSnapshot
+from ..base import World
 from ...validation import MAX_PHYSICS_SUBSTEPS, flag
 from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
 
+if TYPE_CHECKING:
+    from ...tasks.spec import TaskSpec
 
 try:  # pymunk >= 6.6: whole-space reads and writes in one call (experimental API)
     import pymunk.batch as _batch
@@ -296,10 +298,39 @@ class PymunkWorld(World):
     """
 
     name = "pymunk"
+    has_bodies = True
     #: one copy is a pymunk space with a body, shape and joints per link (measured as resident
     #: memory over 64 and 512 copies of CarryPhysics: ~140 KB), rounded up
     copy_bytes_fixed = 65536.0
     copy_bytes_per_joint = 8192.0
+
+    @classmethod
+    def check_task(cls, task: TaskSpec, *, own: bool) -> None:
+        """The task's ``physics.params`` (every task's, as ``world="pymunk"`` may run any) and
+        ``physics.grasp_types``; for a pymunk task also that its control period is a whole number
+        of physics steps."""
+        try:  # PhysicsParams' own messages
+            params = PhysicsParams.from_task(task)
+            params.torque_limits(task.scenario.max_joints)  # one per joint index, if a list
+        except (TypeError, ValueError) as exc:
+            text = str(exc)
+            raise ValueError(f"physics.params: {text if len(text) <= 300 else text[:297] + '...'}") from None
+        if task.physics.grasp_types is not None:
+            try:
+                _resolve_grasp_types(task.scenario, task.physics.grasp_types)
+            except ValueError as exc:
+                raise ValueError(f"physics.{exc}") from None
+        if own:
+            try:
+                substeps_for(task.timing.control_period, params.dt, step_name="physics.params.dt",
+                             limit=MAX_PHYSICS_SUBSTEPS)
+            except ValueError as exc:
+                raise ValueError(f"timing.{exc}") from None
+
+    @classmethod
+    def task_options(cls, task: TaskSpec) -> dict:
+        """``params`` and ``grasp_types`` from the task's ``physics`` section."""
+        return {"params": PhysicsParams.from_task(task), "grasp_types": task.physics.grasp_types}
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
@@ -895,12 +926,6 @@ class PymunkWorld(World):
         grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in self._copies], dtype=bool).reshape(B, n)
         grip_load = np.array([[g.peak for g in cp.grasps] for cp in self._copies], dtype=float).reshape(B, n)
         return grasp_ok, grip_load, self._failed.copy()
-
-    def snapshot(self) -> WorldSnapshot:
-        s = self.state
-        sense = self.planner.sense(s)
-        grasp_ok, grip_load, failed = self.grasp_state()
-        return WorldSnapshot.from_planner(s, sense, grasp_ok=grasp_ok, grip_load=grip_load, failed=failed)
 
     def close(self) -> None:
         self._copies = [None] * self.batch_size
