@@ -1,7 +1,8 @@
 """Behaviour cloning from the per-agent demonstrations of :mod:`baselines.collect_demos`.
 
     python -m baselines.collect_demos Carry --episodes 100 --out demos/ --action-mode absolute
-    python -m baselines.bc demos/Carry_expert_absolute.npz --out runs/bc_carry --config configs/train/ppo_absolute_carry.yaml
+    python -m baselines.bc demos/Carry_expert_absolute.npz --out runs/bc_carry \\
+        --config configs/train/ppo_absolute_carry.yaml
     python -m baselines.train configs/train/ppo_absolute_carry.yaml --set init_from=runs/bc_carry/bc_model.zip
 
 One network for every agent (parameter sharing, as in :mod:`baselines.vec_env`): the
@@ -191,7 +192,9 @@ def behaviour_cloning(demos, *, out: str | Path | None = None, net_arch=None, ac
 def main(argv: list[str] | None = None) -> int:
     import yaml
 
-    p = argparse.ArgumentParser(prog="python -m baselines.bc", description="Behaviour cloning (see the module docstring).")
+    p = argparse.ArgumentParser(
+        prog="python -m baselines.bc", description="Behaviour cloning (see the module docstring)."
+    )
     p.add_argument("demos", help="per-agent .npz from baselines.collect_demos")
     p.add_argument("--out", required=True, help="output folder (bc_model.zip, bc.json)")
     p.add_argument("--config", help="training config whose policy_kwargs (net_arch, activation_fn) to use")
@@ -199,9 +202,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch-size", type=whole_arg("--batch-size", minimum=1), default=256)
     p.add_argument("--lr", type=number_arg("--lr", positive=True), default=1e-3)
     p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
-    p.add_argument("--log-std", type=number_arg("--log-std"), default=-1.0, help="exploration log std saved with the policy")
+    p.add_argument(
+        "--log-std", type=number_arg("--log-std"), default=-1.0, help="exploration log std saved with the policy"
+    )
     p.add_argument("--no-value", action="store_true", help="do not fit the value head")
-    p.add_argument("--gamma", type=number_arg("--gamma", minimum=0.0, maximum=1.0), default=0.99, help="discount of the value targets")
+    p.add_argument(
+        "--gamma",
+        type=number_arg("--gamma", minimum=0.0, maximum=1.0),
+        default=0.99,
+        help="discount of the value targets",
+    )
     args = p.parse_args(argv)
     net_arch, act = None, "relu"
     if args.config:

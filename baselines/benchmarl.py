@@ -258,10 +258,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--action-mode", default="residual", choices=("residual", "absolute"),
                    help="residual: on top of the planner's torque tau^i (default); absolute: from scratch")
     p.add_argument("--max-cycles", type=whole_arg("--max-cycles", minimum=1), default=None)
-    p.add_argument("--n-envs", type=whole_arg("--n-envs", minimum=1), default=32, help="batched copies collecting (default 32)")
-    p.add_argument("--initial-std", type=number_arg("--initial-std", positive=True), default=0.135, help="the policy's initial action std (default 0.135)")
+    p.add_argument(
+        "--n-envs", type=whole_arg("--n-envs", minimum=1), default=32, help="batched copies collecting (default 32)"
+    )
+    p.add_argument(
+        "--initial-std",
+        type=number_arg("--initial-std", positive=True),
+        default=0.135,
+        help="the policy's initial action std (default 0.135)",
+    )
     p.add_argument("--eval-episodes", type=whole_arg("--eval-episodes", minimum=0), default=10)
-    p.add_argument("--batch-frames", type=whole_arg("--batch-frames", minimum=1), default=6400, help="env steps collected per iteration (default 6400)")
+    p.add_argument(
+        "--batch-frames",
+        type=whole_arg("--batch-frames", minimum=1),
+        default=6400,
+        help="env steps collected per iteration (default 6400)",
+    )
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
     if min(args.frames, args.eval_episodes, args.batch_frames, args.n_envs) < 1:

@@ -114,7 +114,10 @@ def collect(task: str, episodes: int, out: str | Path | None = None, *, seed: in
     core = env.unwrapped.core
     n, M, D = core.n_agents, core.max_joints, core.obs_size
     expert = ExpertPolicy(M, action_mode)
-    buffers, per_agent = [], {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminations", "truncations", "episode")}
+    buffers, per_agent = (
+        [],
+        {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminations", "truncations", "episode")},
+    )
     seeds, successes, returns = [], [], []
     try:
         for k in range(episodes):
@@ -155,24 +158,40 @@ def collect(task: str, episodes: int, out: str | Path | None = None, *, seed: in
             successes.append(bool(info["success"]))
             returns.append(float(np.sum(ep_rew)))
             if verbose:
-                print(f"episode {k} (seed {s}): {T} steps, return {returns[-1]:.2f}, "
-                      f"{'success' if successes[-1] else 'no success'}, final error {100 * info['position_error']:.2f} cm")
+                print(
+                    f"episode {k} (seed {s}): {T} steps, return {returns[-1]:.2f}, "
+                    f"{'success' if successes[-1] else 'no success'}, final error {100 * info['position_error']:.2f} cm"
+                )
         meta = {"task": task, "action_mode": action_mode, "world": world, "overrides": overrides, "seed": seed,
                 "episodes": episodes, "policy": "expert", "env_id": env_id(task)}
         np.savez_compressed(npz, **{k: np.concatenate(v) for k, v in per_agent.items()},
                             episode_seeds=np.asarray(seeds), success=np.asarray(successes), returns=np.asarray(returns),
                             agents=np.asarray(core.agents), meta=json.dumps(meta))
-        result = {"npz": str(npz), "world": world, "episodes": episodes, "transitions": int(sum(len(r) for r in per_agent["rewards"])),
-                  "success_rate": float(np.mean(successes)), "mean_return": float(np.mean(returns))}
+        result = {
+            "npz": str(npz),
+            "world": world,
+            "episodes": episodes,
+            "transitions": int(sum(len(r) for r in per_agent["rewards"])),
+            "success_rate": float(np.mean(successes)),
+            "mean_return": float(np.mean(returns)),
+        }
         if minari_dataset:
             with _datasets_path(root):
                 dataset = minari.create_dataset_from_buffers(
-                    dataset_id=did, buffer=buffers, env=env, eval_env=env.spec, author_email="n/a", algorithm_name="vd_env virtual-dynamics expert (ExpertPolicy)",
-                    author="vd-env", code_permalink="baselines/collect_demos.py",
-                    description=f"{episodes} episodes of the analytic expert on {task} ({action_mode} mode, {world} world); "
-                                f"episode k seeded {seed} + k. Team view: observations/actions concatenated in agent order "
-                                f"{core.agents}.",
-                    ref_max_score=float(np.mean(returns)), data_format="hdf5",
+                    dataset_id=did,
+                    buffer=buffers,
+                    env=env,
+                    eval_env=env.spec,
+                    author_email="n/a",
+                    algorithm_name="vd_env virtual-dynamics expert (ExpertPolicy)",
+                    author="vd-env",
+                    code_permalink="baselines/collect_demos.py",
+                    description=f"{episodes} episodes of the analytic expert on {task} ({action_mode} mode, "
+                    f"{world} world); "
+                    f"episode k seeded {seed} + k. Team view: observations/actions concatenated in agent order "
+                    f"{core.agents}.",
+                    ref_max_score=float(np.mean(returns)),
+                    data_format="hdf5",
                 )
                 dataset.storage.update_metadata({"world": world, "task": task, "action_mode": action_mode,
                                                  "seed": seed, "policy": "expert"})
@@ -221,8 +240,18 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     overrides = {"max_cycles": args.max_cycles} if args.max_cycles else {}
     try:
-        res = collect(args.task, args.episodes, args.out, seed=args.seed, action_mode=args.action_mode, world=args.world,
-                      minari_dataset=not args.no_minari, overwrite=args.overwrite, verbose=not args.quiet, **overrides)
+        res = collect(
+            args.task,
+            args.episodes,
+            args.out,
+            seed=args.seed,
+            action_mode=args.action_mode,
+            world=args.world,
+            minari_dataset=not args.no_minari,
+            overwrite=args.overwrite,
+            verbose=not args.quiet,
+            **overrides,
+        )
     except FileExistsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

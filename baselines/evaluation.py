@@ -137,7 +137,8 @@ def format_summary(task: str, policy: str, mode: str, s: dict) -> str:
         f"{task} / {policy} ({mode}): success {100 * s['success_rate']:.0f}% "
         f"[{100 * s['success_ci'][0]:.0f}-{100 * s['success_ci'][1]:.0f}%] of {s['episodes']}, "
         f"time to target {s['time_to_target_median']:.2f} s (median), "
-        f"final error {100 * s['final_position_error_median']:.2f} cm / {s['final_orientation_error_median']:.3f} rad (median)"
+        f"final error {100 * s['final_position_error_median']:.2f} cm / "
+        f"{s['final_orientation_error_median']:.3f} rad (median)"
     )
 
 
@@ -169,7 +170,8 @@ def expert_table(rows: list[dict]) -> str:
     """Markdown table of :func:`summarize` rows (with ``task``, ``world``, ``policy``, ``mode``,
     ``wall_s``)."""
     lines = [
-        "| task | world | policy | success (95% CI) | time to target, median (s) | final position error, median (cm) | final orientation error, median (rad) | episodes | wall (s) |",
+        "| task | world | policy | success (95% CI) | time to target, median (s) | final position error, median (cm) "
+        "| final orientation error, median (rad) | episodes | wall (s) |",
         "|---|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
@@ -177,7 +179,8 @@ def expert_table(rows: list[dict]) -> str:
         lines.append(
             f"| {r['task']} | {r['world']} | {r['policy']} ({r['mode']}) | {100 * s['success_rate']:.0f}% "
             f"({100 * s['success_ci'][0]:.0f}-{100 * s['success_ci'][1]:.0f}%) | {s['time_to_target_median']:.2f} | "
-            f"{100 * s['final_position_error_median']:.2f} | {s['final_orientation_error_median']:.3f} | {s['episodes']} | {r['wall_s']:.0f} |"
+            f"{100 * s['final_position_error_median']:.2f} | {s['final_orientation_error_median']:.3f} | "
+            f"{s['episodes']} | {r['wall_s']:.0f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -201,7 +204,9 @@ class EvalResult:
         self.position_errors.append(float(info["position_error"]))
         self.orientation_errors.append(float(info["orientation_error"]))
         ttt = info.get("time_to_target")
-        self.time_to_target.append(None if ttt is None or not math.isfinite(ttt) else float(ttt))  # env: inf until success
+        self.time_to_target.append(
+            None if ttt is None or not math.isfinite(ttt) else float(ttt)
+        )  # env: inf until success
 
     def summary(self) -> dict:
         return {
@@ -275,9 +280,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.gap:
         for task in tasks:
             g = sim_to_sim_gap(task, args.episodes, seed=args.seed)
-            print(f"{task}: pymunk vs virtual task-point path over {g['episodes']} episodes: largest deviation "
-                  f"{1000 * g['max_position_deviation']:.2f} mm (median episode {1000 * g['median_position_deviation']:.2f} mm), "
-                  f"{1000 * g['max_angle_deviation']:.2f} mrad")
+            print(
+                f"{task}: pymunk vs virtual task-point path over {g['episodes']} episodes: largest deviation "
+                f"{1000 * g['max_position_deviation']:.2f} mm "
+                f"(median episode {1000 * g['median_position_deviation']:.2f} mm), "
+                f"{1000 * g['max_angle_deviation']:.2f} mrad"
+            )
         return 0
     worlds = [None] if args.world is None else args.world.split(",")
     bad = [w for w in worlds if w is not None and w not in WORLD_NAMES]
@@ -322,9 +330,21 @@ def main(argv: list[str] | None = None) -> int:
             results = run_episodes(env, policy, args.episodes, seed=args.seed)
             wall = time.perf_counter() - start
             summary = summarize(results)
-            print(f"{format_summary(task, args.policy, mode, summary)}  [{env.core.world_name}, {wall:.1f} s]", flush=True)
-            rows.append({"task": task, "world": env.core.world_name, "policy": args.policy, "mode": mode, "overrides": sets,
-                         "wall_s": wall, "summary": summary, "episodes": [asdict(r) for r in results]})
+            print(
+                f"{format_summary(task, args.policy, mode, summary)}  [{env.core.world_name}, {wall:.1f} s]", flush=True
+            )
+            rows.append(
+                {
+                    "task": task,
+                    "world": env.core.world_name,
+                    "policy": args.policy,
+                    "mode": mode,
+                    "overrides": sets,
+                    "wall_s": wall,
+                    "summary": summary,
+                    "episodes": [asdict(r) for r in results],
+                }
+            )
             env.close()
     from pathlib import Path
 

@@ -154,8 +154,12 @@ def train(task: str, iterations: int, env_runners: int, out: str | Path, *, seed
                 progress.flush()
                 (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
                 if verbose:
-                    print(f"iteration {it}: {summary['timesteps']} env steps, return {summary['episode_return_mean']:.2f}, "
-                          f"success {summary['success_rate']:.2f}", flush=True)
+                    print(
+                        f"iteration {it}: {summary['timesteps']} env steps, "
+                        f"return {summary['episode_return_mean']:.2f}, "
+                        f"success {summary['success_rate']:.2f}",
+                        flush=True,
+                    )
         algo.stop()
         return summary
     finally:
@@ -168,13 +172,20 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m baselines.rllib", description=__doc__.split("\n\n")[0])
     p.add_argument("task", choices=TASK_NAMES)
     p.add_argument("--iterations", type=whole_arg("--iterations", minimum=1), default=10)
-    p.add_argument("--env-runners", type=whole_arg("--env-runners", minimum=0), default=2, help="sampling processes (Ray actors)")
+    p.add_argument(
+        "--env-runners", type=whole_arg("--env-runners", minimum=0), default=2, help="sampling processes (Ray actors)"
+    )
     p.add_argument("--out", required=True, help="output folder: result.json, progress.jsonl, checkpoint/")
     p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=0)
     p.add_argument("--address", default=None, help="a running Ray cluster ('auto' or HEAD_IP:6379); default: local")
     p.add_argument("--world", default=None, choices=("virtual", "pymunk"), help="default: the task's own world")
     p.add_argument("--max-cycles", type=whole_arg("--max-cycles", minimum=1), default=None)
-    p.add_argument("--train-batch-size", type=whole_arg("--train-batch-size", minimum=1), default=2000, help="env steps per iteration")
+    p.add_argument(
+        "--train-batch-size",
+        type=whole_arg("--train-batch-size", minimum=1),
+        default=2000,
+        help="env steps per iteration",
+    )
     p.add_argument("--minibatch-size", type=whole_arg("--minibatch-size", minimum=1), default=256)
     p.add_argument("--num-epochs", type=whole_arg("--num-epochs", minimum=1), default=5)
     p.add_argument("--lr", type=number_arg("--lr", positive=True), default=3e-4)

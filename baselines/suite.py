@@ -133,7 +133,9 @@ def load_suite(path: str | Path) -> Suite:
         raise SuiteError(f"{src}: expected a mapping at the top, got {brief(raw)}")
     unknown = set(raw) - {"episodes", "episode_seed", "builtins", "seeds", "rows"}
     if unknown:
-        raise SuiteError(f"{src}: unknown field(s) {sorted(unknown)}; known: episodes, episode_seed, builtins, seeds, rows")
+        raise SuiteError(
+            f"{src}: unknown field(s) {sorted(unknown)}; known: episodes, episode_seed, builtins, seeds, rows"
+        )
     episodes = _whole(raw.get("episodes", 100), f"{src}: episodes", 1)
     episode_seed = _whole(raw.get("episode_seed", DEFAULT_SEED), f"{src}: episode_seed")
     builtins = raw.get("builtins", [])
@@ -155,7 +157,9 @@ def load_suite(path: str | Path) -> Suite:
         trainer = choice(item.get("trainer"), f"{where}.trainer", TRAINERS, error=SuiteError)
         tasks = item.get("tasks")
         if not isinstance(tasks, list) or not tasks or any(t not in TASK_NAMES for t in tasks):
-            raise SuiteError(f"{where}.tasks: expected a list of task names ({', '.join(TASK_NAMES)}), got {brief(tasks)}")
+            raise SuiteError(
+                f"{where}.tasks: expected a list of task names ({', '.join(TASK_NAMES)}), got {brief(tasks)}"
+            )
         seeds = item.get("seeds", default_seeds)
         if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
             raise SuiteError(f"{where}.seeds: expected a list of distinct whole numbers, got {brief(seeds)}")
@@ -208,8 +212,23 @@ def train_commands(row: LearnedRow, task: str, seed: int, runs: Path, *, python:
     if row.trainer == "bc":
         cmds = []
         if not demos_path(runs, task).exists():
-            cmds.append([python, "-m", "baselines.collect_demos", task, "--episodes", "100", "--out", str(runs / "demos"),
-                         "--action-mode", "absolute", "--overwrite", "--quiet", "--no-minari"])
+            cmds.append(
+                [
+                    python,
+                    "-m",
+                    "baselines.collect_demos",
+                    task,
+                    "--episodes",
+                    "100",
+                    "--out",
+                    str(runs / "demos"),
+                    "--action-mode",
+                    "absolute",
+                    "--overwrite",
+                    "--quiet",
+                    "--no-minari",
+                ]
+            )
         epochs = row.budget_for(task)
         cmds.append([python, "-m", "baselines.bc", str(demos_path(runs, task)), "--out", str(out), "--config",
                      row.config_for(task), "--seed", str(seed)] + (["--epochs", str(epochs)] if epochs else []))
@@ -280,8 +299,11 @@ def aggregate_seeds(rows: list[dict]) -> dict:
     per_seed = [[EpisodeResult(**e) for e in r["episodes_detail"]] for r in rows]
     pooled = [e for eps in per_seed for e in eps]
     torque = [t for r in rows for t in r["torque_rms_per_episode"]]
-    out = {k: v for k, v in first.items() if k not in ("episodes_detail", "initial_observations", "torque_rms_per_episode",
-                                                      "model", "seed")}
+    out = {
+        k: v
+        for k, v in first.items()
+        if k not in ("episodes_detail", "initial_observations", "torque_rms_per_episode", "model", "seed")
+    }
     out.update(summarize_row(pooled, torque))
     success = [np.array([e.success for e in eps], dtype=float) for eps in per_seed]
     returns = [np.array([e.episode_return for e in eps]) for eps in per_seed]
@@ -425,8 +447,11 @@ def headline(rows: list[dict]) -> str:
     from .benchmark import _budget
 
     tasks = list(dict.fromkeys(r["task"] for r in rows if r.get("seeds")))
-    lines = ["| task | policy | budget x seeds | success [95% CI] (per seed) | time to target (s) | failed | torque RMS (N m) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| task | policy | budget x seeds | success [95% CI] (per seed) | time to target (s) | failed "
+        "| torque RMS (N m) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for task in tasks:
         for r in rows:
             if r["task"] != task or not (r.get("seeds") or r["policy"] in ("expert", "expert_absolute")):
@@ -438,7 +463,9 @@ def headline(rows: list[dict]) -> str:
             t = r.get("training") or {}
             budget = f"{_budget(t['budget'], t.get('budget_unit', ''))} x {len(r['seeds'])}" if r.get("seeds") else "-"
             ttt = "-" if r["time_to_target_mean"] is None else f"{r['time_to_target_mean']:.2f}"
-            name = {"expert": "expert (residual 0)", "expert_absolute": "expert, absolute mode"}.get(r["policy"], r["policy"])
+            name = {"expert": "expert (residual 0)", "expert_absolute": "expert, absolute mode"}.get(
+                r["policy"], r["policy"]
+            )
             lines.append(f"| {task} | {name} | {budget} | {succ} | {ttt} | {r['failures']} / {r['episodes']} | "
                          f"{r['torque_rms_mean']:.1f} |")
     return "\n".join(lines) + "\n"
@@ -448,8 +475,11 @@ def write_training(learned: list[dict], out: Path) -> Path:
     """``OUT/training.md`` / ``training.json``: each learned row's budget, seeds, wall time
     per seed, machine and the command of its first seed (the others differ only in the seed)."""
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["| task | row | trainer | budget | seeds | training wall per seed (s) | command (seed 0; others: --seed / seed=) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| task | row | trainer | budget | seeds | training wall per seed (s) "
+        "| command (seed 0; others: --seed / seed=) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     summary = []
     for r in learned:
         t = r["training"]
@@ -528,7 +558,13 @@ def write_seed_curves(suite: Suite, runs: Path, out: Path, expert: dict[str, flo
                 y = np.stack([c[j][:n] for c in curves]) * scale
                 if np.isnan(y).all():
                     continue
-                ax.plot(x, y.mean(axis=0), "-", color=colour, label=label + (" rollouts" if row.trainer == "benchmarl" else ""))
+                ax.plot(
+                    x,
+                    y.mean(axis=0),
+                    "-",
+                    color=colour,
+                    label=label + (" rollouts" if row.trainer == "benchmarl" else ""),
+                )
                 ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=colour, alpha=0.2)
         if expert and task in expert:
             ax_s.axhline(100 * expert[task], ls="--", color="k", lw=1.2, label="expert (the table's episodes)")
@@ -562,8 +598,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="docs/benchmark", help="table, curves (default docs/benchmark)")
     p.add_argument("--no-train", action="store_true", help="evaluate only; a missing model is an error")
     p.add_argument("--print-commands", action="store_true", help="print the training commands still to run, and stop")
-    p.add_argument("--benchmarl-python", default=os.environ.get("VD_ENV_BENCHMARL_PYTHON", DEFAULT_BENCHMARL_PYTHON),
-                   help=f"interpreter of BenchMARL's venv (default $VD_ENV_BENCHMARL_PYTHON or {DEFAULT_BENCHMARL_PYTHON})")
+    p.add_argument(
+        "--benchmarl-python",
+        default=os.environ.get("VD_ENV_BENCHMARL_PYTHON", DEFAULT_BENCHMARL_PYTHON),
+        help=f"interpreter of BenchMARL's venv (default $VD_ENV_BENCHMARL_PYTHON or {DEFAULT_BENCHMARL_PYTHON})",
+    )
     p.add_argument("--no-builtins", action="store_true", help="only the learned rows")
     args = p.parse_args(argv)
     try:

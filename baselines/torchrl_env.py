@@ -84,7 +84,9 @@ class VdEnvBatched(EnvBase):
             {GROUP: Composite({"reward": Unbounded((B, n, 1), dtype=torch.float32, device=device)},
                               shape=(B, n), device=device)}, shape=(B,), device=device)
         flag = lambda: Categorical(2, (B, 1), dtype=torch.bool, device=device)  # noqa: E731
-        self.done_spec = Composite({"done": flag(), "terminated": flag(), "truncated": flag()}, shape=(B,), device=device)
+        self.done_spec = Composite(
+            {"done": flag(), "terminated": flag(), "truncated": flag()}, shape=(B,), device=device
+        )
         self._rngs = [seeding.np_random(None)[0] for _ in range(B)]
         self._started = False
         if seed is not None:

@@ -2,7 +2,8 @@
 
     python -m baselines.train configs/train/ppo_residual_carry.yaml
     python -m baselines.train configs/train/ppo_residual_carry.yaml --set total_timesteps=200000 --set seed=1
-    python -m baselines.train configs/train/ppo_residual_carry.yaml --resume runs/ppo_residual_carry/checkpoints/model_100000_steps.zip
+    python -m baselines.train configs/train/ppo_residual_carry.yaml \\
+        --resume runs/ppo_residual_carry/checkpoints/model_100000_steps.zip
     python -m baselines.train configs/train/smoke.yaml --check       # validate, print the resolved config
 
 Every arm is an agent with one shared policy (parameter sharing, :mod:`baselines.vec_env`);
@@ -111,7 +112,17 @@ DEFAULTS: dict[str, Any] = {
     "verbose": 1,
 }
 #: Algorithm arguments the config sets elsewhere.
-_RESERVED = {"self", "policy", "env", "seed", "tensorboard_log", "policy_kwargs", "verbose", "device", "_init_setup_model"}
+_RESERVED = {
+    "self",
+    "policy",
+    "env",
+    "seed",
+    "tensorboard_log",
+    "policy_kwargs",
+    "verbose",
+    "device",
+    "_init_setup_model",
+}
 
 
 class TrainConfigError(ValueError):
@@ -201,13 +212,17 @@ def validate_config(raw: dict, source: str = "config") -> dict:
     from vd_env.tasks import TASK_NAMES, make_task, override_names
 
     if not cfg["task"].endswith((".yaml", ".yml")) and cfg["task"] not in TASK_NAMES:
-        raise _err(source, "task", f"unknown task {brief(cfg['task'])}; known: {', '.join(TASK_NAMES)} (or a YAML path)")
+        raise _err(
+            source, "task", f"unknown task {brief(cfg['task'])}; known: {', '.join(TASK_NAMES)} (or a YAML path)"
+        )
     for key in ("task_overrides", "world_options", "hyperparameters", "policy_kwargs"):
         _mapping(source, cfg, key)
     allowed = override_names() | {"version"}  # version: the task version (default the latest)
     for k in cfg["task_overrides"]:
         if k not in allowed:
-            raise _err(source, f"task_overrides.{key_name(k)}", f"unknown task field; allowed: {', '.join(sorted(allowed))}")
+            raise _err(
+                source, f"task_overrides.{key_name(k)}", f"unknown task field; allowed: {', '.join(sorted(allowed))}"
+            )
     try:
         make_task(cfg["task"], **cfg["task_overrides"])
     except Exception as exc:  # noqa: BLE001 - reported with the key
@@ -234,8 +249,12 @@ def validate_config(raw: dict, source: str = "config") -> dict:
     for key in ("log_dir", "device"):
         if not isinstance(cfg[key], str):
             raise _err(source, key, f"must be a string, got {brief(cfg[key])}")
-    if cfg["run_name"] is not None and (not isinstance(cfg["run_name"], str) or not re.fullmatch(r"[\w.\-]+", cfg["run_name"])):
-        raise _err(source, "run_name", f"must be a name of letters, digits, '_', '-', '.', got {brief(cfg['run_name'])}")
+    if cfg["run_name"] is not None and (
+        not isinstance(cfg["run_name"], str) or not re.fullmatch(r"[\w.\-]+", cfg["run_name"])
+    ):
+        raise _err(
+            source, "run_name", f"must be a name of letters, digits, '_', '-', '.', got {brief(cfg['run_name'])}"
+        )
     if cfg["init_from"] is not None and not isinstance(cfg["init_from"], str):
         raise _err(source, "init_from", f"must be a model path, got {brief(cfg['init_from'])}")
     # algorithm and policy arguments
@@ -249,7 +268,11 @@ def validate_config(raw: dict, source: str = "config") -> dict:
         if k in _RESERVED:
             raise _err(source, f"hyperparameters.{k}", "is set by a top-level key or by train.py, not here")
         if k not in algo_keys:
-            raise _err(source, f"hyperparameters.{k}", f"not an argument of {algo_cls.__name__}; allowed: {', '.join(sorted(algo_keys))}")
+            raise _err(
+                source,
+                f"hyperparameters.{k}",
+                f"not an argument of {algo_cls.__name__}; allowed: {', '.join(sorted(algo_keys))}",
+            )
     defaults = _signature_defaults(algo_cls)
     hyper = cfg["hyperparameters"]
     for k, v in hyper.items():  # a number where SB3's default is a number, a bool where a bool
@@ -266,7 +289,11 @@ def validate_config(raw: dict, source: str = "config") -> dict:
     policy_keys = _signature_keys(policy_cls) - {"self", "observation_space", "action_space", "lr_schedule"}
     for k in cfg["policy_kwargs"]:
         if k not in policy_keys:
-            raise _err(source, f"policy_kwargs.{k}", f"not an argument of {policy_cls.__name__}; allowed: {', '.join(sorted(policy_keys))}")
+            raise _err(
+                source,
+                f"policy_kwargs.{k}",
+                f"not an argument of {policy_cls.__name__}; allowed: {', '.join(sorted(policy_keys))}",
+            )
     act = cfg["policy_kwargs"].get("activation_fn")
     if act is not None and act not in ACTIVATIONS:
         raise _err(source, "policy_kwargs.activation_fn", f"must be one of {', '.join(ACTIVATIONS)}, got {brief(act)}")
@@ -477,7 +504,9 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         meta = read_meta(resume)
         for key in ("algo", "task", "action_mode", "team"):
             if key in meta and meta[key] != cfg[key]:
-                raise TrainConfigError(f"--resume {resume}: the checkpoint has {key}={meta[key]!r}, the config {cfg[key]!r}")
+                raise TrainConfigError(
+                    f"--resume {resume}: the checkpoint has {key}={meta[key]!r}, the config {cfg[key]!r}"
+                )
         model = algo_class(cfg["algo"]).load(str(resume), env=env, device=cfg["device"])
         model.vd_meta = {**meta, **model_meta(cfg, env)}
         buf = resume.with_name(re.sub(r"_(\d+)_steps$", r"_replay_buffer_\1_steps", resume.stem) + ".pkl")
@@ -497,7 +526,10 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
         if _tensorboard_available():
             formats.append("tensorboard")
         elif cfg["verbose"]:
-            warnings.warn("tensorboard is not installed: logging to logs/progress.csv only (pip install tensorboard)", stacklevel=2)
+            warnings.warn(
+                "tensorboard is not installed: logging to logs/progress.csv only (pip install tensorboard)",
+                stacklevel=2,
+            )
     model.set_logger(configure(str(logs), formats))
     resolved = {**cfg, "resolved": {"run_dir": str(run_dir), "num_envs": num_envs, "n_agents": env.n_agents,
                                     "obs_size": env.obs_size, "max_joints": env.max_joints,
@@ -550,7 +582,9 @@ def train(cfg: dict | str | Path, resume: str | Path | None = None, overwrite: b
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m baselines.train", description="Train PPO/SAC on a vd-env task (see the module docstring).")
+    p = argparse.ArgumentParser(
+        prog="python -m baselines.train", description="Train PPO/SAC on a vd-env task (see the module docstring)."
+    )
     p.add_argument("config", help="training config YAML (configs/train/*.yaml)")
     p.add_argument("--resume", metavar="PATH", help="checkpoint zip to continue from (reset_num_timesteps=False)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",

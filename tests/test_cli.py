@@ -63,7 +63,10 @@ def test_plan_writes_every_step_with_padding(tmp_path):
 def test_plan_options_change_the_run(tmp_path):
     out_a, out_b = tmp_path / "a.npz", tmp_path / "b.npz"
     assert main(["plan", "paper_fig5", "--out", str(out_a), "--duration", "1", "--dt", "0.02"]) == 0
-    assert main(["plan", "paper_fig5", "--out", str(out_b), "--duration", "1", "--dt", "0.02", "--law", "contact-spring"]) == 0
+    assert (
+        main(["plan", "paper_fig5", "--out", str(out_b), "--duration", "1", "--dt", "0.02", "--law", "contact-spring"])
+        == 0
+    )
     with np.load(out_a) as a, np.load(out_b) as b:
         assert a["t"].shape == (51,) and b["t"].shape == (51,)
         assert not np.allclose(a["task_pose"], b["task_pose"])
@@ -82,7 +85,9 @@ def test_plan_options_change_the_run(tmp_path):
     ],
 )
 def test_bad_input_exits_nonzero_without_traceback(tmp_path, args, message):
-    result = subprocess.run([sys.executable, "-m", "vd_env.cli", *args], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "vd_env.cli", *args], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr

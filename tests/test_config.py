@@ -146,8 +146,15 @@ def test_unreachable_grasp(fig6c_raw):
     refuse(raw, "arms[0] (arm_0).grasp", "unreachable", "beyond the arm's reach")
 
 
-@pytest.mark.parametrize("index,why", [(4, "out of range"), (-1, "out of range"), (1.5, "must be a whole number, got 1.5"),
-                                       ("a", "must be a whole number, got str 'a'")])
+@pytest.mark.parametrize(
+    "index,why",
+    [
+        (4, "out of range"),
+        (-1, "out of range"),
+        (1.5, "must be a whole number, got 1.5"),
+        ("a", "must be a whole number, got str 'a'"),
+    ],
+)
 def test_fixed_joint_index(fig6c_raw, index, why):
     raw = copy.deepcopy(fig6c_raw)
     raw["arms"][1]["fixed_joints"] = [index]
@@ -264,19 +271,48 @@ def test_file_errors(tmp_path):
 @pytest.mark.parametrize(
     "path,value,fragments",
     [
-        (("dt",), 0.5, ["dt: 0.5 s is beyond RK4's stability limit of 0.1 s", "stabilisation.kp = 400",
-                        "set dt <= 0.1 or lower those gains"]),
-        (("stabilisation",), {"kp": 1e12}, ["dt: 0.01 s is beyond RK4's stability limit of 2e-06 s",
-                                            "stabilisation.kp = 1e+12"]),
-        (("arms", 0, "K"), [1e300, 100, 100], ["dt: 0.01 s is beyond RK4's stability limit",
-                                               "the holding arms' K[0] (sum 1e+300) over task_point.inertia[0] = 50"]),
-        (("arms", 1, "B"), [10, 10, 1e4, 10], ["beyond RK4's stability limit of 0.0002 s", "arms[1] (arm_1).B = 10000"]),
+        (
+            ("dt",),
+            0.5,
+            [
+                "dt: 0.5 s is beyond RK4's stability limit of 0.1 s",
+                "stabilisation.kp = 400",
+                "set dt <= 0.1 or lower those gains",
+            ],
+        ),
+        (
+            ("stabilisation",),
+            {"kp": 1e12},
+            ["dt: 0.01 s is beyond RK4's stability limit of 2e-06 s", "stabilisation.kp = 1e+12"],
+        ),
+        (
+            ("arms", 0, "K"),
+            [1e300, 100, 100],
+            [
+                "dt: 0.01 s is beyond RK4's stability limit",
+                "the holding arms' K[0] (sum 1e+300) over task_point.inertia[0] = 50",
+            ],
+        ),
+        (
+            ("arms", 1, "B"),
+            [10, 10, 1e4, 10],
+            ["beyond RK4's stability limit of 0.0002 s", "arms[1] (arm_1).B = 10000"],
+        ),
         (("task_point", "target"), [1e300, 0.0, 0.0], ["task_point.target[0]: must be at most 1000 in magnitude"]),
-        (("task_point", "target"), [50.0, 0.0, 0.0], ["task_point.target: puts arms[0] (arm_0)'s grasp 50.7 m from its base",
-                                                     "beyond its reach of 1.6 m; bring the target within reach"]),
+        (
+            ("task_point", "target"),
+            [50.0, 0.0, 0.0],
+            [
+                "task_point.target: puts arms[0] (arm_0)'s grasp 50.7 m from its base",
+                "beyond its reach of 1.6 m; bring the target within reach",
+            ],
+        ),
         (("task_point", "target"), [1000.0, 0.0, 0.0], ["task_point.target: puts arms[0] (arm_0)'s grasp 1001 m"]),
-        (("arms", 2, "relative_motion", "end"), [3.0, 0.1, 4.18879020478639],
-         ["task_point.target: puts arms[2] (arm_2)'s final pose", "beyond its reach of 1.6 m"]),
+        (
+            ("arms", 2, "relative_motion", "end"),
+            [3.0, 0.1, 4.18879020478639],
+            ["task_point.target: puts arms[2] (arm_2)'s final pose", "beyond its reach of 1.6 m"],
+        ),
     ],
 )
 def test_refuses_what_would_diverge(fig6c_raw, path, value, fragments):

@@ -53,7 +53,11 @@ def test_jdot_qdot_is_the_curvature_of_the_end_point_path(arm):
     q, qd = np.array(q), np.array(qd)
     _, _, jdqd = kernel_kinematics(links, base, q, qd, [True] * len(q))
     h = 1e-4
-    fd = (forward_kinematics(base, links, q + h * qd) - 2 * forward_kinematics(base, links, q) + forward_kinematics(base, links, q - h * qd)) / h**2
+    fd = (
+        forward_kinematics(base, links, q + h * qd)
+        - 2 * forward_kinematics(base, links, q)
+        + forward_kinematics(base, links, q - h * qd)
+    ) / h**2
     scale = 1.0 + np.sum(np.abs(links)) * np.sum(np.abs(qd)) ** 2
     assert np.allclose(jdqd, fd, atol=1e-5 * scale), (jdqd, fd)
 

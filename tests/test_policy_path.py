@@ -178,8 +178,10 @@ def test_a_long_first_call_says_it_compiles(monkeypatch):
 
 def test_a_model_that_does_not_fit_the_task_is_refused(actor, tmp_path):
     """The actor was trained on Carry (3 arms x 4 joints, 41 entries); CarryFourArm has 5 joints."""
-    for argv in (["-m", "baselines.evaluation", "CarryFourArm", "--policy", str(actor), "--episodes", "1"],
-                 ["-m", "vd_env.cli", "render", "CarryFourArm", "--policy", str(actor), "--out", str(tmp_path / "x.png")]):
+    for argv in (
+        ["-m", "baselines.evaluation", "CarryFourArm", "--policy", str(actor), "--episodes", "1"],
+        ["-m", "vd_env.cli", "render", "CarryFourArm", "--policy", str(actor), "--out", str(tmp_path / "x.png")],
+    ):
         result = _run(*argv)
         assert result.returncode == 2, result.stderr
         assert "the policy takes observations of 41 entries and gives actions of 4 (trained on Carry); " \

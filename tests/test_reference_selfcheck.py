@@ -213,7 +213,10 @@ def test_fixed_joints_fig6a():
     scen = make_scenario("rigid", task_pose, fixed=((0,), (0,), ()))
     task_vel = np.array([-0.02, 0.04, -0.1])
     q = [np.array(a.q0) for a in scen.arms]
-    qd = [closed_chain_qd(a, qi, task_pose, task_vel, rng, active=active_of(a)) for a, qi in zip(scen.arms, q, strict=True)]
+    qd = [
+        closed_chain_qd(a, qi, task_pose, task_vel, rng, active=active_of(a))
+        for a, qi in zip(scen.arms, q, strict=True)
+    ]
     out = reference_derivatives(scen, 0.0, task_pose, task_vel, q, qd, TARGET)
     check_constraints(scen, out, task_pose, task_vel, q, qd)
     # explicit `active` equals the default built from fixed_joints

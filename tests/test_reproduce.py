@@ -112,8 +112,16 @@ def test_markdown_table_formatting():
     assert lines[0].startswith("| case | description |") and lines[1].startswith("|---|")
     assert len(lines) == 4
     cells = [c.strip() for c in lines[2].strip("|").split("|")]
-    assert cells == ["demo", "demo-name", "0.0123", "0.00015", "never", "4.70e-08", "yes (largest step +1.80e-03 of E(0))",
-                     "0.204"]
+    assert cells == [
+        "demo",
+        "demo-name",
+        "0.0123",
+        "0.00015",
+        "never",
+        "4.70e-08",
+        "yes (largest step +1.80e-03 of E(0))",
+        "0.204",
+    ]
     calm = lines[3]
     assert "| 6.02 |" in calm and "| no |" in calm and "a \\| b" in calm
 

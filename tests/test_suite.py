@@ -163,7 +163,12 @@ def test_exported_actor_round_trips_and_acts_as_documented(tmp_path):
     rng = np.random.default_rng(1)
     w = [rng.normal(size=(16, 41)), rng.normal(size=(16, 16)), rng.normal(size=(8, 16))]
     b = [rng.normal(size=16), rng.normal(size=16), rng.normal(size=8)]
-    meta = {"task": "Carry", "action_mode": "residual", "agents": ["arm_0", "arm_1", "arm_2"], "algo": "benchmarl-mappo"}
+    meta = {
+        "task": "Carry",
+        "action_mode": "residual",
+        "agents": ["arm_0", "arm_1", "arm_2"],
+        "algo": "benchmarl-mappo",
+    }
     path = MLPPolicy(w, b, meta).save(tmp_path / "actor.npz")
     actor = MLPPolicy.load(path)
     assert read_meta(path) == meta
@@ -198,7 +203,9 @@ def test_an_exported_actor_is_a_table_model(tmp_path):
 def test_headline_puts_each_learned_row_beside_the_expert():
     from baselines.suite import headline
 
-    learned = aggregate_seeds([_fake_row(0, [True] * 4), _fake_row(1, [False] * 4), _fake_row(2, [True, True, False, False])])
+    learned = aggregate_seeds(
+        [_fake_row(0, [True] * 4), _fake_row(1, [False] * 4), _fake_row(2, [True, True, False, False])]
+    )
     learned["training"] = {"budget": 500_000, "budget_unit": "SB3 timesteps (arm steps)"}
     expert = {**learned, "policy": "expert", "seeds": None, "success_per_seed": None, "success_rate": 1.0,
               "success_ci": [0.9, 1.0]}

@@ -107,10 +107,20 @@ def sb3_table() -> str:
     header = "| | " + " | ".join(f"`{Path(c).stem}`" for c in configs) + " |"
     lines = [header, "|---|" + "---|" * len(configs)]
     for label, values in (
-        ("benchmark rows", ["; ".join(f"{name} on " + ", ".join(r["task"] for r in rows if r["config"] == c and r["row"] == name)
-                                      for name in dict.fromkeys(r["row"] for r in rows if r["config"] == c))
-                            for c in configs]),
-        ("budget (timesteps)", [", ".join(sorted({fmt(r["budget"]) for r in rows if r["config"] == c})) for c in configs]),
+        (
+            "benchmark rows",
+            [
+                "; ".join(
+                    f"{name} on " + ", ".join(r["task"] for r in rows if r["config"] == c and r["row"] == name)
+                    for name in dict.fromkeys(r["row"] for r in rows if r["config"] == c)
+                )
+                for c in configs
+            ],
+        ),
+        (
+            "budget (timesteps)",
+            [", ".join(sorted({fmt(r["budget"]) for r in rows if r["config"] == c})) for c in configs],
+        ),
     ):
         lines.append(f"| {label} | " + " | ".join(values) + " |")
     for key in keys:
@@ -123,14 +133,19 @@ def sb3_table() -> str:
 
 def configs_table() -> str:
     """Every training config, as written in its file (a key it leaves out takes the default)."""
-    lines = ["| config | algo | task | mode | total_timesteps | copies | hyperparameters | policy |", "|---|---|---|---|---:|---:|---|---|"]
+    lines = [
+        "| config | algo | task | mode | total_timesteps | copies | hyperparameters | policy |",
+        "|---|---|---|---|---:|---:|---|---|",
+    ]
     for path in sorted(TRAIN_CONFIGS.glob("*.yaml")):
         cfg = resolved(rel(path))
         written = yaml.safe_load(path.read_text()) or {}
         extra = {k: written[k] for k in ("residual_init", "init_log_std", "sac_warmup", "init_from") if k in written}
         policy = {**(written.get("policy_kwargs") or {}), **extra}
-        lines.append(f"| `{path.name}` | {cfg['algo']} | {cfg['task']} | {cfg['action_mode']} | {fmt(cfg['total_timesteps'])} "
-                     f"| {cfg['num_copies']} | {fmt(written.get('hyperparameters') or {})} | {fmt(policy)} |")
+        lines.append(
+            f"| `{path.name}` | {cfg['algo']} | {cfg['task']} | {cfg['action_mode']} | {fmt(cfg['total_timesteps'])} "
+            f"| {cfg['num_copies']} | {fmt(written.get('hyperparameters') or {})} | {fmt(policy)} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -152,7 +167,11 @@ def benchmarl_settings() -> list[tuple[str, str]]:
             if not isinstance(node, ast.Assign):
                 continue
             for target in node.targets:
-                if isinstance(target, ast.Attribute) and isinstance(target.value, ast.Name) and target.value.id == owner:
+                if (
+                    isinstance(target, ast.Attribute)
+                    and isinstance(target.value, ast.Name)
+                    and target.value.id == owner
+                ):
                     if target.attr not in BENCHMARL_BOOKKEEPING:
                         out.append((f"{label}.{target.attr}", ast.unparse(node.value)))
     for node in ast.walk(train):  # local names the values above use

@@ -96,9 +96,11 @@ def _dt_label(dt: float) -> str:
 
 
 def _line(r: dict) -> str:
-    return (f"| {r['task']} | {_dt_label(r['dt'])} | {100 * r['success']:.0f}% | {r['broken_episodes']} / {r['breaks']} | "
-            f"{100 * r['final_error_median']:.2f} | {1000 * r['chain_max']:.3f} | {1000 * r['gap_max']:.3f} | "
-            f"{1000 * r['gap_median']:.3f} | {r['wall_s']:.0f} |")
+    return (
+        f"| {r['task']} | {_dt_label(r['dt'])} | {100 * r['success']:.0f}% | {r['broken_episodes']} / {r['breaks']} | "
+        f"{100 * r['final_error_median']:.2f} | {1000 * r['chain_max']:.3f} | {1000 * r['gap_max']:.3f} | "
+        f"{1000 * r['gap_median']:.3f} | {r['wall_s']:.0f} |"
+    )
 
 
 def table(rows: list[dict]) -> str:

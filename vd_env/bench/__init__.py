@@ -23,7 +23,9 @@ PEERS_MOVED = ("--suite peers: the peer bench runs from a clone of the repositor
 MAX_SECONDS = 600.0
 
 
-def run(suites, *, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print) -> tuple[dict, list[str]]:
+def run(
+    suites, *, seconds: float = 1.0, quick: bool = False, log: Callable[[str], None] = print
+) -> tuple[dict, list[str]]:
     """Run ``suites`` (names from :data:`SUITES`); returns the results and one Markdown table per suite."""
     from ..validation import number
 

@@ -22,13 +22,11 @@ import sys
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 from ..env.registration import env_id
 from .env import zero_action
 from .timing import best_rate
 
-_FIRST_STEP = r'''
+_FIRST_STEP = r"""
 import json, time
 t0 = time.perf_counter()
 import numpy as np
@@ -40,8 +38,9 @@ env.reset(seed=0)
 t3 = time.perf_counter()
 env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
 t4 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "make_s": t2 - t1, "reset_s": t3 - t2, "first_step_s": t4 - t3, "total_s": t4 - t0}))
-'''
+print(json.dumps({"import_s": t1 - t0, "make_s": t2 - t1, "reset_s": t3 - t2, "first_step_s": t4 - t3,
+                  "total_s": t4 - t0}))
+"""
 
 _BUSY = "import time\nt = time.time()\nwhile time.time() - t < {seconds}: pass\n"
 
@@ -59,7 +58,9 @@ def time_to_first_step(repeats: int = 3) -> dict:
     return {"first_run": first, "warm": warm}
 
 
-def vector_rate(num_envs: int, seconds: float, num_threads: int | None = None, static_all_threads: bool = False) -> float:
+def vector_rate(
+    num_envs: int, seconds: float, num_threads: int | None = None, static_all_threads: bool = False
+) -> float:
     """Env-steps/s of the native vector env on Carry with the expert.  ``static_all_threads``:
     bypass :mod:`vd_env.threads` (every numba thread, numba's static split)."""
     import gymnasium
@@ -112,8 +113,11 @@ def run_machine_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
         f"layer {numba.config.THREADING_LAYER})")
     start = time_to_first_step(1 if quick else 3)
     w = start["warm"]
-    log(f"  first step, warm cache: import {w['import_s']:.2f} s, make {w['make_s']:.2f} s, reset {w['reset_s']:.2f} s, "
-        f"step {w['first_step_s']:.3f} s, total {w['total_s']:.2f} s")
+    log(
+        f"  first step, warm cache: import {w['import_s']:.2f} s, make {w['make_s']:.2f} s, "
+        f"reset {w['reset_s']:.2f} s, "
+        f"step {w['first_step_s']:.3f} s, total {w['total_s']:.2f} s"
+    )
     sweep = []
     for n in ((1, 64, 1024) if quick else (1, 4, 16, 64, 256, 1024, 4096)):
         rate = vector_rate(n, seconds)
@@ -140,7 +144,9 @@ def markdown(results: dict) -> str:
                        ("first_step_s", "first step"), ("total_s", "total")):
         lines.append(f"| {label} | {w[key]:.3f} |")
     lines += ["", "| vector env copies | env-steps/s | us per copy-step |", "|---:|---:|---:|"]
-    lines += [f"| {r['copies']} | {r['env_steps_per_s']:,.0f} | {r['us_per_copy_step']:.2f} |" for r in m["batch_sweep"]]
+    lines += [
+        f"| {r['copies']} | {r['env_steps_per_s']:,.0f} | {r['us_per_copy_step']:.2f} |" for r in m["batch_sweep"]
+    ]
     lines += ["", "| copies | threads | idle env-steps/s | beside a busy core | ratio |", "|---:|---|---:|---:|---:|"]
     lines += [f"| {r['copies']} | {r['policy']} | {r['idle_steps_per_s']:,.0f} | {r['busy_steps_per_s']:,.0f} | "
               f"{r['ratio']:.2f} |" for r in m["contention"]]

@@ -85,8 +85,11 @@ def run_physics_bench(*, seconds: float = 1.0, quick: bool = False, log=print) -
     world = bench_physics(n_steps, repeats=1 if quick else 3)
     env_rate = parallel_env_rate("CarryPhysics", seconds=min(seconds, 0.2) if quick else seconds)
     log("physics speed, paper Fig. 5 in pymunk (batch 1, control period 0.05 s, expert)")
-    log(f"  world step + snapshot: {world['world_steps_per_s']:>10,.0f} /s   bare pymunk loop: "
-        f"{world['bare_steps_per_s']:>10,.0f} /s   ratio {world['ratio']:.2f}   ({world['substeps']} substeps of {world['dt']:.4g} s)")
+    log(
+        f"  world step + snapshot: {world['world_steps_per_s']:>10,.0f} /s   bare pymunk loop: "
+        f"{world['bare_steps_per_s']:>10,.0f} /s   ratio {world['ratio']:.2f}   "
+        f"({world['substeps']} substeps of {world['dt']:.4g} s)"
+    )
     log(f"  PettingZoo env, CarryPhysics: {env_rate:>10,.0f} env-steps/s")
     return {"physics": {**world, "env_steps_per_s_carry_physics": env_rate}}
 
@@ -95,11 +98,17 @@ def markdown(results: dict) -> str:
     p = results.get("physics")
     if not p:
         return ""
-    return "\n".join([
-        "| physics (pymunk, 0.05 s control period) | steps/s |",
-        "|---|---:|",
-        f"| PettingZoo env, CarryPhysics, expert | {p['env_steps_per_s_carry_physics']:,.0f} |",
-        f"| PymunkWorld step + snapshot ({p['substeps']} substeps of {p['dt']:.4g} s) | {p['world_steps_per_s']:,.0f} |",
-        f"| bare pymunk loop, same bodies and substeps | {p['bare_steps_per_s']:,.0f} |",
-        f"| ratio world / bare | {p['ratio']:.2f} |",
-    ]) + "\n"
+    return (
+        "\n".join(
+            [
+                "| physics (pymunk, 0.05 s control period) | steps/s |",
+                "|---|---:|",
+                f"| PettingZoo env, CarryPhysics, expert | {p['env_steps_per_s_carry_physics']:,.0f} |",
+                f"| PymunkWorld step + snapshot ({p['substeps']} substeps of {p['dt']:.4g} s) "
+                f"| {p['world_steps_per_s']:,.0f} |",
+                f"| bare pymunk loop, same bodies and substeps | {p['bare_steps_per_s']:,.0f} |",
+                f"| ratio world / bare | {p['ratio']:.2f} |",
+            ]
+        )
+        + "\n"
+    )

@@ -76,15 +76,27 @@ def run_planner_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
             "steps_per_s_50_per_call": steps_per_second(planner, batch, 50, seconds),
         }
         results["paper_3x4"].append(row)
-        log(f"  batch {batch:5d}: {row['steps_per_s_1_per_call']:>12,.0f} (1 step/call)  {row['steps_per_s_50_per_call']:>12,.0f} (50 steps/call)")
+        log(
+            f"  batch {batch:5d}: {row['steps_per_s_1_per_call']:>12,.0f} (1 step/call)  "
+            f"{row['steps_per_s_50_per_call']:>12,.0f} (50 steps/call)"
+        )
     log("cost against arms (ring scenarios, 4 joints each, 50 steps/call)")
     for n_arms in (2, 3, 6, 12):
         planner = Planner(ring_scenario(n_arms))
         for batch in (1, 1024):
             rate = steps_per_second(planner, batch, 50, seconds)
-            row = {"arms": n_arms, "batch": batch, "steps_per_s": rate, "us_per_step": 1e6 / rate, "us_per_arm_step": 1e6 / rate / n_arms}
+            row = {
+                "arms": n_arms,
+                "batch": batch,
+                "steps_per_s": rate,
+                "us_per_step": 1e6 / rate,
+                "us_per_arm_step": 1e6 / rate / n_arms,
+            }
             results["arms"].append(row)
-            log(f"  {n_arms:2d} arms batch {batch:5d}: {rate:>12,.0f} steps/s  {row['us_per_step']:8.3f} us/step  {row['us_per_arm_step']:8.3f} us/arm-step")
+            log(
+                f"  {n_arms:2d} arms batch {batch:5d}: {rate:>12,.0f} steps/s  {row['us_per_step']:8.3f} us/step  "
+                f"{row['us_per_arm_step']:8.3f} us/arm-step"
+            )
     log("accuracy against dt, paper Fig. 5 over 10 s, against RK4 at dt = 0.001")
     reference = simulate(paper, dt=0.001)
     for dt in ((0.05, 0.01) if quick else (0.05, 0.02, 0.01, 0.005)):
@@ -110,10 +122,18 @@ def markdown(results: dict) -> str:
         lines.append(f"| {r['batch']} | {r['steps_per_s_1_per_call']:,.0f} | {r['steps_per_s_50_per_call']:,.0f} |")
     lines += ["", "| arms | batch | steps/s | us per step | us per arm-step |", "|---:|---:|---:|---:|---:|"]
     for r in results["arms"]:
-        lines.append(f"| {r['arms']} | {r['batch']} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.3f} | {r['us_per_arm_step']:.3f} |")
-    lines += ["", "| dt | max deviation from dt=0.001 (m, rad) | worst chain error (m) | final error (m) |", "|---:|---:|---:|---:|"]
+        lines.append(
+            f"| {r['arms']} | {r['batch']} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.3f} "
+            f"| {r['us_per_arm_step']:.3f} |"
+        )
+    lines += [
+        "",
+        "| dt | max deviation from dt=0.001 (m, rad) | worst chain error (m) | final error (m) |",
+        "|---:|---:|---:|---:|",
+    ]
     for r in results["accuracy"]:
         lines.append(
-            f"| {r['dt']} | {r['max_task_pose_deviation']:.2e} | {r['worst_constraint_error']:.1e} | {r['final_position_error']:.2e} |"
+            f"| {r['dt']} | {r['max_task_pose_deviation']:.2e} | {r['worst_constraint_error']:.1e} "
+            f"| {r['final_position_error']:.2e} |"
         )
     return "\n".join(lines) + "\n"

@@ -111,7 +111,10 @@ def plot_point_contact_settling(path: str | Path, duration: float = 30.0, law: s
     return _save(fig, path)
 
 
-FIGURES: dict[str, Callable[[Path], Path]] = {"point_contact_settling.png": plot_point_contact_settling, "arrival_time.png": plot_arrival}
+FIGURES: dict[str, Callable[[Path], Path]] = {
+    "point_contact_settling.png": plot_point_contact_settling,
+    "arrival_time.png": plot_arrival,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -122,9 +125,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(plot(Path(args.out) / name))
     for T in (2.0, 4.0):
         s = arrival_summary(arrival_history(T))
-        print(f"arrival T = {T:g} s: at T {s['position_at_T']:.2g} m / {s['orientation_at_T']:.2g} rad, after T at most "
-              f"{s['position_after_T']:.2g} m / {s['orientation_after_T']:.2g} rad, at 0.8 T "
-              f"{s['position_at_0.8T'] * 100:.2f} cm / {s['orientation_at_0.8T']:.3f} rad")
+        print(
+            f"arrival T = {T:g} s: at T {s['position_at_T']:.2g} m / {s['orientation_at_T']:.2g} rad, after T at most "
+            f"{s['position_after_T']:.2g} m / {s['orientation_after_T']:.2g} rad, at 0.8 T "
+            f"{s['position_at_0.8T'] * 100:.2f} cm / {s['orientation_at_0.8T']:.3f} rad"
+        )
     return 0
 
 

@@ -71,7 +71,8 @@ def _require_matplotlib() -> None:
     """Raise a helpful :class:`ImportError` when matplotlib is not installed."""
     if _MATPLOTLIB_MISSING is not None:
         raise ImportError(
-            f'vd_env.reproduce needs matplotlib ({_MATPLOTLIB_MISSING}); install the plot extra: pip install -e ".[plot]"'
+            f"vd_env.reproduce needs matplotlib ({_MATPLOTLIB_MISSING}); "
+            'install the plot extra: pip install -e ".[plot]"'
         ) from _MATPLOTLIB_MISSING
 
 

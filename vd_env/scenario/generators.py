@@ -72,7 +72,9 @@ def ring_scenario(
     """
     if n_arms < 1:
         raise ValueError("n_arms must be at least 1")
-    per_arm_links = [tuple(links)] * n_arms if not isinstance(links, list) else [tuple(arm_links) for arm_links in links]
+    per_arm_links = (
+        [tuple(links)] * n_arms if not isinstance(links, list) else [tuple(arm_links) for arm_links in links]
+    )
     contacts = contacts or ["rigid"] * n_arms
     fixed_joints = fixed_joints or [()] * n_arms
     if object_size is None:

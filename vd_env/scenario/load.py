@@ -237,7 +237,9 @@ def _arm(ctx: _Ctx, index: int, raw: Any, task_pose: tuple[float, float, float])
     where = f"arms[{index}] ({name if isinstance(name, str) and len(name) <= MAX_NAME else brief(name)})"
     raw = _mapping(ctx, where, raw, _ARM_KEYS)
     if not isinstance(name, str) or not name or len(name) > MAX_NAME:
-        raise ctx.fail(f"{where}.name", f"must be a non-empty string of at most {MAX_NAME} characters, got {brief(name)}")
+        raise ctx.fail(
+            f"{where}.name", f"must be a non-empty string of at most {MAX_NAME} characters, got {brief(name)}"
+        )
     for key in ("base", "links"):
         if key not in raw:
             raise ctx.fail(f"{where}.{key}", "is required")

@@ -1,6 +1,6 @@
 """What a scenario's arms can reach: initial joints for a task pose, the target shortfall
-with locked joints (holding arms) and along the motion (relative arms), and a posture check.  Used by ``vd-env check``, the task episode draws
-and the scenario generators.
+with locked joints (holding arms) and along the motion (relative arms), and a posture check.
+Used by ``vd-env check``, the task episode draws and the scenario generators.
 """
 
 from __future__ import annotations

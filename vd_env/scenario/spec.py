@@ -210,14 +210,26 @@ def stiffest_rate(scenario: Scenario) -> tuple[float, str]:
         M_a, D, K = task_space_linearisation(scenario)
         mass = np.asarray(scenario.inertia) + np.diag(M_a)
         for axis in range(3):
-            rates.append((math.sqrt(max(K[axis, axis], 0.0) / mass[axis]),
-                          f"the linearised task-point stiffness on axis {axis} over M_c + M_a = {mass[axis]:.3g} (inertia: auto)"))
-            rates.append((D[axis, axis] / mass[axis], f"the linearised task-point damping on axis {axis} (inertia: auto)"))
+            rates.append(
+                (
+                    math.sqrt(max(K[axis, axis], 0.0) / mass[axis]),
+                    f"the linearised task-point stiffness on axis {axis} over M_c + M_a = {mass[axis]:.3g} "
+                    "(inertia: auto)",
+                )
+            )
+            rates.append(
+                (D[axis, axis] / mass[axis], f"the linearised task-point damping on axis {axis} (inertia: auto)")
+            )
         return max(rates, key=lambda r: r[0])
     for axis in range(3):
         k_sum = sum(arm.K[axis] for arm in scenario.arms if arm.holds_object)
-        rates.append((math.sqrt(k_sum / scenario.inertia[axis]),
-                      f"the holding arms' K[{axis}] (sum {k_sum:g}) over task_point.inertia[{axis}] = {scenario.inertia[axis]:g}"))
+        rates.append(
+            (
+                math.sqrt(k_sum / scenario.inertia[axis]),
+                f"the holding arms' K[{axis}] (sum {k_sum:g}) over "
+                f"task_point.inertia[{axis}] = {scenario.inertia[axis]:g}",
+            )
+        )
     return max(rates, key=lambda r: r[0])
 
 
