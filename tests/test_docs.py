@@ -99,6 +99,7 @@ SKIP: list[tuple[str, str]] = [
     (r"^python -m baselines\.suite \S+$", "trains every learned row of the table: hours on 2 cores"),
     (r"^python -m baselines\.suite .*--no-train", "evaluates the runs of the whole table (hours to train)"),
     (r"^mkdocs build", "builds this site from the checkout's mkdocs.yml (.ci/run builds it, --strict)"),
+    (r"^mkdocs serve", "a server: it runs until stopped (the site it serves is built by .ci/run)"),
 ]
 
 #: Blocks marked ``docs_slow``: a pattern found in the block (``re.search``, multiline), and what
@@ -269,7 +270,8 @@ class Workspace:
         script.write_text("\n" * (block.line - 1) + block.text)  # tracebacks give the document's lines
         done = self._exec([sys.executable, script.name], "python block", block)
         for expected in re.findall(r"^\s*print\(.*\)\s+# prints (.+?)\s*$", block.text, re.M):
-            assert expected in done.stdout, f"{block.id}: expected {expected!r} in its output, got:\n{done.stdout[-2000:]}"
+            assert expected in done.stdout, \
+                f"{block.id}: expected {expected!r} in its output, got:\n{done.stdout[-2000:]}"
         return []
 
     def _yaml(self, block: Block) -> list[str]:
@@ -358,7 +360,8 @@ def test_every_rule_is_used():
     for pattern, why in SKIP:
         assert any(re.search(pattern, c) for c in commands + python), f"SKIP rule {pattern!r} ({why}) matches nothing"
     for pattern, why in SLOW:
-        assert any(re.search(pattern, b.text, re.M) for b in RUN_BLOCKS), f"SLOW rule {pattern!r} ({why}) matches no block"
+        assert any(re.search(pattern, b.text, re.M) for b in RUN_BLOCKS), \
+            f"SLOW rule {pattern!r} ({why}) matches no block"
     for doc, mine, theirs, why in NEEDS:
         users = [b for b in RUN_BLOCKS if b.doc == doc and re.search(mine, b.text, re.M)]
         assert users, f"NEEDS rule {mine!r} ({why}) matches no block of {doc}"
@@ -455,7 +458,8 @@ def test_env_keyword_table_is_complete_and_right():
             if mark == "yes":
                 assert name in params or name in task_keywords, f"{name}: not a keyword of {where}"
                 expected = (params[name] if name in params else task_keywords[name]).default
-                assert _literal(default) == expected, f"{name}: {where}'s default is {expected!r}, the table says {default}"
+                assert _literal(default) == expected, \
+                    f"{name}: {where}'s default is {expected!r}, the table says {default}"
             else:
                 assert mark == "-" and name not in params, f"{name}: the table says {mark!r} for {where}"
     fields = {name.strip("`"): default for name, default, _ in _markdown_table(text, "task field")}
@@ -464,7 +468,10 @@ def test_env_keyword_table_is_complete_and_right():
     carry = make_task("Carry")
     for name, default in fields.items():
         group = next((g for g in (carry.timing, carry.success, carry.reward, carry.action) if hasattr(g, name)), None)
-        actual = getattr(group, name) if group else (carry.scenario.inertia if name == "inertia" else getattr(carry, name))
+        if group:
+            actual = getattr(group, name)
+        else:
+            actual = carry.scenario.inertia if name == "inertia" else getattr(carry, name)
         assert _literal(default) == actual, f"{name}: Carry-v1 has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()

@@ -1,5 +1,6 @@
 # Hand-written notes of the task pages (tools/task_pages.py puts them on docs/tasks/<Task>.md).
-# what: what the task is; hard: what makes it hard; more: further Markdown (optional).
+# what: what the task is; hard: what makes it hard; more: further Markdown (optional);
+# frame: the step its picture shows (default 30).
 # A task without an entry still gets its page, from its YAML's description.
 Carry:
   what: "the paper's three rigid grasps (Fig. 5), random target (x 0.05-0.3 m, y 0.05-0.35 m, phi -0.3-0.7 rad) and start"
@@ -37,6 +38,7 @@ CarryOnTime:
 CarryHandover:
   what: "the paper's three arms carry the box; a free fourth arm approaches its bottom face from 0.5 s and joins on arrival, then arm_0 lets go and retreats"
   hard: "the agents change mid-episode (PettingZoo's `agents` grows, then shrinks); success counts only after the handover"
+  frame: 86   # after the handover (t = 4.3 s)
   more: |
     How agents appear and leave, in every interface: [arms that leave and join](../beyond-the-paper.md#arms-that-leave-and-join).
 CarryPhysics:
