@@ -51,6 +51,7 @@ import traceback
 from collections import Counter, defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -88,7 +89,9 @@ class Report:
                 "|---|---:|---:|---:|---:|---:|"]
         for cat in CATEGORIES:
             c = self.counts.get(cat, Counter())
-            rows.append(f"| {cat} | {sum(c.values())} | {c['crash']} | {c['non-finite']} | {c['silent']} | {c['slow']} |")
+            rows.append(
+                f"| {cat} | {sum(c.values())} | {c['crash']} | {c['non-finite']} | {c['silent']} | {c['slow']} |"
+            )
         allc = Counter()
         for c in self.counts.values():
             allc.update(c)
@@ -281,7 +284,10 @@ def _raw_files(tmp: Path) -> list[tuple[str, Path, bool]]:
     add("alias bomb (1 KB)", bomb)
     add("deep nesting", "arms: " + "[" * 5000 + "]" * 5000 + "\n")
     add("deep mapping nesting", "a:\n" + "".join("  " * i + "b:\n" for i in range(1, 400)))
-    add("20,000-link arm", fig5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.01"] * 20000) + "]", 1))
+    add(
+        "20,000-link arm",
+        fig5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.01"] * 20000) + "]", 1),
+    )
     add("50 MB links list", "arms:\n  - links: [" + "0.1, " * (50 * 1024 * 1024 // 5) + "0.1]\n")
     add("top-level list", "[" + "1, " * 2_000_000 + "1]\n")
     add("long name", fig5.replace("name: paper-fig5", "name: " + "x" * 200_000))
@@ -294,10 +300,23 @@ def _raw_files(tmp: Path) -> list[tuple[str, Path, bool]]:
     add("repeated key", fig5 + "dt: 0.02\n")
     add("empty file", "")
     add("self-referencing alias", "arms: &a [*a]\n")
-    add("long expression", fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '" + "(" * 300 + "pi" + ")" * 300 + "']"))
-    add("huge power expression", fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '9**9**9']"))
-    add("4pi/3 written as in the README", fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, pi/6]")
-        .replace("grasp: [0.1, 0.0, 3.141592653589793]", "grasp: [0.1, 0.0, 1pi]"), must=False)
+    add(
+        "long expression",
+        fig5.replace(
+            "target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '" + "(" * 300 + "pi" + ")" * 300 + "']"
+        ),
+    )
+    add(
+        "huge power expression",
+        fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '9**9**9']"),
+    )
+    add(
+        "4pi/3 written as in the README",
+        fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, pi/6]").replace(
+            "grasp: [0.1, 0.0, 3.141592653589793]", "grasp: [0.1, 0.0, 1pi]"
+        ),
+        must=False,
+    )
     return files
 
 
@@ -315,7 +334,9 @@ class FileKind:
     nullable: frozenset = frozenset()
 
 
-def bad_files(report: Report, rng: np.random.Generator, n: int, tmp: Path, extra_kinds: Sequence[FileKind] = ()) -> None:
+def bad_files(
+    report: Report, rng: np.random.Generator, n: int, tmp: Path, extra_kinds: Sequence[FileKind] = ()
+) -> None:
     """Mutated scenario, task and training files, and the hand-made ones."""
     from vd_env.scenario import load_scenario
     from vd_env.tasks.load import load_task
@@ -369,7 +390,9 @@ def bad_files(report: Report, rng: np.random.Generator, n: int, tmp: Path, extra
                 if time.perf_counter() - start > SLOW_SECONDS:
                     return f"slow: loaded in {time.perf_counter() - start:.2f} s"
                 try:  # ... but once accepted, any exception is a crash
-                    return "ran" if _episode_parallel(spec, rng, 10, str(rng.choice(["residual", "absolute"]))) else False
+                    return (
+                        "ran" if _episode_parallel(spec, rng, 10, str(rng.choice(["residual", "absolute"]))) else False
+                    )
                 except Exception as exc:  # noqa: BLE001
                     raise AcceptedThenFailed(f"accepted, then {type(exc).__name__}: {exc}") from exc
         else:
@@ -395,12 +418,21 @@ def _random_task(rng: np.random.Generator):
     w = rng.uniform(0.0, 0.05, 3)
     period = float(rng.choice([0.02, 0.05, 0.1]))
     spec = TaskSpec(
-        name="Random", description="", scenario=sc,
-        timing=Timing(control_period=period, planner_dt=period / float(rng.choice([1, 2])), max_cycles=int(rng.integers(5, 60))),
-        randomise=Randomise(target=tuple((float(a - b), float(a + b)) for a, b in zip(t, w)),
-                            initial_pose=((0.0, 0.0),) * 3, locked_joint=bool(rng.random() < 0.2)),
+        name="Random",
+        description="",
+        scenario=sc,
+        timing=Timing(
+            control_period=period, planner_dt=period / float(rng.choice([1, 2])), max_cycles=int(rng.integers(5, 60))
+        ),
+        randomise=Randomise(
+            target=tuple((float(a - b), float(a + b)) for a, b in zip(t, w, strict=True)),
+            initial_pose=((0.0, 0.0),) * 3,
+            locked_joint=bool(rng.random() < 0.2),
+        ),
         success=Success(hold_time=float(rng.choice([0.0, 0.5]))),
-        action=ActionScale(residual_scale=float(10 ** rng.uniform(-6, 6)), absolute_scale=float(10 ** rng.uniform(-6, 6))),
+        action=ActionScale(
+            residual_scale=float(10 ** rng.uniform(-6, 6)), absolute_scale=float(10 ** rng.uniform(-6, 6))
+        ),
     )
     try:
         from vd_env.tasks.spec import validate_task
@@ -565,7 +597,7 @@ def _bad_action_case(rng, iface: str, bad: Callable) -> bool:
 
 def actions(report: Report, rng: np.random.Generator, n: int) -> None:
     cat = "actions"
-    for k in range(n):
+    for _ in range(n):
         r = rng.random()
         if r < 0.4:
             iface = str(rng.choice(["parallel", "gym", "vector", "parallel-list"]))
@@ -579,11 +611,11 @@ def actions(report: Report, rng: np.random.Generator, n: int) -> None:
             iface = str(rng.choice(["parallel", "gym", "vector"]))
             steps = 15 if physics else 40
             if iface == "parallel":
-                fn = lambda s=spec, m=mode, n=steps: _episode_parallel(s, rng, n, m)
+                fn = partial(_episode_parallel, spec, rng, steps, mode)
             elif iface == "gym":
-                fn = lambda s=spec, m=mode, n=steps: _episode_gym(s, rng, n, m)
+                fn = partial(_episode_gym, spec, rng, steps, mode)
             else:
-                fn = lambda s=spec, m=mode, n=steps: _run_vector(s, rng, n, 3, m)
+                fn = partial(_run_vector, spec, rng, steps, 3, mode)
             _run_case(report, cat, f"{spec.name} ({iface}, {mode}) under adversarial actions", fn, must_refuse=False,
                       refusals=())
 
@@ -805,14 +837,26 @@ def durations(report: Report) -> None:
         if value in HUGE_TIMES or value < 0:  # a start time of 0 or a few ns is fine
             edits.append(("relative t0", fig6c.replace("t0: 0.0", f"t0: {value!r}", 1)))
         for name, text in edits:
-            _run_case(report, "durations", f"scenario {name}: {value!r}", lambda t=text: _load_text(t), must_refuse=True)
+            _run_case(
+                report, "durations", f"scenario {name}: {value!r}", lambda t=text: _load_text(t), must_refuse=True
+            )
         if value > 0:
-            _run_case(report, "durations", f"Planner(arrival_time={value!r})",
-                      lambda v=value: Planner(dataclasses.replace(sc5, arrival_time=v)), must_refuse=value < 1e-2 or value > 1e5)
+            _run_case(
+                report,
+                "durations",
+                f"Planner(arrival_time={value!r})",
+                lambda v=value: Planner(dataclasses.replace(sc5, arrival_time=v)),
+                must_refuse=value < 1e-2 or value > 1e5,
+            )
             motion = dataclasses.replace(sc6c.arms[2].relative_motion, duration=value)
             arms = sc6c.arms[:2] + (dataclasses.replace(sc6c.arms[2], relative_motion=motion),)
-            _run_case(report, "durations", f"Planner(relative duration={value!r})",
-                      lambda a=arms: Planner(dataclasses.replace(sc6c, arms=a)), must_refuse=value < 1e-2 or value > 1e5)
+            _run_case(
+                report,
+                "durations",
+                f"Planner(relative duration={value!r})",
+                lambda a=arms: Planner(dataclasses.replace(sc6c, arms=a)),
+                must_refuse=value < 1e-2 or value > 1e5,
+            )
         for key in ("hold_time", "control_period", "planner_dt"):
             if key == "hold_time" and 0 <= value < 1e5:  # holding for no time at all is a valid rule
                 continue
@@ -835,11 +879,15 @@ def work_bounds(report: Report, tmp: Path) -> None:
                   lambda c=copies: MultiArmVectorEnv(num_envs=c), must_refuse=True)
     _run_case(report, "work bounds", "MultiArmVectorEnv(num_envs=10**6, world='pymunk')",
               lambda: MultiArmVectorEnv(num_envs=10**6, task="CarryPhysics"), must_refuse=True)
-    physics = (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../paper_fig5.yaml", str(CONFIG_DIR / "paper_fig5.yaml"))
+    physics = (
+        (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../paper_fig5.yaml", str(CONFIG_DIR / "paper_fig5.yaml"))
+    )
     for dt in (1e-9, 1e-6, 0.0, 1.0):
         path = tmp / f"physics_dt_{dt!r}.yaml"
         path.write_text(physics.replace("torque_limit: 30.0", f"torque_limit: 30.0, dt: {dt!r}"))
-        _run_case(report, "work bounds", f"task physics.params.dt: {dt!r}", lambda p=path: load_task(p), must_refuse=True)
+        _run_case(
+            report, "work bounds", f"task physics.params.dt: {dt!r}", lambda p=path: load_task(p), must_refuse=True
+        )
     for argv in (["bench", "--suite", "planner", "--seconds", "1e300"], ["bench", "--seconds", "601"],
                  ["plan", "paper_fig5", "--dt", "1e-300", "--out", str(tmp / "x.npz")]):
         _cli_case(report, "work bounds", argv, must_refuse=True)
@@ -872,7 +920,9 @@ def singular_paths(report: Report, rng: np.random.Generator, n: int, tmp: Path) 
             report.add("singular paths", "crash", f"{name}: {type(exc).__name__}: {str(exc)[:200]}")
             continue
         if "Traceback" in check_err + plan_err or plan_rc not in (0, 1) or check_rc not in (0, 1, 2):
-            report.add("singular paths", "crash", f"{name}: check {check_rc}, plan {plan_rc}: {(check_err + plan_err)[-200:]}")
+            report.add(
+                "singular paths", "crash", f"{name}: check {check_rc}, plan {plan_rc}: {(check_err + plan_err)[-200:]}"
+            )
         elif plan_rc == 1 and check_rc == 0:
             report.add("singular paths", "silent", f"{name}: check passed, plan opened its chain: {plan_err[-200:]}")
         else:
