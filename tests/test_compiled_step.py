@@ -7,12 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from oracles.numpy_step import NumpyStepCore, numpy_step
-
-from vd_env.env import compiled, layout
+from vd_env.env import layout
 from vd_env.env.core import MultiArmCore
 from vd_env.env.gym import MultiArmVectorEnv
 from vd_env.env.parallel import parallel_env
+
+from oracles.numpy_step import NumpyStepCore, numpy_step
 
 TASKS = ["Carry", "CarryFourArm", "CarryLockedJoint", "CarryJointFailure", "CarryHandover", "CarryOnTime",
          "CarryPointContact", "CarrySlide"]
@@ -78,12 +78,30 @@ def compare_whole_episodes(task, policy, monkeypatch, *, world=None, seeds=2):
             assert fast.agents == slow.agents
             actions = act(slow.agents, M)
             out_f, out_s = fast.step(actions), slow.step(actions)
-            assert_same_tree(dict(enumerate(out_f)), dict(enumerate(out_s)), f"{task} {policy} seed {seed} step {steps}")
+            assert_same_tree(
+                dict(enumerate(out_f)), dict(enumerate(out_s)), f"{task} {policy} seed {seed} step {steps}"
+            )
             assert same(fast.state(), slow.state())
             steps += 1
         assert not fast.agents
-        for name in ("t", "task_pose", "task_vel", "target", "q", "qd", "active", "lam", "tau", "end_pose", "pose_error",
-                     "constraint_error", "energy", "grasp_ok", "grip_load", "failed"):
+        for name in (
+            "t",
+            "task_pose",
+            "task_vel",
+            "target",
+            "q",
+            "qd",
+            "active",
+            "lam",
+            "tau",
+            "end_pose",
+            "pose_error",
+            "constraint_error",
+            "energy",
+            "grasp_ok",
+            "grip_load",
+            "failed",
+        ):
             assert same(getattr(fast.core.snap, name), getattr(slow.core.snap, name)), name
         assert fast.core.coupling_events == slow.core.coupling_events
 
@@ -91,7 +109,10 @@ def compare_whole_episodes(task, policy, monkeypatch, *, world=None, seeds=2):
 @pytest.mark.parametrize("overrides", [{"max_joint_speed": 0.3}, {"max_constraint_error": 1e-15}])
 def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
     """Failures (overspeed, chain broken) with their penalty and refund."""
-    fast, slow = parallel_env(task="CarryFourArm", **overrides), generic_env(monkeypatch, task="CarryFourArm", **overrides)
+    fast, slow = (
+        parallel_env(task="CarryFourArm", **overrides),
+        generic_env(monkeypatch, task="CarryFourArm", **overrides),
+    )
     rng = np.random.default_rng(0)
     failed = 0
     for seed in range(3):
@@ -104,7 +125,9 @@ def test_failed_episodes_compiled_equals_generic(overrides, monkeypatch):
     assert failed == 3
 
 
-@pytest.mark.parametrize("task,copies", [("Carry", 4), ("CarryJointFailure", 4), ("CarryHandover", 4), ("CarryFourArm", 20)])
+@pytest.mark.parametrize(
+    "task,copies", [("Carry", 4), ("CarryJointFailure", 4), ("CarryHandover", 4), ("CarryFourArm", 20)]
+)
 def test_vector_env_compiled_equals_generic(task, copies, monkeypatch):
     """Copies with autoresets, random actions; absolute mode for Carry; 20 copies take the
     parallel (prange) kernels of both paths (one thread per 8 copies here, and the prange entry
@@ -170,7 +193,9 @@ def test_the_kernels_tables_are_the_documented_layout():
         oracle.reset(np.arange(1), [np.random.default_rng(0)])
         start = 0
         for name, size, _ in blocks:  # block by block, so a failure names the block
-            assert same(core.observations()[..., start:start + size], oracle.observations()[..., start:start + size]), name
+            assert same(
+                core.observations()[..., start : start + size], oracle.observations()[..., start : start + size]
+            ), name
             start += size
         infos = core.infos(0)
         assert tuple(infos) == layout.AGENT_INFO_KEYS[:-1]  # all but the agent's own "clipped"

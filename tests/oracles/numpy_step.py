@@ -18,8 +18,17 @@ import numpy as np
 
 from vd_env.env import core as core_module
 from vd_env.env.core import MultiArmCore, StepResult
-from vd_env.env.layout import (ANGULAR_VELOCITY_SCALE, BASE_SCALE, ERROR_SCALE, FORCE_SCALE, OFFSET_SCALE,
-                               PER_ARM_INFO, QD_SCALE, STATE_LIMIT, VELOCITY_SCALE)
+from vd_env.env.layout import (
+    ANGULAR_VELOCITY_SCALE,
+    BASE_SCALE,
+    ERROR_SCALE,
+    FORCE_SCALE,
+    OFFSET_SCALE,
+    PER_ARM_INFO,
+    QD_SCALE,
+    STATE_LIMIT,
+    VELOCITY_SCALE,
+)
 from vd_env.geometry import pose_errors, wrap_angle
 from vd_env.worlds import WorldSnapshot
 
@@ -98,7 +107,9 @@ class NumpyStepCore(MultiArmCore):
         newly = success & ~self.success
         # rounded so that 96 steps of 0.05 s read 4.8 s, not 4.800000000000001
         if newly.any():
-            self.time_to_target[newly] = np.round((self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period, 9)
+            self.time_to_target[newly] = np.round(
+                (self.steps[newly] - self._hold_steps + 1) * self.task.timing.control_period, 9
+            )
         self.success |= success
         self._chain_broken |= snap.constraint_error > s.max_constraint_error
         self._overspeed |= np.abs(snap.qd).max(axis=(1, 2)) > s.max_joint_speed
