@@ -288,7 +288,8 @@ def test_the_physics_world_bounds_its_own_inputs():
         PhysicsParams(object_mass=1e-12)
     with pytest.raises(ValueError, match="dt must be at least 1e-06 s"):
         PhysicsParams(dt=1e-9)
-    with pytest.raises(TypeError, match="compiled_substeps: must be true or false, got str 'no'"):
-        multi_arm_v0.parallel_env(task="CarryPhysics", world_options={"compiled_substeps": "no"})
+    with pytest.raises(TypeError, match=r"world_options: 'substeps' is not an option of the pymunk world; "
+                                        r"it takes grasp_types, num_threads, params"):
+        multi_arm_v0.parallel_env(task="CarryPhysics", world_options={"substeps": 5})
     with pytest.raises(ValueError, match=r"control_period / params.dt = 0.05 / 1e-06 s is 50000 steps .* at most 5000"):
         multi_arm_v0.parallel_env(task="CarryPhysics", world_options={"params": PhysicsParams(dt=1e-6)})

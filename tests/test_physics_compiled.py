@@ -1,4 +1,5 @@
-"""The physics world's compiled substeps (vd_env.worlds.pymunk.period) against its Python loop.
+"""The physics world's compiled substeps (vd_env.worlds.pymunk.period) against the same
+substeps as a Python loop over pymunk's API (tests/oracles/pymunk_loop.py).
 
 The compiled loop calls Chipmunk from numba in the Python loop's order, so the two must give
 the same trajectories bit for bit: joints, object, torques, grasp loads, events and their
@@ -12,9 +13,21 @@ import pickle
 import numpy as np
 import pytest
 
+from oracles.pymunk_loop import PythonLoopWorld
+
 from vd_env import scenario_from_dict
 from vd_env.env.parallel import parallel_env
+from vd_env.worlds import register_world, world_names
 from vd_env.worlds.pymunk import PhysicsParams, PymunkWorld, native
+
+#: The oracle as a world of its own: what a third world takes (one class, one registration).
+LOOP = "pymunk_python_loop"
+register_world(LOOP, "oracles.pymunk_loop:PythonLoopWorld")
+
+
+def _worlds(*args, **kwargs) -> list[PymunkWorld]:
+    """The package's world and the oracle, built alike."""
+    return [PymunkWorld(*args, **kwargs), PythonLoopWorld(*args, **kwargs)]
 
 
 def _same_world(a: PymunkWorld, b: PymunkWorld) -> None:
@@ -26,11 +39,17 @@ def _same_world(a: PymunkWorld, b: PymunkWorld) -> None:
 
 
 def test_compiled_path_is_available_and_used(paper):
-    assert native.available()
+    assert native.available() and LOOP in world_names()
     w = PymunkWorld(paper["fig5"], 1, 0.05)
-    assert w._copies[0].ptrs is not None and w._copies[0].io is None
-    w = PymunkWorld(paper["fig5"], 1, 0.05, compiled_substeps=False)
-    assert w._copies[0].ptrs is None and w._copies[0].io is not None
+    assert w._copies[0].ptrs is not None and not hasattr(w, "_io")
+    w = PythonLoopWorld(paper["fig5"], 1, 0.05)
+    assert id(w._copies[0]) in w._io
+
+
+def test_a_pymunk_without_the_compiled_path_is_refused(paper, monkeypatch):
+    monkeypatch.setattr(native, "available", lambda: False)
+    with pytest.raises(RuntimeError, match=r"pymunk 7's cffi library.*pip install 'pymunk>=7.0'"):
+        PymunkWorld(paper["fig5"], 1, 0.05)
 
 
 @pytest.mark.parametrize("task, action_mode, steps", [
@@ -44,14 +63,13 @@ def test_compiled_path_is_available_and_used(paper):
     ("CarryHandover", "residual", 120),    # an arm joins, another leaves
 ])
 def test_compiled_substeps_equal_the_python_loop(task, action_mode, steps):
-    envs = [parallel_env(task=task, world="pymunk", action_mode=action_mode, world_options={"compiled_substeps": c})
-            for c in (True, False)]
+    envs = [parallel_env(task=task, world=world, action_mode=action_mode) for world in ("pymunk", LOOP)]
     rng = np.random.default_rng(1)
     broke = 0
     for seed in (3, 4):
         for env in envs:
             env.reset(seed=seed)
-        assert envs[1].core.world._copies[0].io is not None  # really the Python loop
+        assert isinstance(envs[1].core.world, PythonLoopWorld)  # really the Python loop
         _same_world(envs[0].core.world, envs[1].core.world)
         for _ in range(steps):
             if not envs[0].agents:
@@ -82,7 +100,7 @@ def test_compiled_substeps_equal_the_python_loop_through_two_breaks_in_one_perio
         ],
     })
     p = PhysicsParams(grip_strength=5.0)
-    worlds = [PymunkWorld(sc, 2, 0.05, params=p, compiled_substeps=c) for c in (True, False)]
+    worlds = _worlds(sc, 2, 0.05, params=p)
     zero = np.zeros((2, sc.n_arms, sc.max_joints))
     for k in range(30):
         for w in worlds:
@@ -112,7 +130,7 @@ def test_a_brake_over_two_periods_steps_alike_compiled_python_and_pickled(paper)
     both loops, and a copy pickled while it brakes rebuilds it by replaying the lock."""
     sc = paper["fig5"]
     p = PhysicsParams(lock_time=0.08)
-    worlds = [PymunkWorld(sc, 1, 0.05, params=p, compiled_substeps=c) for c in (True, False)]
+    worlds = _worlds(sc, 1, 0.05, params=p)
     zero = np.zeros((1, sc.n_arms, sc.max_joints))
     mask = np.zeros((1, sc.n_arms, sc.max_joints), dtype=bool)
     mask[0, 0, 1] = True

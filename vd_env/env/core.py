@@ -45,6 +45,7 @@ is failed ("diverged") and observed as zeros, and the task's scales are bounded
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,19 @@ def action_array(value, what: str, shape: tuple[int, ...]) -> np.ndarray:
     if a.shape != tuple(shape):
         raise ValueError(f"{what} must be {form}, got shape {a.shape}")
     return a.astype(float, copy=False)
+
+
+def _world_options(world: str, options) -> dict:
+    """``world_options`` checked against the keywords the world's class takes, but those the
+    core passes from the task itself (``planner_dt``, ``law``: set them on the task)."""
+    options = mapping(options, "world_options")
+    takes = sorted(name for name, p in inspect.signature(world_class(world).__init__).parameters.items()
+                   if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("planner_dt", "law"))
+    for key in options:
+        if key not in takes:
+            raise TypeError(f"world_options: {key!r} is not an option of the {world} world; "
+                            f"it takes {', '.join(takes)}")
+    return options
 
 
 @dataclass
@@ -132,7 +146,7 @@ class MultiArmCore:
         self.has_presence = task.handover is not None or any(a.start == "free" for a in sc.arms)
         self.obs_size = observation_size(M, self.has_presence)
         tm = task.timing
-        options = {**world_class(world).task_options(task), **mapping(world_options, "world_options")}
+        options = {**world_class(world).task_options(task), **_world_options(world, world_options)}
         with compile_notice():  # building a world may compile its kernels
             self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
         self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale

@@ -19,7 +19,7 @@ Bodies
     corrects its drift at ``constraint_correction_rate`` (a rate per second, the same at any
     ``dt``).
 
-Grasps (:mod:`vd_env.physics.grasps`)
+Grasps (:mod:`vd_env.worlds.pymunk.grasps`)
     rigid (weld: pivot + gear), point (pivot), relative (groove along the face with a light
     slider pivoted to the fingertip), friction (fingertip circle, Coulomb friction, no
     joint), by the scenario's contact or the constructor's ``grasp_types`` override; the
@@ -85,9 +85,11 @@ Substeps in compiled code
     impulses, with no Python call per substep.  A grasp that breaks returns to Python (its
     constraints are removed and the event logged) and the call goes on from the next
     substep; while a push acts its force is set from Python before each substep (a
-    ``cpVect`` argument is not portable).  The Python loop it replaced is kept
-    (``compiled_substeps=False``, and the fallback where pymunk's internals differ); the
-    two give the same trajectories bit for bit (``tests/test_physics_compiled.py``).
+    ``cpVect`` argument is not portable).  There is no second path in the package: the same
+    substeps as a Python loop are the tests' oracle (``tests/oracles/pymunk_loop.py``), and the
+    two give the same trajectories bit for bit (``tests/test_physics_compiled.py``).  A pymunk
+    whose internals differ (:func:`.native.available` is False) is refused when the world is
+    built, naming the pymunk release this world is written for.
 
 Speed: ``vd-env bench --suite physics`` (the world against a bare pymunk loop over the same
 space) and ``--suite peers`` (the PettingZoo env on ``CarryPhysics`` against gym-pusht).
@@ -106,7 +108,7 @@ from ...kinematics import joint_positions
 from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
 from ..base import World
-from ...validation import MAX_PHYSICS_SUBSTEPS, flag
+from ...validation import MAX_PHYSICS_SUBSTEPS
 from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
@@ -115,75 +117,8 @@ from .params import PhysicsParams
 if TYPE_CHECKING:
     from ...tasks.spec import TaskSpec
 
-try:  # pymunk >= 6.6: whole-space reads and writes in one call (experimental API)
-    import pymunk.batch as _batch
-except ImportError:  # pragma: no cover
-    _batch = None
-
 #: collision category of static obstacles: they hit everything, grasping end links included
 CAT_OBSTACLE = 0b1000
-
-# property accessors, bypassing pymunk's attribute-typing __setattr__ in the hot loop
-_SET_TORQUE = pymunk.Body.torque.fset
-_GET_ANGLE = pymunk.Body.angle.fget
-_GET_W = pymunk.Body.angular_velocity.fget
-_GET_IMPULSE = pymunk.Constraint.impulse.fget
-
-
-class _BodyIO:
-    """Reads link angles/angular velocities and writes body torques of one space per substep.
-
-    With ``pymunk.batch`` one call reads every body's ``[angle, angular velocity]`` record
-    and one call writes every body's torque (records in the space's body order; ``rows``
-    maps each link to its record).  Without it, a loop over the link bodies does the same.
-    """
-
-    def __init__(self, space: pymunk.Space, links: list, *, use_batch: bool = True):
-        self.links = links
-        if use_batch and _batch is not None:
-            F = _batch.BodyFields
-            flags = F.ANGLE | F.ANGULAR_VELOCITY
-            layout = _batch.get_body_layout(flags)
-            self.stride = int(layout.float_stride)
-            self.off_a = int(layout[F.ANGLE][0])
-            self.off_w = int(layout[F.ANGULAR_VELOCITY][0])
-            probe = _batch.Buffer()
-            _batch.get_space_bodies(space, F.BODY_ID, probe)
-            ids = list(memoryview(probe.int_buf()).cast("P"))
-            index = {body_id: r for r, body_id in enumerate(ids)}
-            self.rows = np.array([index[body.id] for body in links], dtype=np.int64)
-            self.torque = np.zeros(len(ids))
-            self._space, self._flags = space, flags
-            self._state = _batch.Buffer()
-            self._out = _batch.Buffer()
-            self._out.set_float_buf(self.torque)   # shares the array's memory
-            self._torque_flag = F.TORQUE
-            self.read, self.write = self._read_batch, self._write_batch
-        else:
-            self.stride, self.off_a, self.off_w = 2, 0, 1
-            self.rows = np.arange(len(links), dtype=np.int64)
-            self.torque = np.zeros(len(links))
-            self._state_arr = np.zeros(2 * len(links))
-            self.read, self.write = self._read_loop, self._write_loop
-
-    def _read_batch(self) -> np.ndarray:
-        buf = self._state
-        buf.clear()
-        _batch.get_space_bodies(self._space, self._flags, buf)
-        return np.frombuffer(buf.float_buf(), dtype=np.float64)
-
-    def _write_batch(self) -> None:
-        _batch.set_space_bodies(self._space, self._torque_flag, self._out)
-
-    def _read_loop(self) -> np.ndarray:
-        arr = self._state_arr
-        arr[0::2] = [_GET_ANGLE(bd) for bd in self.links]
-        arr[1::2] = [_GET_W(bd) for bd in self.links]
-        return arr
-
-    def _write_loop(self) -> None:
-        for bd, tq in zip(self.links, self.torque.tolist()):
-            _SET_TORQUE(bd, tq)
 
 
 @dataclass
@@ -200,8 +135,7 @@ class _Copy:
     locks: dict = field(default_factory=dict)   # (arm, joint) -> its gear, or its brake's motor
     brakes: dict = field(default_factory=dict)  # (arm, joint) -> _Brake, while it stops the joint
     lost: bool = False
-    io: "_BodyIO | None" = None          # the Python substep loop's body access
-    ptrs: "_Pointers | None" = None      # the compiled substep loop's C pointers
+    ptrs: "_Pointers | None" = None      # the compiled substeps' C pointers (set by _build)
 
 
 @dataclass
@@ -275,6 +209,13 @@ def _resolve_grasp_types(scenario: Scenario, grasp_types) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _require_native() -> None:
+    """Refuse a pymunk whose internals the compiled substeps cannot reach (:mod:`.native`)."""
+    if not native.available():
+        raise RuntimeError(f"the pymunk world reaches Chipmunk through pymunk 7's cffi library, which pymunk "
+                           f"{pymunk.version} does not expose alike; install pymunk 7: pip install 'pymunk>=7.0'")
+
+
 class PymunkWorld(World):
     """``B`` copies of a scenario in pymunk contact physics, driven by the planner's plan.
 
@@ -283,17 +224,13 @@ class PymunkWorld(World):
         batch_size: number of copies ``B``.
         control_period: seconds per :meth:`step`; a whole multiple of ``params.dt`` and of
             ``planner_dt``.
-        params: the physical parameters (:class:`~vd_env.physics.params.PhysicsParams`).
+        params: the physical parameters (:class:`~vd_env.worlds.pymunk.params.PhysicsParams`).
         planner_dt: the planner's RK4 step (its knots); default ``scenario.dt``.
         law: passed to :class:`~vd_env.planner.Planner`.
         grasp_types: optional per-arm physical grasp, overriding the scenario's contact
             (``None`` entries keep it): ``"rigid"``, ``"point"`` or ``"friction"`` for
             holding arms; relative arms stay ``"relative"``.  The planner still plans with
             the scenario's contact.
-        compiled_substeps: run each control period's substeps in one compiled call
-            (:mod:`.period`, default) rather than a Python loop; both give the same
-            trajectories bit for bit (the Python loop is the reference the tests pin the
-            compiled one to, and the fallback where pymunk's internals differ).
         num_threads: ceiling on the planner kernels' threads (:mod:`vd_env.threads`).
     """
 
@@ -334,10 +271,10 @@ class PymunkWorld(World):
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
                  params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
-                 grasp_types: Sequence[str | None] | None = None, compiled_substeps: bool = True,
+                 grasp_types: Sequence[str | None] | None = None,
                  num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
-        self._native = flag(compiled_substeps, "compiled_substeps") and native.available()
+        _require_native()
         if not isinstance(params, PhysicsParams):
             raise TypeError(f"params must be a PhysicsParams, got {type(params).__name__}")
         self.params = params
@@ -504,12 +441,9 @@ class PymunkWorld(World):
                     self._lock(cp, i, k, brake=False)  # at rest: held at once
         for con in space.constraints:
             con.error_bias = self._error_bias
-        if self._native:
-            cp.ptrs = _Pointers(native.space_pointer(space),
-                                np.array([native.body_pointer(body) for body in links], dtype=np.uint64),
-                                native.body_pointer(obj))
-        else:
-            cp.io = _BodyIO(space, links)
+        cp.ptrs = _Pointers(native.space_pointer(space),
+                            np.array([native.body_pointer(body) for body in links], dtype=np.uint64),
+                            native.body_pointer(obj))
         return cp
 
     def _grasp_tables(self, cp: _Copy) -> _Pointers:
@@ -542,8 +476,7 @@ class PymunkWorld(World):
             con.error_bias = self._error_bias
             con.max_bias = JOIN_MAX_BIAS  # close the last millimetres gently, not in one substep
         cp.grasps[i] = g
-        if cp.ptrs is not None:
-            cp.ptrs.cons = None
+        cp.ptrs.cons = None  # the grasp tables are rebuilt before the next substeps
 
     def _uncouple(self, cp: _Copy, i: int) -> None:
         """Remove arm ``i``'s grasp from ``cp`` (it leaves); unlike a break, not a failure."""
@@ -554,8 +487,7 @@ class PymunkWorld(World):
         if g.fingertip is not None and g.fingertip in cp.space.shapes:
             cp.space.remove(g.fingertip)
         cp.grasps[i] = Grasp(arm=i, kind=g.kind, ok=g.ok)
-        if cp.ptrs is not None:
-            cp.ptrs.cons = None
+        cp.ptrs.cons = None
 
     def coupling(self) -> np.ndarray:
         return self.state.mode.copy()
@@ -623,37 +555,21 @@ class PymunkWorld(World):
 
     # ------------------------------------------------------------------ measuring
     def _measure(self, b: int) -> None:
-        """Write copy b's measured state (body angles and velocities) into ``self.state``."""
+        """Write copy b's measured state (body angles and velocities) into ``self.state``.
+
+        pymunk moves positions with the previous step's velocity before it updates the
+        velocities, so after a step the body angles and positions lag the velocities by half a
+        step; advancing them by half a step gives a second-order estimate of the state at time t
+        (what the planner's state means, and what the virtual world reports)."""
         cp = self._copies[b]
         s = self.state
         h = 0.5 * self.dt
-        if cp.ptrs is not None:
-            period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
-                                 s.active[b], h, s.q[b], s.qd[b])
-            o = cp.obj
-            (px, py), (vx, vy), w = o.position, o.velocity, o.angular_velocity
-            s.task_vel[b] = (vx, vy, w)
-            s.task_pose[b] = (px + h * vx, py + h * vy, o.angle + h * w)  # as below, in Python floats
-            return
-        for i, chain in enumerate(cp.arm_links):
-            prev_a = self._base_angle[i]
-            prev_w = 0.0
-            for k, body in enumerate(chain):
-                a = body.angle
-                w = body.angular_velocity
-                s.q[b, i, k] = a - prev_a
-                s.qd[b, i, k] = (w - prev_w) if s.active[b, i, k] > 0 else 0.0
-                prev_a, prev_w = a, w
+        period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
+                             s.active[b], h, s.q[b], s.qd[b])
         o = cp.obj
-        pos, vel = o.position, o.velocity
-        s.task_pose[b] = (pos.x, pos.y, o.angle)
-        s.task_vel[b] = (vel.x, vel.y, o.angular_velocity)
-        # pymunk moves positions with the previous step's velocity before it updates the
-        # velocities, so after a step the body angles and positions lag the velocities by
-        # half a step; advancing them by half a step gives a second-order estimate of the
-        # state at time t (what the planner's state means, and what the virtual world reports)
-        s.q[b] += h * s.qd[b]
-        s.task_pose[b] += h * s.task_vel[b]
+        (px, py), (vx, vy), w = o.position, o.velocity, o.angular_velocity
+        s.task_vel[b] = (vx, vy, w)
+        s.task_pose[b] = (px + h * vx, py + h * vy, o.angle + h * w)  # in Python floats, as the oracle's
 
     def _end_point(self, cp: _Copy, i: int):
         body = cp.arm_links[i][-1]
@@ -795,14 +711,11 @@ class PymunkWorld(World):
             if g.constraints:
                 g.peak = 0.0
         t0 = float(self.state.t[b])
-        if cp.ptrs is not None:
-            self._substeps_compiled(cp, inputs, events, t0)
-        else:
-            self._substeps_python(cp, inputs, events, t0)
+        self._substeps(cp, inputs, events, t0)
         if replay is None:
             self.applied_torque[b] = self._joint_torque
 
-    def _substeps_compiled(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
+    def _substeps(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
         """The period's substeps in compiled calls (:mod:`.period`): one, plus one more after
         each substep in which a grasp broke; one per substep while a push acts or a brake
         stops a joint (its speed is set from Python before each substep)."""
@@ -845,63 +758,6 @@ class PymunkWorld(World):
         for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist()):
             if h:
                 g.load, g.peak = ld, pk
-
-    def _substeps_python(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
-        """The period's substeps in a Python loop (the compiled loop's reference)."""
-        p = self.params
-        dt, S = self.dt, self.substeps
-        space = cp.space
-        obj = cp.obj
-        io = cp.io
-        ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
-        out_joint = self._joint_torque
-        torques = control.substep_torques
-        omega, zeta, damping = p.tracking_frequency, p.tracking_damping, p.joint_damping
-        base_angle, offsets, n_joints = self._base_angle, self._offsets, self._n_joints
-        links_len, mass, moment, gravity, limit = self._links, self._mass, self._moment, self._gravity, self._limit
-        rows, stride, off_a, off_w, rec = io.rows, io.stride, io.off_a, io.off_w, io.torque
-        read, write = io.read, io.write
-        impulse = _GET_IMPULSE
-        fx, fy, tz = (float(v) for v in wrench)
-        push = fx != 0.0 or fy != 0.0 or tz != 0.0
-        holding = [g for g in cp.grasps if g.ok and g.constraints]
-        inv_f, inv_t = 1.0 / (dt * p.grip_strength), 1.0 / (dt * self._grip_torque)
-        for j in range(S):
-            braking = bool(cp.brakes)
-            if braking:
-                self._brake_rates(cp)
-            torques(read(), stride, off_a, off_w, rows, ref_q[j], ref_qd[j], ref_qdd[j], ref_lam[j], active,
-                    base_angle, offsets, n_joints, links_len, mass, moment, gravity, omega, zeta, damping, limit,
-                    rec, out_joint)
-            write()
-            if push:
-                obj.force = (fx, fy)
-                obj.torque = tz
-            space.step(dt)
-            if holding:
-                broke = False
-                for g in holding:
-                    cons = g.constraints
-                    load = impulse(cons[0]) * inv_f
-                    if g.kind == "rigid":
-                        lt = impulse(cons[1]) * inv_t
-                        if lt > load:
-                            load = lt
-                    elif g.kind == "relative":
-                        lt = impulse(cons[1]) * inv_f
-                        if lt > load:
-                            load = lt
-                    g.load = load
-                    if load > g.peak:
-                        g.peak = load
-                    if load > 1.0:
-                        g.release(space)
-                        broke = True
-                        events.append({"t": t0 + (j + 1) * dt, "arm": g.arm, "kind": "break", "load": load})
-                if broke:
-                    holding = [g for g in holding if g.ok]
-            if braking:
-                self._brakes_stepped(cp)
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
@@ -953,7 +809,7 @@ class PymunkWorld(World):
     def __setstate__(self, state: dict) -> None:
         flags = state.pop("_copies")
         self.__dict__.update(state)
-        self._native = state.get("_native", False) and native.available()  # this process's pymunk
+        _require_native()  # this process's pymunk
         self._copies = [None] * self.batch_size
         for b, (hist, flag) in enumerate(zip(self._history, flags)):
             if hist is None or flag is None:
