@@ -9,15 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
 pytest.importorskip("stable_baselines3")
 th = pytest.importorskip("torch")
 
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecEnvWrapper  # noqa: E402
 
-from baselines.callbacks import evaluate_vec
+from baselines.callbacks import evaluate_vec  # noqa: E402
 from baselines.evaluation import evaluate_parallel  # noqa: E402
 from baselines.policies import SB3AgentPolicy, load_model, read_meta  # noqa: E402
 from baselines.train import TrainConfigError, build_model, load_config, main, make_vec_env, train, validate_config  # noqa: E402

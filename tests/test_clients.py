@@ -134,7 +134,8 @@ def test_rllib_trains_a_shared_policy_on_two_env_runner_processes(tmp_path):
 @pytest.mark.parametrize("algorithm", ["mappo", "masac"])
 def test_benchmarl_task_trains_and_writes_result(tmp_path, algorithm):
     """``python -m baselines.benchmarl CarryPhysics --algorithm A --frames N --seed S --out DIR``
-    (tiny): BenchMARL runs the task, result.json has the fields the issue asks for."""
+    (tiny): BenchMARL runs the task, result.json names the run (algorithm, task, world, frames, seed)
+    and its outcome (success rate, mean return)."""
     pytest.importorskip("benchmarl")
     import json
 

@@ -5,8 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("minari")
 pytest.importorskip("h5py")  # Minari's storage backend

@@ -1,4 +1,4 @@
-"""Every documented command works as written (issue 24).
+"""Every documented command works as written.
 
 Every fenced block of ``README.md``, ``baselines/README.md`` and ``docs/**/*.md`` (but the
 generated tables, :data:`GENERATED`) is a test with the id ``<file>:<line>``:

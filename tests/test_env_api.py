@@ -6,17 +6,16 @@ from __future__ import annotations
 import os
 import warnings
 
+import gymnasium
 import numpy as np
 import pytest
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-gymnasium = pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
 
-import vd_env  # noqa: E402,F401  (registers the ids)
-from vd_env import multi_arm_v0  # noqa: E402
-from vd_env.env.registration import env_id  # noqa: E402
-from vd_env.tasks import TASK_NAMES  # noqa: E402
+import vd_env  # noqa: F401  (registers the ids)
+from vd_env import multi_arm_v0
+from vd_env.env.registration import env_id
+from vd_env.tasks import TASK_NAMES
 
 GYM_IDS = [env_id(t) for t in TASK_NAMES]
 SHORT = 40  # max_cycles where a property does not need a whole episode

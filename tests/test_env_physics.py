@@ -9,12 +9,10 @@ import gymnasium
 import numpy as np
 import pytest
 
-pytest.importorskip("pymunk")
-
-import vd_env  # noqa: E402,F401  (registers the ids)
-from baselines.evaluation import make_policy, run_episodes, summarize  # noqa: E402
-from vd_env import multi_arm_v0  # noqa: E402
-from vd_env.tasks import PHYSICS_TASKS, load_task  # noqa: E402
+import vd_env  # noqa: F401  (registers the ids)
+from baselines.evaluation import make_policy, run_episodes, summarize
+from vd_env import multi_arm_v0
+from vd_env.tasks import PHYSICS_TASKS, load_task
 
 SHORT = {"max_cycles": 30}
 

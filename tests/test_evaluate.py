@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("pettingzoo")
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("matplotlib")
 

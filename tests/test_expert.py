@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
+import gymnasium
 import numpy as np
 import pytest
 
-gymnasium = pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
-
-import vd_env  # noqa: E402,F401  (registers the ids)
-from vd_env import multi_arm_v0  # noqa: E402
-from vd_env.env.core import observation_layout  # noqa: E402
-from vd_env.env.registration import env_id  # noqa: E402
-from vd_env.policies import ExpertPolicy  # noqa: E402
+import vd_env  # noqa: F401  (registers the ids)
+from vd_env import multi_arm_v0
+from vd_env.env.core import observation_layout
+from vd_env.env.registration import env_id
+from vd_env.policies import ExpertPolicy
 
 MODES = ("residual", "absolute")
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import re
 import sys
-import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -38,12 +38,25 @@ def _write(tmp_path, text: str | bytes, name: str = "x.yaml") -> Path:
     return path
 
 
-def _refused(loader, path, match: str, seconds: float = 1.0) -> str:
-    """``loader(path)`` raises a ConfigError matching ``match``, quickly, with a short message."""
-    start = time.perf_counter()
-    with pytest.raises(ConfigError, match=match) as info:
-        loader(path)
-    assert time.perf_counter() - start < seconds
+#: What a loader may allocate (traced by tracemalloc) before it refuses a bomb or a huge file:
+#: a few MB, where expanding the alias bomb would take GB and reading the big files 50 MB.
+REFUSAL_BYTES = 8 * 2**20
+
+
+def _refused(loader, path, match: str, *, max_bytes: int | None = None) -> str:
+    """``loader(path)`` raises a ConfigError matching ``match`` with a short message; with
+    ``max_bytes``, having allocated at most that much: refused before it was read or built."""
+    if max_bytes is not None:
+        tracemalloc.start()
+    try:
+        with pytest.raises(ConfigError, match=match) as info:
+            loader(path)
+        if max_bytes is not None:
+            peak = tracemalloc.get_traced_memory()[1]
+            assert peak <= max_bytes, f"{peak / 2**20:.1f} MB allocated before refusing {path.name}"
+    finally:
+        if max_bytes is not None:
+            tracemalloc.stop()
     message = str(info.value)
     assert len(message) < MAX_MESSAGE + 200, message[:300]
     return message
@@ -157,20 +170,22 @@ def _bomb() -> str:
 
 
 @pytest.mark.parametrize("loader", [load_scenario, load_task], ids=["scenario", "task"])
-def test_an_alias_bomb_is_refused_fast(tmp_path, loader):
+def test_an_alias_bomb_is_refused_before_it_is_expanded(tmp_path, loader):
     path = _write(tmp_path, _bomb())
-    assert path.stat().st_size < 1024
-    _refused(loader, path, "aliases are expanded", seconds=0.5)
+    assert path.stat().st_size < 1024  # 9**9 values once expanded
+    _refused(loader, path, "aliases are expanded", max_bytes=REFUSAL_BYTES)
 
 
-def test_big_files_and_arrays_are_refused_fast(tmp_path):
+def test_big_files_and_arrays_are_refused_before_they_are_read_or_built(tmp_path):
     links = FIG5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.01"] * 20000) + "]", 1)
-    _refused(load_scenario, _write(tmp_path, links, "a.yaml"), r"values once aliases are expanded")
+    _refused(load_scenario, _write(tmp_path, links, "a.yaml"), r"values once aliases are expanded",
+             max_bytes=REFUSAL_BYTES)
     links = FIG5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.01"] * 1000) + "]", 1)
     _refused(load_scenario, _write(tmp_path, links, "a2.yaml"), r"links: has 1000 entries; at most 32")
     _refused(load_scenario, _write(tmp_path, "arms:\n  - links: [" + "0.1, " * 10_000_000 + "0.1]\n", "b.yaml"),
-             "larger than")
-    _refused(load_scenario, _write(tmp_path, "name: " + "x" * (50 * 1024 * 1024), "c.yaml"), "larger than")
+             "larger than", max_bytes=REFUSAL_BYTES)
+    _refused(load_scenario, _write(tmp_path, "name: " + "x" * (50 * 1024 * 1024), "c.yaml"), "larger than",
+             max_bytes=REFUSAL_BYTES)
     _refused(load_scenario, _write(tmp_path, FIG5.replace("name: paper-fig5", "name: " + "x" * 5000), "d.yaml"),
              "name: must be a non-empty string of at most 100")
     many = FIG5.replace("links: [0.4, 0.4, 0.4, 0.4]", "links: [" + ", ".join(["0.4"] * 30_000) + "]", 1)

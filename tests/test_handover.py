@@ -14,8 +14,6 @@ from vd_env.resources import config_path
 from vd_env.scenario import ConfigError
 from vd_env.tasks import load_task
 
-pettingzoo = pytest.importorskip("pettingzoo")
-
 
 @pytest.fixture(scope="module")
 def scenario():
@@ -148,7 +146,8 @@ def test_parallel_api():
 
 
 def test_determinism_and_pickling_mid_handover():
-    cloudpickle = pytest.importorskip("cloudpickle")
+    import cloudpickle
+
     from vd_env import multi_arm_v0
 
     a = multi_arm_v0.parallel_env(task="CarryHandover")
@@ -186,8 +185,8 @@ def test_gym_view_zeros_absent_arms():
 
 
 def test_pymunk_world_makes_and_removes_the_grasps_and_pickles():
-    pytest.importorskip("pymunk")
-    cloudpickle = pytest.importorskip("cloudpickle")
+    import cloudpickle
+
     from vd_env import multi_arm_v0
 
     env = multi_arm_v0.parallel_env(task="CarryHandover", world="pymunk")

@@ -6,17 +6,13 @@ from __future__ import annotations
 
 import copy
 
+import cloudpickle
 import numpy as np
 import pytest
 
-pytest.importorskip("gymnasium")
-pytest.importorskip("pettingzoo")
-pytest.importorskip("pymunk")
-cloudpickle = pytest.importorskip("cloudpickle")
-
-from vd_env import multi_arm_v0  # noqa: E402
-from vd_env.env.gym import MultiArmGymEnv, MultiArmVectorEnv  # noqa: E402
-from vd_env.tasks import TASK_NAMES  # noqa: E402
+from vd_env import multi_arm_v0
+from vd_env.env.gym import MultiArmGymEnv, MultiArmVectorEnv
+from vd_env.tasks import TASK_NAMES
 
 WORLDS = ("virtual", "pymunk")
 

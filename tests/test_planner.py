@@ -15,7 +15,7 @@ from vd_env.planner.rollout import simulate
 from vd_env.scenario import RelativeMotion
 from vd_env.scenario.generators import random_scenario, ring_scenario
 
-CHAIN_TOLERANCE = 1e-6  # m, the bound on closed-chain error
+CHAIN_TOLERANCE = 1e-6  # m, the bound on the closed chain's error every planner run keeps
 
 
 def untuned_scenarios():

@@ -1,4 +1,4 @@
-"""Faults of the planner (issue 9, "Correctness"): the closed chain through joint failures and
+"""Faults of the planner: the closed chain through joint failures and
 at the default control step, bang-bang switches off the step grid, the removed lagged coupling."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from vd_env import Planner
 from vd_env.geometry import rotation
 from vd_env.planner import kernel
 
-CHAIN_TOLERANCE = 1e-6  # m, the issue's bound on closed-chain error
+CHAIN_TOLERANCE = 1e-6  # m, the bound on the closed chain's error every planner run keeps
 
 
 def _velocity_gap(planner, state):
@@ -67,7 +67,8 @@ def test_locking_a_joint_in_one_copy_leaves_the_others_bit_for_bit(paper):
 
 
 def test_joint_failure_episode_seed_97_keeps_the_chain_shut():
-    """The issue's case: 4.5e-5 m before the lock (step 13), 1.3e-2 m after."""
+    """The episode whose joint lock (step 13) once opened the chain from 4.5e-5 m to 1.3e-2 m:
+    the projection at the lock makes the other joints' velocities consistent, so it stays shut."""
     from vd_env.env.parallel import parallel_env
 
     env = parallel_env(task="CarryJointFailure")

@@ -50,6 +50,5 @@ def test_bad_arguments_exit_with_a_message(capsys):
 
 
 def test_sim_to_sim_gap_is_small_on_carry_physics():
-    pytest.importorskip("pymunk")
     gap = runner.sim_to_sim_gap("CarryPhysics", 1)
     assert gap["max_position_deviation"] < 0.01

@@ -9,7 +9,6 @@ import pytest
 
 ss = pytest.importorskip("supersuit")
 pytest.importorskip("stable_baselines3")
-pytest.importorskip("pymunk")
 
 from vd_env import multi_arm_v0  # noqa: E402
 from vd_env.tasks import TASK_NAMES  # noqa: E402
