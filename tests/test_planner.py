@@ -10,10 +10,11 @@ import pytest
 from vd_env import Planner
 from vd_env.geometry import rotation
 from vd_env.paper.metrics import ENERGY_RISE_TOLERANCE, largest_energy_rise
-from vd_env.planner import reference
 from vd_env.planner.rollout import simulate
 from vd_env.scenario import RelativeMotion
 from vd_env.scenario.generators import random_scenario, ring_scenario
+
+from oracles import reference_planner as reference
 
 CHAIN_TOLERANCE = 1e-6  # m, the bound on the closed chain's error every planner run keeps
 

@@ -1,4 +1,4 @@
-"""Self-checks of the reference (oracle) planner, vd_env.planner.reference.
+"""Self-checks of the reference (oracle) planner, tests/oracles/reference_planner.py.
 
 These check the oracle against the equations it implements (finite differences, the
 constraint equations 16-20, the energy identity 34), not against the optimised kernel.
@@ -11,7 +11,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from vd_env.planner.reference import (
+from vd_env.scenario import ArmSpec, RelativeMotion, Scenario, Stabilisation
+
+from oracles.reference_planner import (
     forward_kinematics,
     jacobian,
     jdot_qdot,
@@ -19,7 +21,6 @@ from vd_env.planner.reference import (
     reference_energy,
     relative_motion_profile,
 )
-from vd_env.scenario import ArmSpec, RelativeMotion, Scenario, Stabilisation
 
 BASES = [(-0.8, -0.4, 0.0), (0.8, -0.4, 0.0), (0.5, 0.9, 0.0)]
 # Non-singular postures putting the end points near (-0.1, 0), (0.1, 0), (0, 0.1).

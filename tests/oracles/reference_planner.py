@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import wrap_angle
-from ..scenario import ArmSpec, RelativeMotion, Scenario
+from vd_env.geometry import wrap_angle
+from vd_env.scenario import ArmSpec, RelativeMotion, Scenario
 
 __all__ = [
     "relative_motion_profile",
