@@ -330,7 +330,8 @@ def _label(row: dict) -> str:
     if row.get("seeds"):
         t = row.get("training") or {}
         budget = _budget(t["budget"], t.get("budget_unit", "")) + ", " if t.get("budget") else ""
-        return f"{row['policy']} ({budget}{len(row['seeds'])} seeds)"
+        lost = any(r.get("policy") is None for r in row.get("seed_results") or [])
+        return f"{row['policy']} ({budget}{len(row['seeds'])} seeds)" + (" †" if lost else "")
     if row["kind"] == "model":
         steps = (row.get("model") or {}).get("trained_timesteps")
         if (row.get("model") or {}).get("bc"):
@@ -377,7 +378,9 @@ def write_table(rows: list[dict], out: str | Path, command: str | None = None, s
             f"episodes, its interval a 95% stratified bootstrap over seeds and episodes, then each seed's rate; the other "
             f"columns pool every seed's episodes.  Errors: median / mean ± 95% CI over all episodes.  Effort: mean "
             f"squared clipped action (mode-dependent: the residual expert's is 0); torque RMS: the commanded joint "
-            f"torque, mode-independent.  Wall: the row's episodes, one process, single-threaded."]
+            f"torque, mode-independent.  Wall: the row's episodes, one process, single-threaded.  Learned rows' models are "
+            f"in policies/ (table.json names each seed's file; `python -m baselines.benchmark --from-policies` remakes "
+            f"the rows from them); † marks a row whose models were not kept (retrain it with training.md's commands)."]
     if command:
         head.append(f"\nMade by `{command}`.")
     md = "\n".join(head) + "\n\n" + markdown_table(rows)
@@ -627,7 +630,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-expert-line", action="store_true", help="curves without the expert's level")
     p.add_argument("--render", metavar="TABLE.json", help="only re-write table.md (in --out) from a table.json")
     p.add_argument("--quiet", action="store_true")
+    shipped = p.add_argument_group("shipped policies (baselines.shipped, baselines.marl_eval)")
+    shipped.add_argument("--table", default="docs/benchmark/table.json",
+                         help="the table the options below read (default docs/benchmark/table.json)")
+    shipped.add_argument("--from-policies", action="store_true",
+                         help="re-evaluate every learned row's shipped policies (no training) and write the table to --out")
+    shipped.add_argument("--check-episodes", type=whole_arg("--check-episodes", minimum=1), default=None, metavar="N",
+                         help="with --from-policies: only the first N episodes, compared with the table's records")
+    shipped.add_argument("--ship", nargs="+", metavar="RUN_DIR",
+                         help="copy finished runs' models to policies/, evaluate them, and rewrite the --table rows "
+                              "whose seeds are all shipped (needs --row-id)")
+    shipped.add_argument("--row-id", help="with --ship: the table row's training id (mappo, ippo, ppo_residual, ...)")
+    shipped.add_argument("--add-row", nargs="+", metavar=("NAME", "POLICY"),
+                         help="a new algorithm's row: NAME then one policy file per training seed; evaluated on the "
+                              "table's episodes and written into --table and marl_eval.json beside it")
+    shipped.add_argument("--marl-eval", action="store_true",
+                         help="write marl_eval.json, aggregate.md/.json and performance_profiles.png beside --table")
     args = p.parse_args(argv)
+    if args.from_policies or args.ship or args.add_row or args.marl_eval:
+        return _shipped_main(args, p)
     if args.render:
         data = json.loads(Path(args.render).read_text())
         md, _ = write_table(data["rows"], args.out, data.get("command"), data.get("seed", DEFAULT_SEED),
@@ -659,6 +680,53 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: no runs to plot (none under {args.runs})", file=sys.stderr)
             return 2
         write_curves(dirs, args.out, with_expert=not args.no_expert_line, verbose=not args.quiet)
+    return 0
+
+
+def _shipped_main(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
+    """The shipped-policy commands (see :mod:`baselines.shipped`)."""
+    from . import shipped
+    from .marl_eval import write_marl_eval
+
+    table = Path(args.table)
+    if not table.is_file():
+        p.error(f"--table: {table} does not exist")
+    try:
+        if args.ship:
+            if not args.row_id:
+                p.error("--ship needs --row-id (the table row's training id, e.g. mappo)")
+            for run in args.ship:
+                record = shipped.ship_run(run, args.row_id, table_path=table)
+                ev = json.loads(record.read_text())["evaluation"]
+                print(f"shipped {run}: {record} (success {100 * ev['success_rate']:.0f}% on the table's episodes)")
+            for task, row in shipped.rows_from_records(table):
+                print(f"rewrote {task} / {row} from its shipped seeds")
+        if args.add_row:
+            if len(args.add_row) < 2:
+                p.error("--add-row NAME POLICY [POLICY ...]: give a name and at least one policy file")
+            row = shipped.add_row(args.add_row[0], args.add_row[1:], table_path=table)
+            per = "/".join(f"{100 * x:.0f}" for x in row["success_per_seed"])
+            print(f"{row['task']} / {row['policy']}: success {100 * row['success_rate']:.1f}% "
+                  f"[{100 * row['success_ci'][0]:.0f}-{100 * row['success_ci'][1]:.0f}] per seed {per}; "
+                  f"wrote {table} and {table.parent / 'marl_eval.json'}")
+        if args.from_policies:
+            out = None if args.check_episodes else args.out
+            report = shipped.regenerate(table, out_dir=out, episodes=args.check_episodes,
+                                        log=(lambda *_: None) if args.quiet else print)
+            wrong = [r for r in report["seeds"] if r["mismatched_episodes"]]
+            print(f"{len(report['seeds'])} shipped seed(s) re-evaluated; {len(wrong)} differ from the table's records"
+                  + ("" if out is None else f"; wrote {Path(out) / 'table.json'}"))
+            if wrong:
+                return 1
+        if args.marl_eval:
+            data = json.loads(table.read_text())
+            training = table.parent / "training.json"
+            stats = write_marl_eval(data, json.loads(training.read_text()) if training.exists() else [], table.parent)
+            print(f"wrote {table.parent / 'marl_eval.json'}, aggregate.md / .json, performance_profiles.png "
+                  f"({len(stats)} algorithms)")
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -1,0 +1,357 @@
+"""Shipped policies: the benchmark's trained models kept in the repository, and the table's
+learned rows made from them alone, without training.
+
+    python -m baselines.benchmark --ship runs/benchmark/mappo_Carry_s0 --row-id mappo   # copy, evaluate, record
+    python -m baselines.benchmark --from-policies                # every shipped row again, from policies/ alone
+    python -m baselines.benchmark --add-row "my algo" a_s0.npz a_s1.npz a_s2.npz      # a new algorithm's row
+
+**Files.** ``policies/<row id>_<task>_s<seed>.npz`` (a BenchMARL actor exported by
+:func:`baselines.benchmarl.export_actor`) or ``.zip`` (a Stable-Baselines3 model saved by
+:mod:`baselines.train`), each with ``<name>.json`` beside it: the run's training record
+(command, budget, wall time, learning curve) and its evaluation on the table's episodes
+(every episode's outcome), written by :func:`ship_run`.
+
+**Rows.** A learned row of ``docs/benchmark/table.json`` keeps, per training seed, a
+``seed_results`` entry: ``seed``, ``policy`` (the shipped file's path, or ``null`` for a
+model that was not kept) and the per-episode ``success`` / ``return`` / ``time_to_target``
+of that model on the row's episodes (``episode_seed + k``).  The aggregate columns are
+:func:`baselines.suite.aggregate_seeds` of the seeds' evaluations, as the suite makes them.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .benchmark import _clean, evaluate_row, model_spec
+
+POLICY_DIR = Path("policies")
+TABLE = Path("docs/benchmark/table.json")
+#: the artefact each trainer leaves in its run folder, and its extension when shipped
+ARTEFACTS = (("actor.npz", ".npz"), ("final_model.zip", ".zip"))
+
+
+def _load(path: Path) -> dict:
+    return json.loads(Path(path).read_text())
+
+
+def _dump(path: Path, data: Any) -> None:
+    Path(path).write_text(json.dumps(_clean(data), indent=1) + "\n")
+
+
+def table_command(table: dict) -> str:
+    """The table's command line: the suite's (built-in rows), then how its shipped rows are remade."""
+    base = str(table.get("command") or "").split("; ")[0]
+    return f"{base}; learned rows with shipped models: python -m baselines.benchmark --from-policies --out docs/benchmark"
+
+
+def table_episodes(table: dict, task: str) -> tuple[int, int]:
+    """``(episodes, episode_seed)`` of ``task``'s rows in ``table`` (its expert row's)."""
+    for row in table["rows"]:
+        if row["task"] == task and row["kind"] == "builtin":
+            return int(row["episodes"]), int(row["seed"])
+    raise ValueError(f"table.json has no built-in row on {task}: cannot tell its episodes")
+
+
+def task_digest(table: dict, task: str) -> str | None:
+    """The initial-observation digest of ``task``'s built-in rows: a new row must match it."""
+    for row in table["rows"]:
+        if row["task"] == task and row["kind"] == "builtin":
+            return row["initial_obs_digest"]
+    return None
+
+
+def evaluate_seed(path: str | Path, name: str, episodes: int, episode_seed: int, training_seed: int) -> dict:
+    """One model on episodes ``episode_seed + k``: :func:`baselines.benchmark.evaluate_row`
+    with every episode kept (``episodes_detail``, ``torque_rms_per_episode``), JSON-clean."""
+    spec = model_spec(name, path)
+    row = evaluate_row(spec, spec.task, episodes, episode_seed, keep_episodes=True)
+    row.pop("initial_observations")
+    row["training_seed"] = training_seed
+    return json.loads(json.dumps(_clean(row)))
+
+
+def seed_result(seed_row: dict, policy: str | None) -> dict:
+    """The table's per-seed record of one evaluated model (see the module docstring)."""
+    eps = seed_row["episodes_detail"]
+    return {"seed": seed_row["training_seed"], "policy": policy, "success_rate": seed_row["success_rate"],
+            "success": [int(bool(e["success"])) for e in eps],
+            "return": [round(float(e["episode_return"]), 4) for e in eps],
+            "time_to_target": [e["time_to_target"] for e in eps]}
+
+
+def learned_row(seed_rows: list[dict], policies: list[str | None], training: dict | None) -> dict:
+    """A learned row from its seeds' evaluations (:func:`baselines.suite.aggregate_seeds`),
+    with ``seed_results`` and each model's path set to its shipped file."""
+    from .suite import aggregate_seeds
+
+    row = aggregate_seeds(seed_rows)
+    row["seed_results"] = [seed_result(r, p) for r, p in zip(seed_rows, policies)]
+    for model, path in zip(row["models"], policies):
+        model["path"] = path
+    if training is not None:
+        row["training"] = training
+    return row
+
+
+# ----------------------------------------------------------------------------- shipping a run
+def _artefact(run_dir: Path) -> tuple[Path, str]:
+    for name, ext in ARTEFACTS:
+        if (run_dir / name).is_file():
+            return run_dir / name, ext
+    raise FileNotFoundError(f"{run_dir}: no {' or '.join(n for n, _ in ARTEFACTS)} (has the run finished?)")
+
+
+def run_curve(run_dir: Path, n_arms: int) -> dict:
+    """The run's learning curve against copy steps: an SB3 run's periodic deterministic
+    evaluations (per-episode success and return), or a BenchMARL run's training-rollout mean
+    return per iteration (its own evaluation is off: :func:`baselines.benchmarl.train`)."""
+    npz = run_dir / "eval" / "evaluations.npz"
+    if npz.exists():
+        import yaml
+
+        cfg = yaml.safe_load((run_dir / "config.yaml").read_text()) if (run_dir / "config.yaml").exists() else {}
+        per_copy = 1 if cfg.get("team") else n_arms  # SB3 timesteps are arm steps
+        with np.load(npz) as z:
+            steps = (np.asarray(z["timesteps"]) // per_copy).astype(int).tolist()
+            ret = np.asarray(z["results"], dtype=float).reshape(len(steps), -1).round(4).tolist()
+            succ = (np.asarray(z["successes"], dtype=float).reshape(len(steps), -1).astype(int).tolist()
+                    if "successes" in z.files else None)
+        curve = {"source": "SB3 periodic evaluations (deterministic)", "step_count": steps, "return": ret}
+        if succ is not None:
+            curve["success"] = succ
+        return curve
+    scalars = sorted(run_dir.glob("*/*/scalars"))
+    if scalars:
+        read = lambda name: np.loadtxt(scalars[-1] / name, delimiter=",", ndmin=2)[:, 1]  # noqa: E731
+        frames, ret = read("counters_total_frames.csv"), read("collection_reward_episode_reward_mean.csv")
+        n = min(len(frames), len(ret))
+        return {"source": "BenchMARL training rollouts (mean episode return per iteration)",
+                "step_count": frames[:n].astype(int).tolist(), "return": [[round(float(x), 4)] for x in ret[:n]]}
+    return {"source": None, "step_count": [], "return": []}
+
+
+def _training_wall(run_dir: Path) -> float | None:
+    if (run_dir / "result.json").exists():
+        return _load(run_dir / "result.json").get("wall_s")
+    from .benchmark import read_run
+
+    return read_run(run_dir).elapsed_s
+
+
+def _find_row(table: dict, row_id: str, task: str) -> dict:
+    for row in table["rows"]:
+        if row["task"] == task and (row.get("training") or {}).get("id") == row_id:
+            return row
+    raise ValueError(f"table.json has no learned row {row_id!r} on {task} (known: "
+                     f"{sorted({(r.get('training') or {}).get('id') for r in table['rows'] if r.get('training')})})")
+
+
+def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE,
+             policy_dir: str | Path = POLICY_DIR) -> Path:
+    """Copy a finished run's model to ``policy_dir/<run>.npz|.zip``, evaluate it on its table
+    row's episodes and write ``policy_dir/<run>.json`` (training record, curve, evaluation).
+    ``run_dir`` is named ``<row id>_<task>_s<seed>`` (:func:`baselines.suite.run_dir`)."""
+    from vd_env.tasks import load_task
+
+    run_dir, policy_dir = Path(run_dir), Path(policy_dir)
+    table = _load(Path(table_path))
+    artefact, ext = _artefact(run_dir)
+    meta = model_spec(run_dir.name, artefact).meta or {}
+    task = meta["task"]
+    prefix = f"{row_id}_{task}_s"
+    if not run_dir.name.startswith(prefix) or not run_dir.name[len(prefix):].isdigit():
+        raise ValueError(f"{run_dir}: expected a run folder named {prefix}<seed> (row {row_id!r}, task {task})")
+    seed = int(run_dir.name[len(prefix):])
+    row = _find_row(table, row_id, task)
+    policy_dir.mkdir(parents=True, exist_ok=True)
+    shipped = policy_dir / f"{run_dir.name}{ext}"
+    shutil.copyfile(artefact, shipped)
+    episodes, episode_seed = table_episodes(table, task)
+    evaluation = evaluate_seed(shipped, row["policy"], episodes, episode_seed, seed)
+    # this seed's command: its run folder follows "/" (--out runs/...) or "=" (run_name=...)
+    commands = [c for c in row["training"]["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
+    record = {"policy": shipped.as_posix(), "row_id": row_id, "row": row["policy"], "task": task, "seed": seed,
+              "training": {"command": commands[0] if commands else None, "wall_s": _training_wall(run_dir),
+                           "trained_timesteps": meta.get("trained_timesteps"),
+                           "budget": row["training"]["budget"], "budget_unit": row["training"]["budget_unit"]},
+              "curve": run_curve(run_dir, load_task(task).scenario.n_arms), "evaluation": evaluation}
+    out = policy_dir / f"{run_dir.name}.json"
+    _dump(out, record)
+    return out
+
+
+def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = POLICY_DIR, *,
+                      out_dir: str | Path | None = None) -> list[tuple[str, str]]:
+    """Rewrite every learned row of the table whose seeds are all shipped (``policy_dir/*.json``)
+    from those records; learned rows with a seed not shipped get ``policy: null`` for it.  Also
+    records each shipped seed's training wall time and curve in ``training.json``.  Writes
+    ``table.json`` / ``table.md`` / ``headline.md`` / ``training.json`` (in ``out_dir``, default
+    the table's folder);
+    returns the (task, row) pairs rewritten."""
+    from .benchmark import write_table
+
+    table_path = Path(table_path)
+    out_dir = Path(out_dir) if out_dir is not None else table_path.parent
+    table = _load(table_path)
+    records = {}
+    for path in sorted(Path(policy_dir).glob("*.json")):
+        rec = _load(path)
+        records[(rec["row_id"], rec["task"], rec["seed"])] = rec
+    rewritten, rows = [], []
+    for row in table["rows"]:
+        t = row.get("training")
+        if row["kind"] != "model" or not t:
+            rows.append(row)
+            continue
+        recs = [records.get((t["id"], row["task"], s)) for s in row["seeds"]]
+        if all(r is not None for r in recs):
+            training = {**t, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs]}
+            new = learned_row([r["evaluation"] for r in recs], [r["policy"] for r in recs], training)
+            rows.append(json.loads(json.dumps(_clean(new))))
+            rewritten.append((row["task"], row["policy"]))
+        else:
+            row = dict(row)
+            old = row.get("seed_results") or [{"seed": s, "success_rate": v} for s, v in
+                                               zip(row["seeds"], row["success_per_seed"])]
+            row["seed_results"] = [{**o, "policy": None} for o in old]
+            row["models"] = [{**m, "path": None} for m in row.get("models") or []]
+            rows.append(row)
+    from .suite import headline
+
+    write_table(rows, out_dir, table_command(table), table.get("seed"))
+    (out_dir / "headline.md").write_text(headline(rows))
+    write_training_curves(rows, records, out_dir)
+    return rewritten
+
+
+def write_training_curves(rows: list[dict], records: dict, out_dir: Path) -> Path:
+    """``training.json``: each learned row's training block plus, per shipped seed, its wall
+    time, trained steps and learning curve (read by :func:`baselines.marl_eval.to_marl_eval`)."""
+    summary = []
+    for row in rows:
+        t = row.get("training")
+        if row["kind"] != "model" or not t:
+            continue
+        seeds = []
+        for s in row["seeds"]:
+            rec = records.get((t["id"], row["task"], s))
+            seeds.append({"seed": s, "policy": rec["policy"] if rec else None,
+                          "wall_s": rec["training"]["wall_s"] if rec else None,
+                          "trained_timesteps": rec["training"]["trained_timesteps"] if rec else None,
+                          "curve": rec["curve"] if rec else None})
+        summary.append({"task": row["task"], "row": row["policy"], "seeds": row["seeds"], **t, "per_seed": seeds})
+    path = Path(out_dir) / "training.json"
+    _dump(path, summary)
+    return path
+
+
+def record_builtins(table_path: str | Path = TABLE, names: tuple[str, ...] = ("expert",), *,
+                    tasks: list[str] | None = None) -> list[tuple[str, str]]:
+    """Give the built-in rows ``names`` (on ``tasks``, default every task of the table) their
+    per-episode record (``seed_results``, policy = the built-in's name), evaluated again on the
+    row's episodes; refuses if the rerun's success count or episodes differ from the row's.
+    The statistics compare learners with the expert run by run (:mod:`baselines.marl_eval`)."""
+    from .benchmark import builtin_spec
+
+    table_path = Path(table_path)
+    table = _load(table_path)
+    done = []
+    for row in table["rows"]:
+        if row["kind"] != "builtin" or row["policy"] not in names or (tasks and row["task"] not in tasks):
+            continue
+        ev = evaluate_row(builtin_spec(row["policy"]), row["task"], row["episodes"], row["seed"], keep_episodes=True)
+        if ev["successes"] != row["successes"] or ev["initial_obs_digest"] != row["initial_obs_digest"]:
+            raise RuntimeError(f"{row['task']} / {row['policy']}: the rerun scored {ev['successes']} (digest "
+                               f"{ev['initial_obs_digest']}), the table {row['successes']} ({row['initial_obs_digest']})")
+        ev.pop("initial_observations")
+        ev["training_seed"] = 0
+        row["seed_results"] = [seed_result(json.loads(json.dumps(_clean(ev))), row["policy"])]
+        done.append((row["task"], row["policy"]))
+    _dump(table_path, table)
+    return done
+
+
+# ----------------------------------------------------------------------------- from the shipped files alone
+def regenerate(table_path: str | Path = TABLE, *, out_dir: str | Path | None = None, episodes: int | None = None,
+               log=print) -> dict:
+    """Every learned row whose seeds all have a shipped ``policy``: each model evaluated again
+    (no training, no record read) on the row's episodes (the first ``episodes`` of them if
+    given), compared episode by episode with the table's ``seed_results``, and, over all the
+    episodes, the row rebuilt.  Writes the table to ``out_dir`` if given.  Returns
+    ``{"seeds": [...per seed: task, row, seed, policy, success_rate, recorded, mismatches]}``."""
+    from .benchmark import write_table
+
+    table = _load(Path(table_path))
+    report, rows = [], []
+    for row in table["rows"]:
+        results = row.get("seed_results") or []
+        if row["kind"] != "model" or not results or any(r.get("policy") is None for r in results):
+            rows.append(row)
+            continue
+        n = row["episodes"] if episodes is None else min(episodes, row["episodes"])
+        seed_rows = []
+        for rec in results:
+            ev = evaluate_seed(rec["policy"], row["policy"], n, row["episode_seed"], rec["seed"])
+            got = [int(bool(e["success"])) for e in ev["episodes_detail"]]
+            wrong = [k for k, (a, b) in enumerate(zip(got, rec["success"][:n])) if a != b]
+            report.append({"task": row["task"], "row": row["policy"], "seed": rec["seed"], "policy": rec["policy"],
+                           "episodes": n, "success_rate": ev["success_rate"],
+                           "recorded": float(np.mean(rec["success"][:n])), "mismatched_episodes": wrong})
+            log(f"{row['task']:18s} {row['policy']:20s} seed {rec['seed']}  {rec['policy']:44s} "
+                f"success {100 * ev['success_rate']:5.1f}%  (table {100 * report[-1]['recorded']:5.1f}%, "
+                f"{len(wrong)} episode(s) differ)")
+            seed_rows.append(ev)
+        if n == row["episodes"]:
+            new = learned_row(seed_rows, [r["policy"] for r in results], row.get("training"))
+            rows.append(json.loads(json.dumps(_clean(new))))
+        else:
+            rows.append(row)
+    if out_dir is not None:
+        write_table(rows, out_dir, table_command(table), table.get("seed"))
+    return {"seeds": report}
+
+
+def add_row(name: str, policies: list[str | Path], *, table_path: str | Path = TABLE,
+            out_dir: str | Path | None = None, seeds: list[int] | None = None, training: dict | None = None) -> dict:
+    """A new algorithm's row: each of ``policies`` (one per training seed, all on one task)
+    evaluated on the table's episodes of that task (checked by the initial-observation digest),
+    aggregated as every learned row is, and written into the table (replacing a row of the same
+    task and name) and ``marl_eval.json`` beside it.  Returns the row."""
+    from .benchmark import write_table
+    from .marl_eval import write_marl_eval
+
+    table_path = Path(table_path)
+    out_dir = Path(out_dir) if out_dir is not None else table_path.parent
+    if not policies:
+        raise ValueError("add_row: give one policy file per training seed")
+    table = _load(table_path)
+    metas = [model_spec(name, p) for p in policies]
+    tasks = {m.task for m in metas}
+    if len(tasks) != 1:
+        raise ValueError(f"add_row: the policies are on different tasks ({sorted(tasks)}); one row is one task")
+    task = tasks.pop()
+    seeds = list(seeds) if seeds is not None else [
+        int(m.meta.get("seed")) if isinstance((m.meta or {}).get("seed"), int) else k for k, m in enumerate(metas)]
+    if len(seeds) != len(policies) or len(set(seeds)) != len(seeds):
+        raise ValueError(f"add_row: expected {len(policies)} distinct seeds, got {seeds}")
+    episodes, episode_seed = table_episodes(table, task)
+    seed_rows = [evaluate_seed(p, name, episodes, episode_seed, s) for p, s in zip(policies, seeds)]
+    digest = task_digest(table, task)
+    if digest is not None and seed_rows[0]["initial_obs_digest"] != digest:
+        raise ValueError(f"add_row: {policies[0]} met other episodes than the table's {task} rows "
+                         f"(digest {seed_rows[0]['initial_obs_digest']} != {digest}): trained with task overrides?")
+    row = json.loads(json.dumps(_clean(learned_row(seed_rows, [Path(p).as_posix() for p in policies], training))))
+    rows = [r for r in table["rows"] if not (r["task"] == task and r["policy"] == name)]
+    at = max((k for k, r in enumerate(rows) if r["task"] == task), default=len(rows) - 1) + 1
+    rows.insert(at, row)
+    write_table(rows, out_dir, table_command(table), table.get("seed"))
+    training_path = table_path.parent / "training.json"
+    training_runs = _load(training_path) if training_path.exists() else []
+    write_marl_eval({"rows": rows}, training_runs, out_dir)
+    return row
+
