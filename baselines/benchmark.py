@@ -468,7 +468,7 @@ def read_run(run_dir: str | Path) -> RunLog:
 
 def expert_level(run: RunLog) -> dict:
     """The expert's success rate and mean return on ``run``'s evaluation episodes
-    (:func:`baselines.evaluation.evaluate_vec` with ``eval_copies == eval_episodes`` plays
+    (:func:`baselines.callbacks.evaluate_vec` with ``eval_copies == eval_episodes`` plays
     exactly ``evaluate_parallel``'s episodes with the same seed)."""
     from vd_env.policies import ExpertPolicy
 

@@ -9,7 +9,7 @@ offset, contact type, joint mask).
 
 Team mode (``team=True``): one slot per copy, observation every arm's observation
 concatenated ``(n D,)``, action every arm's action concatenated ``(n M,)`` (the layout of the
-Gymnasium view :mod:`vd_env.gym_env`).
+Gymnasium view :mod:`vd_env.env.gym`).
 
 Autoreset follows SB3 (``DummyVecEnv``): when a copy's episode ends, every slot of that copy
 gets ``done=True`` with

@@ -1,4 +1,4 @@
-"""The benchmark table and learning curves of :mod:`baselines.evaluate` (fast: tiny runs)."""
+"""The benchmark table and learning curves of :mod:`baselines.benchmark` (fast: tiny runs)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""PymunkWorld: the planner's plan in pymunk contact physics (vd_env.physics)."""
+"""PymunkWorld: the planner's plan in pymunk contact physics (vd_env.worlds.pymunk)."""
 
 from __future__ import annotations
 

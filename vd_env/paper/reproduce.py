@@ -281,7 +281,7 @@ def energy_rises(energy: np.ndarray, tolerance: float = ENERGY_RISE_TOLERANCE) -
 def energy_rebound(energy: np.ndarray) -> float:
     """Largest climb of the energy above its lowest value so far, relative to ``|energy[0]|``.
 
-    :func:`~vd_env.metrics.largest_energy_rise` reports the largest single-step rise; a slow
+    :func:`~vd_env.paper.metrics.largest_energy_rise` reports the largest single-step rise; a slow
     climb over many steps shows up here instead (0 for a monotone decrease).
     """
     energy = np.asarray(energy, dtype=float)
@@ -414,7 +414,7 @@ def markdown_table(rows: Sequence[dict]) -> str:
     """A Markdown table of summary rows (as returned by :func:`reproduce`), one line per case.
 
     Each row needs ``case``, ``description`` (or ``name``) and the fields of
-    :class:`~vd_env.metrics.RunSummary` (``energy_rebound`` is optional); an infinite
+    :class:`~vd_env.paper.metrics.RunSummary` (``energy_rebound`` is optional); an infinite
     settling time prints as "never".
     """
     lines = ["| " + " | ".join(_COLUMNS) + " |", "|" + "|".join("---" for _ in _COLUMNS) + "|"]
@@ -463,14 +463,14 @@ def reproduce(
 
     Args:
         out_dir: output folder; each case gets ``out_dir/<case>/``.
-        cases: config names or paths (see :func:`~vd_env.paths.config_path`).
-        law, duration, dt: passed to :func:`~vd_env.simulate.simulate`.
+        cases: config names or paths (see :func:`~vd_env.resources.config_path`).
+        law, duration, dt: passed to :func:`~vd_env.planner.rollout.simulate`.
         animate_runs: also write ``motion.gif`` (the slowest part).
         progress: called with one line of text per stage (``None`` for silence).
 
     Returns:
         One dict per case: ``case``, ``name``, ``description``, the run settings, the fields
-        of :class:`~vd_env.metrics.RunSummary`, ``wall_time`` (s) and ``folder``.
+        of :class:`~vd_env.paper.metrics.RunSummary`, ``wall_time`` (s) and ``folder``.
     """
     _require_matplotlib()
     say = progress or (lambda _line: None)

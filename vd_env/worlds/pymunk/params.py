@@ -1,4 +1,4 @@
-"""Physical parameters of :class:`~vd_env.physics.world.PymunkWorld`.
+"""Physical parameters of :class:`~vd_env.worlds.pymunk.world.PymunkWorld`.
 
 Everything the planner does not know about: masses, collision shapes, grip strength,
 actuator limits, the tracking controller and the physics step.  Units are SI (m, kg, s,
@@ -28,7 +28,7 @@ MAX_CORRECTION_RATE = 700.0
 
 @dataclass(frozen=True)
 class PhysicsParams:
-    """Physical parameters of a :class:`~vd_env.physics.world.PymunkWorld` (frozen, validated).
+    """Physical parameters of a :class:`~vd_env.worlds.pymunk.world.PymunkWorld` (frozen, validated).
 
     Every field is checked on construction; a bad value raises :class:`ValueError` naming
     the field.
@@ -95,7 +95,7 @@ class PhysicsParams:
             ``exp(-rate)`` underflows).  Default ``500 ln 1.25`` (about 111.6 /s): 20 % per
             step at the default 1/500 s.
 
-    Tracking controller (see :mod:`vd_env.physics.world` for the law):
+    Tracking controller (see :mod:`vd_env.worlds.pymunk.world` for the law):
         tracking_frequency: natural frequency ``omega`` (rad/s) of the joint tracking error.
             Default 60.
         tracking_damping: damping ratio ``zeta`` of the joint tracking error.  Default 1.
