@@ -1,0 +1,60 @@
+"""Module version and task versions (see :mod:`vd_env.multi_arm_v0`): every registered id
+``vd_env/<Task>-v<N>`` makes that task under that version's rules in every registry, and the
+one API module, ``multi_arm_v0``, serves every version of every task."""
+
+from __future__ import annotations
+
+import gymnasium
+import pettingzoo
+import pytest
+
+import vd_env  # noqa: F401  (registers the ids)
+from vd_env import multi_arm_v0
+from vd_env.env.registration import NAMESPACE, env_id
+from vd_env.tasks import TASK_NAMES
+from vd_env.tasks.load import LATEST_VERSION, VERSIONS
+
+EXPECTED = {env_id(task, version): (task, version) for task in TASK_NAMES for version in VERSIONS}
+
+
+def _ours(registry) -> set[str]:
+    return {name for name in registry if name.startswith(NAMESPACE + "/")}
+
+
+def test_the_registries_hold_every_task_at_every_version_and_nothing_else():
+    assert _ours(gymnasium.registry) == set(EXPECTED)
+    assert _ours(pettingzoo.parallel_registry) == set(EXPECTED)
+    assert _ours(pettingzoo.aec_registry) == set(EXPECTED)
+    assert len(TASK_NAMES) == len(set(TASK_NAMES)) and len(EXPECTED) == len(TASK_NAMES) * len(VERSIONS)
+
+
+def _rules(task_spec) -> dict:
+    """The fields a task version sets (:data:`~vd_env.tasks.load.VERSIONS`), read off a made env."""
+    return {field: getattr(task_spec.reward, field) for field in VERSIONS[LATEST_VERSION]}
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_every_registered_id_makes_its_task_under_its_versions_rules(name):
+    task, version = EXPECTED[name]
+    gym_env = gymnasium.make(name)
+    parallel = pettingzoo.make("parallel", name)
+    aec = pettingzoo.make("aec", name)
+    module = multi_arm_v0.parallel_env(task=task, version=version)
+    try:
+        specs = [gym_env.unwrapped.task, parallel.task, aec.unwrapped.task, module.task]
+        assert {s.name for s in specs} == {task}
+        assert all(_rules(s) == VERSIONS[version] for s in specs), name
+        assert specs[1:] == specs[:1] * 3  # the same task, whichever registry made it
+        observations, _ = parallel.reset(seed=0)
+        assert observations and set(observations) == set(parallel.agents) <= set(parallel.possible_agents)
+    finally:
+        for env in (gym_env, parallel, aec, module):
+            env.close()
+
+
+def test_a_task_by_name_is_its_latest_version():
+    assert multi_arm_v0.parallel_env(task="Carry").task == multi_arm_v0.parallel_env(task="Carry",
+                                                                                     version=LATEST_VERSION).task
+    assert env_id("Carry") == f"{NAMESPACE}/Carry-v{LATEST_VERSION}"
+    with pytest.raises(ValueError, match=r"version: must be one of \[0, 1\], got 7"):
+        multi_arm_v0.parallel_env(task="Carry", version=7)
