@@ -53,6 +53,7 @@ nav:
       - Training and evaluation: training.md
       - The benchmark: benchmark/README.md
       - Protocol: benchmark/protocol.md
+      - Aggregate: benchmark/aggregate.md
       - Benchmark table: benchmark/table.md
       - Headline: benchmark/headline.md
       - Training: benchmark/training.md
@@ -127,8 +128,11 @@ plugins:
             separate_signature: true
             filters: ["!^_"]
 
+# strict: a page left out of the nav, a link to a page, heading or file that does not exist fails the
+# build; a link out of docs/ into the repository (e.g. ../../policies, a folder) is left as it is, noted
 validation:
   omitted_files: warn
+  not_found: warn
   absolute_links: warn
-  unrecognized_links: warn
+  unrecognized_links: info
   anchors: warn
