@@ -30,7 +30,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -139,7 +140,8 @@ def from_text(text: str) -> int | float | str:
 def whole_arg(field: str, *, minimum: int | None = None, maximum: int | None = None) -> Callable[[str], int]:
     """An ``argparse`` ``type=`` for a whole number: :func:`whole` on :func:`from_text`."""
     def parse(text: str) -> int:
-        return whole(from_text(text), field, minimum=minimum, maximum=maximum, error=argparse.ArgumentTypeError)
+        with _as_argument_error(field):
+            return whole(from_text(text), field, minimum=minimum, maximum=maximum)
 
     return parse
 
@@ -148,10 +150,20 @@ def number_arg(field: str, *, minimum: float | None = None, maximum: float | Non
                positive: bool = False) -> Callable[[str], float]:
     """An ``argparse`` ``type=`` for a number: :func:`number` on :func:`from_text`."""
     def parse(text: str) -> float:
-        return number(from_text(text), field, minimum=minimum, maximum=maximum, positive=positive,
-                      error=argparse.ArgumentTypeError)
+        with _as_argument_error(field):
+            return number(from_text(text), field, minimum=minimum, maximum=maximum, positive=positive)
 
     return parse
+
+
+@contextmanager
+def _as_argument_error(field: str) -> Iterator[None]:
+    """A refusal as argparse reports it: ``argument --seed: must be ...`` (argparse names the
+    option, so the message does not name it twice)."""
+    try:
+        yield
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"{field}: ")) from None
 
 
 def seconds(value: Any, field: str, *, at_least: float = MIN_STEP, step_name: str = "the integration step",
