@@ -1,4 +1,11 @@
-"""Built-in per-agent policies: the analytic expert, zero and random.
+"""The policy protocol, and the built-in policies: the analytic expert, zero and random.
+
+Every policy the tools take (a built-in, an SB3 zip: :class:`~vd_env.policy_files.SB3AgentPolicy`,
+an exported actor: :class:`~vd_env.policy_files.MLPPolicy`) is an :class:`AgentPolicy`: called
+with one agent's observation array it returns that agent's action, called with a PettingZoo
+observation dict (``{agent: observation}``) it returns the action dict, each agent acting from
+its own observation.  ``python -m baselines.evaluation``, ``vd-env render`` and the benchmark
+take any of them by ``--policy`` (a built-in's name or the file's path).
 
 The expert is the paper's virtual-dynamics planner, acting from each agent's own
 observation.
@@ -16,14 +23,41 @@ every agent's observation, so the expert needs nothing else:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
 from .env.core import ACTION_MODES, observation_layout
 
-#: ``policy(observations: dict) -> actions: dict`` (PettingZoo parallel form).
-Policy = Callable[[dict], dict]
+
+
+class AgentPolicy(ABC):
+    """A policy for every agent of a task: :meth:`action` maps one agent's observation (or a
+    stack of them, ``(..., obs_size)``) to its action; calling the policy with a PettingZoo
+    observation dict maps each agent's observation to its action (:meth:`act`)."""
+
+    #: the action mode the policy acts in (``"residual"``/``"absolute"``), None if either
+    action_mode: str | None = None
+
+    @abstractmethod
+    def action(self, observation: np.ndarray) -> np.ndarray:
+        """Action(s) for one agent's observation(s) ``(..., obs_size)``."""
+
+    def act(self, observations: Mapping) -> dict:
+        """Actions for a PettingZoo observation dict, each agent from its own observation."""
+        return {agent: self.action(obs) for agent, obs in observations.items()}
+
+    def __call__(self, observation):
+        """:meth:`act` for an observation dict, :meth:`action` for an array."""
+        if isinstance(observation, Mapping):
+            return self.act(observation)
+        return self.action(observation)
+
+
+#: What the tools accept as a policy: an :class:`AgentPolicy`, or any callable from the
+#: observation dict to the action dict (PettingZoo parallel form).
+Policy = AgentPolicy | Callable[[dict], dict]
 #: The built-in policies :func:`make_policy` knows.
 POLICIES = ("expert", "zero", "random")
 #: What each built-in means unless an action mode is asked for, in every tool (evaluation,
@@ -48,8 +82,8 @@ def choose_action_mode(policy: str, requested: str | None = None, model_mode: st
     return DEFAULT_MODES.get(policy, "residual")
 
 
-class ExpertPolicy:
-    """``policy(observation) -> action`` for one agent; see the module docstring.
+class ExpertPolicy(AgentPolicy):
+    """The paper's planner for every agent; see the module docstring.
 
     Args:
         max_joints: the task's ``M`` (the action size).
@@ -72,7 +106,7 @@ class ExpertPolicy:
             start += size
         self.obs_size = start
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
+    def action(self, observation: np.ndarray) -> np.ndarray:
         """Action(s) for observation(s) of shape (..., obs_size)."""
         obs = np.asarray(observation, dtype=np.float32)
         if obs.shape[-1] != self.obs_size:
@@ -81,21 +115,39 @@ class ExpertPolicy:
             return np.zeros(obs.shape[:-1] + (self.max_joints,), dtype=np.float32)
         return (obs[..., self._tau] * obs[..., self._active]).astype(np.float32)
 
-    def act(self, observations: dict) -> dict:
-        """Actions for a PettingZoo observation dict, each agent from its own observation."""
-        return {agent: self(obs) for agent, obs in observations.items()}
 
 
-def make_policy(name: str, env, *, seed: int = 0) -> Policy:
+class ZeroPolicy(AgentPolicy):
+    """All-zero actions: the expert in residual mode, no torque at all in absolute mode."""
+
+    def __init__(self, max_joints: int):
+        self.max_joints = int(max_joints)
+
+    def action(self, observation: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(observation)[:-1] + (self.max_joints,), dtype=np.float32)
+
+
+class RandomPolicy(AgentPolicy):
+    """Uniform actions on [-1, 1], drawn from its own generator (seeded)."""
+
+    def __init__(self, max_joints: int, seed: int = 0):
+        self.max_joints = int(max_joints)
+        self.rng = np.random.default_rng(seed)
+
+    def action(self, observation: np.ndarray) -> np.ndarray:
+        shape = np.shape(observation)[:-1] + (self.max_joints,)
+        return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+
+
+def make_policy(name: str, env, *, seed: int = 0) -> AgentPolicy:
     """A built-in policy for a parallel env: ``expert`` (the paper's planner), ``zero``
     (all-zero actions: the expert in residual mode, no torque in absolute mode) or ``random``
     (uniform, seeded)."""
     M = env.core.max_joints
     if name == "expert":
-        return ExpertPolicy(M, env.core.action_mode, env.core.has_presence).act
+        return ExpertPolicy(M, env.core.action_mode, env.core.has_presence)
     if name == "zero":
-        return lambda obs: {a: np.zeros(M, dtype=np.float32) for a in obs}
+        return ZeroPolicy(M)
     if name == "random":
-        rng = np.random.default_rng(seed)
-        return lambda obs: {a: rng.uniform(-1.0, 1.0, M).astype(np.float32) for a in obs}
+        return RandomPolicy(M, seed)
     raise ValueError(f"unknown policy {name!r}; built-in policies: {', '.join(POLICIES)}")

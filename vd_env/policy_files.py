@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .policies import AgentPolicy
 from .yamlio import regular_file
 
 #: The algorithms whose zips :func:`read_meta` recognises.
@@ -73,7 +74,7 @@ def _load_sb3(path: str | Path, device: str = "cpu"):
     return algos[meta["algo"]].load(str(path), device=device)
 
 
-class SB3AgentPolicy:
+class SB3AgentPolicy(AgentPolicy):
     """A trained SB3 model acting for every agent; see the module docstring.
 
     Args:
@@ -98,7 +99,7 @@ class SB3AgentPolicy:
     def load(cls, path: str | Path, device: str = "cpu", **kwargs) -> SB3AgentPolicy:
         return cls(_load_sb3(path, device=device), **kwargs)
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
+    def action(self, observation: np.ndarray) -> np.ndarray:
         """Action(s) for observation(s) of the model's input shape."""
         obs = np.asarray(observation, dtype=np.float32)
         if obs.shape[-1] != self.obs_dim:
@@ -116,14 +117,14 @@ class SB3AgentPolicy:
         obs = np.stack([np.asarray(observations[a], dtype=np.float32) for a in names])
         # a team model takes the concatenation (told by vd_meta, or by its input size)
         if self.team or (obs.shape[1] != self.obs_dim and obs.size == self.obs_dim):
-            joint = self(obs.reshape(-1))
+            joint = self.action(obs.reshape(-1))
             per = joint.reshape(len(names), -1)
         else:
-            per = self(obs)
+            per = self.action(obs)
         return {a: per[i] for i, a in enumerate(names)}
 
 
-class MLPPolicy:
+class MLPPolicy(AgentPolicy):
     """An exported actor (``.npz``): dense layers with tanh between them; the last layer's
     first half is the Gaussian's location ``loc`` and the deterministic action is
     ``tanh(loc)`` (TorchRL's ``TanhNormal`` on [-1, 1]).  Weights ``weight_k`` (out, in) are
@@ -169,7 +170,7 @@ class MLPPolicy:
         np.savez(path, allow_pickle=False, **arrays)  # allow_pickle named: no array can bind to it
         return path
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
+    def action(self, observation: np.ndarray) -> np.ndarray:
         """Actions for observations ``(..., D)`` (shared weights) or ``(..., n_agents, D)``."""
         x = np.asarray(observation, dtype=np.float64)
         if x.shape[-1] != self.obs_dim:
@@ -186,10 +187,10 @@ class MLPPolicy:
         names = list(self.agents) if self.agents else list(observations)
         present = [a for a in names if a in observations]
         if self.shared:
-            per = self(np.stack([np.asarray(observations[a], dtype=np.float32) for a in present]))
+            per = self.action(np.stack([np.asarray(observations[a], dtype=np.float32) for a in present]))
             return {a: per[i] for i, a in enumerate(present)}
         obs = np.stack([np.asarray(observations.get(a, np.zeros(self.obs_dim)), dtype=np.float32) for a in names])
-        per = self(obs)
+        per = self.action(obs)
         return {a: per[i] for i, a in enumerate(names) if a in observations}
 
 
