@@ -31,7 +31,6 @@ import numpy as np
 from .env.core import ACTION_MODES, observation_layout
 
 
-
 class AgentPolicy(ABC):
     """A policy for every agent of a task: :meth:`action` maps one agent's observation (or a
     stack of them, ``(..., obs_size)``) to its action; calling the policy with a PettingZoo
