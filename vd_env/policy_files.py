@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -108,7 +109,7 @@ class SB3AgentPolicy(AgentPolicy):
         actions, _ = self.model.predict(flat, deterministic=self.deterministic)
         return np.asarray(actions, dtype=np.float32).reshape(obs.shape[:-1] + (self.act_dim,))
 
-    def act(self, observations: dict) -> dict:
+    def act(self, observations: Mapping) -> dict:
         """Actions for a PettingZoo observation dict."""
         names = [a for a in self.agents if a in observations] if self.agents else list(observations)
         if self.agents and len(names) != len(observations):
@@ -181,7 +182,7 @@ class MLPPolicy(AgentPolicy):
                 x = np.tanh(x)
         return np.tanh(x[..., : self.act_dim]).astype(np.float32)
 
-    def act(self, observations: dict) -> dict:
+    def act(self, observations: Mapping) -> dict:
         """Actions for a PettingZoo observation dict (every agent present: a per-agent actor
         needs each agent in its slot)."""
         names = list(self.agents) if self.agents else list(observations)
