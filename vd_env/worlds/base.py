@@ -88,7 +88,7 @@ class WorldSnapshot:
 
     @classmethod
     def from_planner(cls, state, sense, *, grasp_ok: np.ndarray, grip_load: np.ndarray,
-                     failed: np.ndarray) -> "WorldSnapshot":
+                     failed: np.ndarray) -> WorldSnapshot:
         """A snapshot of a :class:`~vd_env.planner.PlannerState` (copied) and its
         :meth:`~vd_env.planner.Planner.sense` (taken as is), plus the world's grasp state."""
         return cls(
@@ -101,7 +101,12 @@ class WorldSnapshot:
 
 
 class World(ABC):
-    """``B`` copies of one scenario, advanced one control period per :meth:`step`."""
+    """``B`` copies of one scenario, advanced one control period per :meth:`step`.
+
+    The environment builds a world as ``cls(scenario, batch_size, control_period, *,
+    planner_dt, law, **options)`` (the options: :meth:`task_options` and the env's
+    ``world_options``); every world takes ``planner_dt`` and ``law`` for its planner.
+    """
 
     #: short name used in ``world=`` arguments and task ids
     name: str = ""
@@ -112,9 +117,9 @@ class World(ABC):
     #: slip, contacts can be drawn (a task's ``physics`` section means something to it)
     has_bodies: bool = False
     #: the planner whose state :attr:`state` is; its parameters are the compiled step's
-    planner: "Planner"
+    planner: Planner
     #: the planner's state as the world measures it (B copies), updated by :meth:`step`
-    state: "PlannerState"
+    state: PlannerState
     #: estimated memory of one copy (bytes): a fixed part and a part per joint slot (arms x
     #: the most joints), measured with ``tracemalloc`` over batches of 64 and 2048 copies of
     #: the shipped tasks (the virtual world: 5.9-9.3 KB per copy) and rounded up; the env
@@ -127,14 +132,14 @@ class World(ABC):
         """Estimated memory (bytes) one copy of ``scenario`` takes in this world."""
         return cls.copy_bytes_fixed + cls.copy_bytes_per_joint * scenario.n_arms * scenario.max_joints
 
-    @classmethod
-    def check_task(cls, task: "TaskSpec", *, own: bool) -> None:
+    @classmethod  # noqa: B027 - an optional hook: by default a world refuses nothing
+    def check_task(cls, task: TaskSpec, *, own: bool) -> None:
         """Raise a ValueError naming the task's field (e.g. ``physics.params.dt: ...``) for what
         this world would refuse when built from ``task``.  ``own``: the task names this world;
         otherwise check only what the task's file gives every world (``world=`` may pick any)."""
 
     @classmethod
-    def task_options(cls, task: "TaskSpec") -> dict[str, Any]:
+    def task_options(cls, task: TaskSpec) -> dict[str, Any]:
         """The keyword arguments this world takes from ``task`` (its ``physics`` section)."""
         return {}
 
@@ -153,7 +158,7 @@ class World(ABC):
         #: per copy, the grasp events (dicts with ``t``, ``arm``, ``kind``, ``load``) since reset
         self.events: list[list[dict]] = [[] for _ in range(self.batch_size)]
 
-    def set_obstacles(self, index: np.ndarray, obstacles) -> None:
+    def set_obstacles(self, index: np.ndarray, obstacles) -> None:  # noqa: B027 - an optional hook: no bodies, nothing to place
         """Place static polygons (world frame) in the copies ``index``; a world without
         bodies ignores them (the planner knows nothing of obstacles)."""
 
@@ -170,10 +175,11 @@ class World(ABC):
 
     @abstractmethod
     def reset(self, index: np.ndarray, *, task_pose: np.ndarray, q: np.ndarray, target: np.ndarray,
-              active: np.ndarray, rng: np.random.Generator) -> None:
+              active: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Restart the copies ``index`` (int array, k entries) at rest with the given task
-        pose (k, 3), joints (k, n, M), target (k, 3) and active mask (k, n, M).  ``rng`` is
-        the only source of randomness the world may use for these copies."""
+        pose (k, 3), joints (k, n, M), target (k, 3) and active mask (k, n, M).  ``rng`` (the
+        copy's generator when one copy restarts, else None) is the only source of randomness
+        the world may use for these copies."""
 
     @abstractmethod
     def step(self, torque: np.ndarray, *, planner_torque: bool) -> None:
@@ -206,5 +212,5 @@ class World(ABC):
         """Free arms where ``mask`` (B, n) is True start towards their grasp; they join on arrival."""
         raise NotImplementedError(f"the {self.name} world has no arms that leave and join")
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - an optional hook: nothing held by default
         """Release resources (windows, spaces)."""

@@ -7,12 +7,17 @@ True and ``grip_load`` zero.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from ..planner import Planner, PlannerState
 from ..scenario import Scenario
 from ..validation import MAX_PLANNER_SUBSTEPS, substeps
 from .base import World
+
+if TYPE_CHECKING:
+    from ..planner.planner import Law
 
 
 def substeps_for(control_period: float, step: float, *, step_name: str = "planner_dt",
@@ -42,7 +47,8 @@ class VirtualWorld(World):
                  law: str = "paper", num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
         self.substeps = substeps_for(control_period, planner_dt)
-        self.planner = Planner(scenario, law=law, dt=planner_dt, num_threads=num_threads)
+        # law: a task's string; the Planner refuses one it does not know, naming the laws
+        self.planner = Planner(scenario, law=cast("Law", law), dt=planner_dt, num_threads=num_threads)
         self.state: PlannerState = self.planner.initial_state(self.batch_size)
         self._torque = np.zeros_like(self.state.q)
         self._initial_mode = self.state.mode[0].copy()

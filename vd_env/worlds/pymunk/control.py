@@ -15,11 +15,16 @@ Per-arm share codes: 0 rigid (force and moment), 1 point or friction (force only
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from ...geometry import sym3_cofactors
+
+#: no reference counting in the kernels run at every physics substep (as the planner's per-copy
+#: kernels), given as keywords: ``_nrt`` is a private option, not in numba's typed signature of ``njit``
+UNCOUNTED: dict[str, Any] = {"_nrt": False}
 
 SHARE_RIGID, SHARE_POINT, SHARE_NONE = 0, 1, 2
 
@@ -221,9 +226,10 @@ def substep_torques(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, l
                          np.empty((6, links.shape[1])))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **UNCOUNTED)
 def substep_torques_into(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_ref, lam, active, base_angle, offsets,
-                         n_joints, links, mass, moment, gravity, omega, zeta, damping, limit, out_body, out_joint, scratch):
+                         n_joints, links, mass, moment, gravity, omega, zeta, damping, limit, out_body, out_joint,
+                         scratch):
     """Computed-torque tracking law at one substep of one copy (``scratch``: (6, M) floats; no
     reference counting, as the planner's per-copy kernels: it runs at every physics substep).
 
@@ -247,7 +253,6 @@ def substep_torques_into(state, stride, off_a, off_w, rows, q_ref, qd_ref, qdd_r
     ``+tau_k`` and link k-1 by ``-tau_k``.
     """
     n = n_joints.shape[0]
-    M = links.shape[1]
     kp = omega * omega
     kd = 2.0 * zeta * omega
     gx, gy = gravity[0], gravity[1]

@@ -170,6 +170,9 @@ def friction_load(grasp: Grasp, obj_shape: pymunk.Shape, mu: float) -> tuple[flo
     """Friction use ``|f_t| / (mu |f_n|)`` of a friction grasp's last step (1 = at the slip
     limit) and whether the fingertip touches the object at all."""
     tip = grasp.fingertip
+    body = None if tip is None else tip.body
+    if body is None:
+        raise ValueError(f"arm {grasp.arm}: a {grasp.kind} grasp has no fingertip on a body (a friction grasp has)")
     found = []
 
     def visit(arb):
@@ -181,7 +184,7 @@ def friction_load(grasp: Grasp, obj_shape: pymunk.Shape, mu: float) -> tuple[flo
             jt = -imp.x * nrm.y + imp.y * nrm.x
             found.append((abs(jt), abs(jn)))
 
-    tip.body.each_arbiter(visit)
+    body.each_arbiter(visit)
     if not found:
         return 0.0, False
     jt = sum(f[0] for f in found)

@@ -18,7 +18,9 @@ must outlive every compiled call that uses them (the world's copies hold them).
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Callable
+from functools import cache
+from typing import cast
 
 import numpy as np
 from llvmlite import ir
@@ -37,7 +39,7 @@ _NAMES = ("cpBodyGetAngle", "cpBodyGetAngularVelocity", "cpBodySetTorque", "cpSp
 _VOIDP = ir.IntType(8).as_pointer()
 
 
-@lru_cache(maxsize=None)
+@cache
 def available() -> bool:
     """Whether this pymunk exposes what the compiled path needs (else the world loops in Python)."""
     if _lib is None:
@@ -56,7 +58,7 @@ def available() -> bool:
         return False
 
 
-@lru_cache(maxsize=None)
+@cache
 def functions() -> np.ndarray:
     """The C functions' addresses, uint64, in the order of the index constants (this
     process's: never pickle them)."""
@@ -90,7 +92,7 @@ def prepare(space) -> None:
 
 
 @intrinsic
-def call_get(typingctx, fn, ptr):
+def _call_get(typingctx, fn, ptr):
     """``double fn(void *ptr)``."""
     sig = types.float64(types.uint64, types.uint64)
 
@@ -103,7 +105,7 @@ def call_get(typingctx, fn, ptr):
 
 
 @intrinsic
-def call_set(typingctx, fn, ptr, value):
+def _call_set(typingctx, fn, ptr, value):
     """``void fn(void *ptr, double value)``."""
     sig = types.void(types.uint64, types.uint64, types.float64)
 
@@ -114,3 +116,9 @@ def call_set(typingctx, fn, ptr, value):
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+# What compiled code calls (numba passes the typing context itself): ``call_get(fn, ptr)`` and
+# ``call_set(fn, ptr, value)``, the functions' addresses and the pointers as uint64.
+call_get = cast(Callable[[int, int], float], _call_get)
+call_set = cast(Callable[[int, int, float], None], _call_set)

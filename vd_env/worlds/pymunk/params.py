@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Optional, Tuple, Union
 
 from ...validation import MIN_STEP
 from ...yamlio import brief
@@ -107,18 +106,18 @@ class PhysicsParams:
     link_width: float = 0.04
     link_friction: float = 0.5
     object_mass: float = 1.0
-    object_moment: Optional[float] = None
+    object_moment: float | None = None
     object_friction: float = 0.8
     fingertip_radius: float = 0.01
     grip_strength: float = 50.0
-    grip_torque: Optional[float] = None
+    grip_torque: float | None = None
     slip_tolerance: float = 0.02
     squeeze: float = 15.0
-    torque_limit: Union[float, Tuple[float, ...]] = 30.0
-    joint_limits: Optional[Tuple[float, float]] = None
+    torque_limit: float | tuple[float, ...] = 30.0
+    joint_limits: tuple[float, float] | None = None
     joint_damping: float = 0.2
     lock_time: float = 0.02
-    gravity: Optional[Tuple[float, float]] = None
+    gravity: tuple[float, float] | None = None
     dt: float = 1.0 / 500.0
     solver_iterations: int = 20
     constraint_correction_rate: float = 500.0 * math.log(1.25)
@@ -164,7 +163,8 @@ class PhysicsParams:
         tl = self.torque_limit
         if isinstance(tl, (list, tuple)):
             if not 1 <= len(tl) <= 64:
-                raise ValueError("torque_limit must be a positive number or a list of 1 to 64 of them (one per joint index)")
+                raise ValueError("torque_limit must be a positive number or a list of 1 to 64 of them "
+                                 "(one per joint index)")
             _set(self, "torque_limit", tuple(_number(f"torque_limit[{k}]", v, minimum=0.0, strict=True)
                                              for k, v in enumerate(tl)))
         else:
@@ -187,7 +187,7 @@ class PhysicsParams:
     # ------------------------------------------------------------------ derived
     @property
     def gravity_vector(self) -> tuple[float, float]:
-        return (0.0, 0.0) if self.gravity is None else tuple(self.gravity)
+        return (0.0, 0.0) if self.gravity is None else self.gravity  # a tuple once validated
 
     @property
     def error_bias(self) -> float:
@@ -217,7 +217,7 @@ class PhysicsParams:
         return (float(tl),) * max_joints
 
     @classmethod
-    def from_task(cls, task) -> "PhysicsParams":
+    def from_task(cls, task) -> PhysicsParams:
         """The parameters a task's ``physics.params`` give (defaults for the rest)."""
         return cls(**dict(task.physics.params))
 

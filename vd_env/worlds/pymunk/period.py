@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from . import native
-from .control import substep_torques_into
+from .control import UNCOUNTED, substep_torques_into
 
 _A, _W, _T, _STEP, _IMP = (native.GET_ANGLE, native.GET_ANGULAR_VELOCITY, native.SET_TORQUE, native.SPACE_STEP,
                            native.GET_IMPULSE)
@@ -52,7 +52,7 @@ def run_substeps(fns, space, links, obj, j0, j1, dt, push, push_torque,
                 np.empty((6, link_len.shape[1])))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **UNCOUNTED)
 def _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
          base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
          cons, inv, holding, load, peak, broke, out_joint, state, body_torque, rows, scratch):
@@ -92,7 +92,7 @@ def _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, r
     return j1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **UNCOUNTED)
 def measure_links(fns, links, base_angle, offsets, n_joints, active, h, q, qd):
     """One copy's joint angles and velocities (n, M) from its link bodies, the angles
     advanced by ``h`` times the velocities (the world's half-step alignment); padding

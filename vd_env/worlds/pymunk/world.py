@@ -98,8 +98,9 @@ space) and ``--suite peers`` (the PettingZoo env on ``CarryPhysics`` against gym
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pymunk
@@ -107,14 +108,15 @@ import pymunk
 from ...kinematics import joint_positions
 from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
-from ..base import World
 from ...validation import MAX_PHYSICS_SUBSTEPS
+from ..base import World
 from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
 
 if TYPE_CHECKING:
+    from ...planner.planner import Law
     from ...tasks.spec import TaskSpec
 
 #: collision category of static obstacles: they hit everything, grasping end links included
@@ -132,10 +134,10 @@ class _Copy:
     obj: pymunk.Body
     obj_shape: pymunk.Shape
     grasps: list
+    ptrs: _Pointers                             # the compiled substeps' C pointers
     locks: dict = field(default_factory=dict)   # (arm, joint) -> its gear, or its brake's motor
     brakes: dict = field(default_factory=dict)  # (arm, joint) -> _Brake, while it stops the joint
     lost: bool = False
-    ptrs: "_Pointers | None" = None      # the compiled substeps' C pointers (set by _build)
 
 
 @dataclass
@@ -163,9 +165,12 @@ class _Pointers:
     space: int
     links: np.ndarray
     obj: int
-    cons: "np.ndarray | None" = None
-    inv: "np.ndarray | None" = None
+    cons: np.ndarray | None = None
+    inv: np.ndarray | None = None
 
+
+#: The parameters of a world built without ``params`` (frozen: one instance serves every world).
+DEFAULT_PARAMS = PhysicsParams()
 
 #: A joining arm's grasp is made once its physical end point is this close to it (m, rad, m/s).
 JOIN_TOLERANCE = (0.002, 0.01, 0.02)
@@ -194,7 +199,7 @@ def _resolve_grasp_types(scenario: Scenario, grasp_types) -> tuple[str, ...]:
     if len(kinds) != scenario.n_arms:
         raise ValueError(f"grasp_types must have one entry per arm ({scenario.n_arms}), got {len(kinds)}")
     out = []
-    for arm, kind in zip(scenario.arms, kinds):
+    for arm, kind in zip(scenario.arms, kinds, strict=True):
         kind = arm.contact if kind is None else kind
         if kind not in GRASP_TYPES:
             raise ValueError(
@@ -240,6 +245,8 @@ class PymunkWorld(World):
     #: memory over 64 and 512 copies of CarryPhysics: ~140 KB), rounded up
     copy_bytes_fixed = 65536.0
     copy_bytes_per_joint = 8192.0
+    #: every copy's object can be pushed (set in ``__init__``)
+    external_wrench: np.ndarray
 
     @classmethod
     def check_task(cls, task: TaskSpec, *, own: bool) -> None:
@@ -270,7 +277,7 @@ class PymunkWorld(World):
         return {"params": PhysicsParams.from_task(task), "grasp_types": task.physics.grasp_types}
 
     def __init__(self, scenario: Scenario, batch_size: int, control_period: float, *,
-                 params: PhysicsParams = PhysicsParams(), planner_dt: float | None = None, law: str = "paper",
+                 params: PhysicsParams = DEFAULT_PARAMS, planner_dt: float | None = None, law: str = "paper",
                  grasp_types: Sequence[str | None] | None = None,
                  num_threads: int | None = None):
         super().__init__(scenario, batch_size, control_period)
@@ -280,14 +287,17 @@ class PymunkWorld(World):
         self.params = params
         self.planner_dt = float(scenario.dt if planner_dt is None else planner_dt)
         self.planner_steps = substeps_for(self.control_period, self.planner_dt)
-        self.substeps = substeps_for(self.control_period, params.dt, step_name="params.dt", limit=MAX_PHYSICS_SUBSTEPS)
+        self.substeps = substeps_for(self.control_period, params.dt, step_name="params.dt",
+                                     limit=MAX_PHYSICS_SUBSTEPS)
         self.dt = self.control_period / self.substeps
         #: pymunk's error_bias: the fraction of a constraint's position error left after 1 s
         self._error_bias = params.error_bias
         self.grasp_types = _resolve_grasp_types(scenario, grasp_types)
         # no closed-chain projection: this planner restarts from the measured state every
         # step, so nothing drifts, and snapping its knots onto the object would hide a slip
-        self.planner = Planner(scenario, law=law, dt=self.planner_dt, projection=False, num_threads=num_threads)
+        # law: a task's string; the Planner refuses one it does not know, naming the laws
+        self.planner = Planner(scenario, law=cast("Law", law), dt=self.planner_dt, projection=False,
+                               num_threads=num_threads)
         B, n, M = self.batch_size, self.n_arms, self.max_joints
         sc = scenario
 
@@ -330,7 +340,7 @@ class PymunkWorld(World):
         self._g_broke = np.zeros(n, dtype=bool)
         # the object-lost test: each arm's base and its reach plus the box's half diagonal
         self._lost_bases = [(float(a.base[0]), float(a.base[1]), float(r) + self._half_diag)
-                            for a, r in zip(sc.arms, self._reach)]
+                            for a, r in zip(sc.arms, self._reach, strict=True)]
         #: external wrench (fx, fy, torque) on each copy's object, world frame, applied at
         #: its centre at every substep (disturbances, tests); zero by default
         self.external_wrench = np.zeros((B, 3))
@@ -354,13 +364,13 @@ class PymunkWorld(World):
     def set_obstacles(self, index, obstacles: Sequence[Sequence[np.ndarray]]) -> None:
         """Static convex polygons (world frame) for the copies ``index``, built at their next
         :meth:`reset`.  They collide with the links and the object."""
-        for b, polys in zip(np.atleast_1d(index), obstacles):
+        for b, polys in zip(np.atleast_1d(index), obstacles, strict=True):
             self.obstacles_per_copy[int(b)] = [np.asarray(poly, dtype=float).reshape(-1, 2) for poly in polys]
 
     def contact_points(self, b: int) -> np.ndarray:
         """World positions (c, 2) of copy ``b``'s current contacts on the object and the arms
         (for drawing)."""
-        cp = self._copies[b]
+        cp = self._copy(b)
         pts: list = []
 
         def collect(arbiter):
@@ -379,7 +389,7 @@ class PymunkWorld(World):
         space.gravity = p.gravity_vector
         radius = 0.5 * p.link_width
         for poly in obstacles:
-            shape = pymunk.Poly(space.static_body, [tuple(map(float, v)) for v in poly])
+            shape = pymunk.Poly(space.static_body, [(float(v[0]), float(v[1])) for v in poly])
             shape.friction = p.object_friction
             shape.filter = pymunk.ShapeFilter(categories=CAT_OBSTACLE, mask=CAT_ALL)
             space.add(shape)
@@ -387,7 +397,8 @@ class PymunkWorld(World):
         obj = pymunk.Body(p.object_mass, self._obj_moment)
         obj.position = (float(task_pose[0]), float(task_pose[1]))
         obj.angle = float(task_pose[2])
-        box = pymunk.Poly.create_box(obj, tuple(sc.object_size))
+        width, height = sc.object_size
+        box = pymunk.Poly.create_box(obj, (width, height))
         box.friction = p.object_friction
         box.filter = pymunk.ShapeFilter(categories=CAT_OBJECT, mask=CAT_ALL)
         space.add(obj, box)
@@ -434,16 +445,16 @@ class PymunkWorld(World):
                 space, i, self.grasp_types[i], obj, chain[-1], float(arm.links[-1]), arm.grasp, sc.object_size,
                 relative_motion=arm.relative_motion, fingertip_radius=p.fingertip_radius, group=group,
             ))
-        cp = _Copy(space=space, bases=bases, links=links, arm_links=arm_links, obj=obj, obj_shape=box, grasps=grasps)
+        ptrs = _Pointers(native.space_pointer(space), np.array([native.body_pointer(body) for body in links],
+                                                               dtype=np.uint64), native.body_pointer(obj))
+        cp = _Copy(space=space, bases=bases, links=links, arm_links=arm_links, obj=obj, obj_shape=box, grasps=grasps,
+                   ptrs=ptrs)
         for i, arm in enumerate(sc.arms):
             for k in range(arm.n_joints):
                 if active[i, k] <= 0:
                     self._lock(cp, i, k, brake=False)  # at rest: held at once
         for con in space.constraints:
             con.error_bias = self._error_bias
-        cp.ptrs = _Pointers(native.space_pointer(space),
-                            np.array([native.body_pointer(body) for body in links], dtype=np.uint64),
-                            native.body_pointer(obj))
         return cp
 
     def _grasp_tables(self, cp: _Copy) -> _Pointers:
@@ -452,15 +463,16 @@ class PymunkWorld(World):
         if ptrs.cons is None:
             native.prepare(cp.space)  # a relative grasp's slider may have joined the bodies
             G = len(cp.grasps)
-            ptrs.cons, ptrs.inv = np.zeros((G, 2), dtype=np.uint64), np.zeros((G, 2))
+            cons, inv = np.zeros((G, 2), dtype=np.uint64), np.zeros((G, 2))
             inv_f, inv_t = 1.0 / (self.dt * self.params.grip_strength), 1.0 / (self.dt * self._grip_torque)
             for r, g in enumerate(cp.grasps):
                 if not g.constraints:
                     continue
-                ptrs.cons[r, 0], ptrs.inv[r, 0] = native.constraint_pointer(g.constraints[0]), inv_f
+                cons[r, 0], inv[r, 0] = native.constraint_pointer(g.constraints[0]), inv_f
                 if g.kind in ("rigid", "relative"):  # the weld's gear (a moment) or the slider's pivot
-                    ptrs.cons[r, 1] = native.constraint_pointer(g.constraints[1])
-                    ptrs.inv[r, 1] = inv_t if g.kind == "rigid" else inv_f
+                    cons[r, 1] = native.constraint_pointer(g.constraints[1])
+                    inv[r, 1] = inv_t if g.kind == "rigid" else inv_f
+            ptrs.cons, ptrs.inv = cons, inv
         return ptrs
 
     def _couple(self, cp: _Copy, i: int) -> None:
@@ -494,9 +506,9 @@ class PymunkWorld(World):
 
     def release(self, mask) -> None:
         done = self.planner.release(self.state, mask)
-        for b, i in zip(*np.nonzero(done)):
-            self._uncouple(self._copies[b], int(i))
-            self._history[b].periods.append(("release", int(i)))
+        for b, i in zip(*np.nonzero(done), strict=True):
+            self._uncouple(self._copy(b), int(i))
+            self._record(b).periods.append(("release", int(i)))
 
     def approach(self, mask) -> None:
         self.planner.approach(self.state, mask)
@@ -561,7 +573,7 @@ class PymunkWorld(World):
         velocities, so after a step the body angles and positions lag the velocities by half a
         step; advancing them by half a step gives a second-order estimate of the state at time t
         (what the planner's state means, and what the virtual world reports)."""
-        cp = self._copies[b]
+        cp = self._copy(b)
         s = self.state
         h = 0.5 * self.dt
         period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
@@ -578,7 +590,7 @@ class PymunkWorld(World):
 
     def _check_grasps(self, b: int) -> None:
         """End-of-period checks: friction slip, friction load, object lost."""
-        cp = self._copies[b]
+        cp = self._copy(b)
         t = float(self.state.t[b])
         for g in cp.grasps:
             if g.kind != "friction" or not g.ok or g.fingertip is None:
@@ -650,7 +662,7 @@ class PymunkWorld(World):
         share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
         squeeze = np.zeros((B, self.n_arms, 2))
         modes = s.mode.tolist()
-        for b, (cp, mode) in enumerate(zip(self._copies, modes)):
+        for b, (cp, mode) in enumerate(zip(self._built(), modes, strict=True)):
             for g in cp.grasps:
                 if not g.ok or mode[g.arm] != COUPLED:  # a free arm only tracks its own motion
                     continue
@@ -688,21 +700,21 @@ class PymunkWorld(World):
             pos, ori, speed = (e[0] for e in self.planner.grasp_error(s.select(b)))
             for i in np.flatnonzero(joined[b] & (pos < JOIN_TOLERANCE[0]) & (ori < JOIN_TOLERANCE[1])
                                     & (speed < JOIN_TOLERANCE[2])):
-                self._couple(self._copies[b], int(i))
-                self._history[b].periods.append(("join", int(i)))
+                self._couple(self._copy(b), int(i))
+                self._record(b).periods.append(("join", int(i)))
                 s.mode[b, i] = COUPLED
             self._check_grasps(b)
 
-    def _run_copy(self, b: int, replay: "tuple[_Copy, tuple] | None" = None) -> None:
+    def _run_copy(self, b: int, replay: tuple[_Copy, tuple] | None = None) -> None:
         """Copy ``b``'s physics substeps over one control period.  ``replay=(cp, inputs)``
         reruns a recorded period on a rebuilt copy ``cp`` (no events, nothing recorded)."""
         if replay is None:
-            cp = self._copies[b]
+            cp = self._copy(b)
             refs = (self._ref_q[b], self._ref_qd[b], self._ref_qdd[b], self._ref_lam[b])
             if self.batch_size > 1:  # a view would keep every copy's reference alive
                 refs = tuple(r.copy() for r in refs)
             inputs = refs + (self.state.active[b].copy(), self.external_wrench[b].copy())
-            self._history[b].periods.append(inputs)
+            self._record(b).periods.append(inputs)
             events = self.events[b]
         else:
             cp, inputs = replay
@@ -755,20 +767,20 @@ class PymunkWorld(World):
                 j = end
             if braking:
                 self._brakes_stepped(cp)
-        for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist()):
+        for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist(), strict=True):
             if h:
                 g.load, g.peak = ld, pk
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
         self.planner.lock_joints(self.state, mask)
-        for b, cp in enumerate(self._copies):
+        for b, cp in enumerate(self._built()):
             changed = False
             for i, arm in enumerate(self.scenario.arms):
                 for k in range(arm.n_joints):
                     if mask[b, i, k]:
                         self._lock(cp, i, k, brake=True)
-                        self._history[b].periods.append((i, k))
+                        self._record(b).periods.append((i, k))
                         changed = True
             if changed:
                 # a locked joint is measured without the half-step velocity correction of a
@@ -779,8 +791,9 @@ class PymunkWorld(World):
         """What the world measures beside the planner's state: ``grasp_ok`` (B, n) bool,
         ``grip_load`` (B, n) (the period's peak, see :meth:`snapshot`) and ``failed`` (B,) bool."""
         B, n = self.batch_size, self.n_arms
-        grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in self._copies], dtype=bool).reshape(B, n)
-        grip_load = np.array([[g.peak for g in cp.grasps] for cp in self._copies], dtype=float).reshape(B, n)
+        copies = self._built()
+        grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in copies], dtype=bool).reshape(B, n)
+        grip_load = np.array([[g.peak for g in cp.grasps] for cp in copies], dtype=float).reshape(B, n)
         return grasp_ok, grip_load, self._failed.copy()
 
     def close(self) -> None:
@@ -811,7 +824,7 @@ class PymunkWorld(World):
         self.__dict__.update(state)
         _require_native()  # this process's pymunk
         self._copies = [None] * self.batch_size
-        for b, (hist, flag) in enumerate(zip(self._history, flags)):
+        for b, (hist, flag) in enumerate(zip(self._history, flags, strict=True)):
             if hist is None or flag is None:
                 continue
             cp = self._build(hist.task_pose, hist.q, hist.active, hist.obstacles)
@@ -823,11 +836,29 @@ class PymunkWorld(World):
                 else:
                     self._run_copy(b, replay=(cp, entry))
             cp.lost = flag[0]
-            for g, (ok, load, peak) in zip(cp.grasps, flag[1]):
+            for g, (ok, load, peak) in zip(cp.grasps, flag[1], strict=True):
                 g.ok, g.load, g.peak = ok, load, peak
             self._copies[b] = cp
 
     # ------------------------------------------------------------------ helpers
+    def _copy(self, b: int) -> _Copy:
+        """Copy ``b``'s space and bookkeeping (built at its reset; gone after :meth:`close`)."""
+        cp = self._copies[b]
+        if cp is None:
+            raise RuntimeError(f"copy {b} of the pymunk world is not built (closed); build a new world")
+        return cp
+
+    def _built(self) -> list[_Copy]:
+        """Every copy (:meth:`_copy`), in order."""
+        return [self._copy(b) for b in range(self.batch_size)]
+
+    def _record(self, b: int) -> _History:
+        """How copy ``b``'s space came to be since its reset (see :meth:`__getstate__`)."""
+        hist = self._history[b]
+        if hist is None:
+            raise RuntimeError(f"copy {b} of the pymunk world is not built (closed); build a new world")
+        return hist
+
     def spaces(self) -> list[pymunk.Space]:
         """The copies' pymunk spaces (for rendering and inspection; do not modify)."""
-        return [cp.space for cp in self._copies]
+        return [cp.space for cp in self._built()]
