@@ -9,6 +9,7 @@ adds the checks that need the expert's planned path (rolled out in the virtual w
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -19,7 +20,7 @@ from ..geometry import in_box_frame
 from ..kinematics import ik_solve, joint_positions
 from ..scenario import Scenario
 from ..worlds import VirtualWorld
-from .spec import TaskSpec
+from .spec import ObstacleSpec, TaskSpec
 
 #: IK residual (m, rad) below which a pose counts as reached.
 REACH_TOLERANCE = 1e-6
@@ -175,7 +176,7 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | No
             continue
         obstacles = []
         if spec.physics.obstacle is not None:
-            poly = _place_obstacle(spec, rng, pose, target, q)
+            poly = _place_obstacle(spec, spec.physics.obstacle, rng, pose, target, q)
             if poly is None:
                 continue
             obstacles.append(poly)
@@ -183,10 +184,9 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | No
     raise RuntimeError(f"task {spec.name}: no feasible episode in {MAX_DRAWS} draws; widen or fix its ranges")
 
 
-def _place_obstacle(spec: TaskSpec, rng: np.random.Generator, pose, target, q) -> np.ndarray | None:
-    """A square post beside the straight path from ``pose`` to ``target``, clear of the box at
-    both ends and of every arm's initial posture; None if this draw cannot place one."""
-    ob = spec.physics.obstacle
+def _place_obstacle(spec: TaskSpec, ob: ObstacleSpec, rng: np.random.Generator, pose, target, q) -> np.ndarray | None:
+    """A square post (the task's ``ob``) beside the straight path from ``pose`` to ``target``, clear
+    of the box at both ends and of every arm's initial posture; None if this draw cannot place one."""
     start, goal = np.asarray(pose[:2]), np.asarray(target[:2])
     path = goal - start
     length = float(np.hypot(*path))
@@ -203,7 +203,7 @@ def _place_obstacle(spec: TaskSpec, rng: np.random.Generator, pose, target, q) -
             return None
     for i, arm in enumerate(spec.scenario.arms):
         pts = joint_positions(arm.base, np.asarray(arm.links), q[i, : arm.n_joints])
-        for a, b in zip(pts[:-1], pts[1:]):
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
             ab = b - a
             t = np.clip(np.dot(centre - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
             if np.hypot(*(a + t * ab - centre)) < half * math.sqrt(2) + 0.03:
@@ -237,7 +237,8 @@ def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     inner_points = []
     for i, arm in enumerate(scenario.arms):
         pts = joint_positions(arm.base, np.asarray(arm.links), q_path[:, i, : arm.n_joints])  # (T, m+1, 2)
-        seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])  # (T, m, S, 2)
+        # the sample points along each link: (T, m, S, 2)
+        seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])
         arm_points.append(seg.reshape(T, -1, 2))
         inner_points.append(seg[:, :-1].reshape(T, -1, 2))
     best = np.inf
@@ -297,6 +298,16 @@ def joint_mask(batch: int, n_arms: int, max_joints: int, entries) -> np.ndarray:
     return mask
 
 
+def _roll_expert(world: VirtualWorld, path: np.ndarray, poses: np.ndarray, failure_step: int,
+                 tol: tuple[float, float], periods: int, at: int) -> int:
+    """The expert's plan in the one-copy ``world`` for ``periods`` periods, written into
+    ``path[at:]`` and ``poses[at:]`` (:meth:`~vd_env.planner.Planner.rollout`, its rest test
+    from the period after ``failure_step`` on); returns the periods written."""
+    return world.planner.rollout(world.state, periods, world.substeps, path[at:], poses[at:],
+                                 rest_from=failure_step - at + 1, position_tolerance=tol[0],
+                                 orientation_tolerance=tol[1])
+
+
 class EpisodeDrawer:
     """Draws feasible episodes of one task: for joint-failure tasks, feasible along the
     expert's path; for ``collision_free`` tasks, with an expert path whose arms stay apart;
@@ -338,9 +349,7 @@ class EpisodeDrawer:
             poses = np.empty((max(steps, 0) + 1, 3))
             path[0], poses[0] = w.state.q[0], w.state.task_pose[0]
             tol = (spec.success.position_tolerance, spec.success.orientation_tolerance)
-            roll = lambda periods, at: w.planner.rollout(w.state, periods, w.substeps, path[at:], poses[at:],  # noqa: E731
-                                                          rest_from=ep.failure_step - at + 1, position_tolerance=tol[0],
-                                                          orientation_tolerance=tol[1])
+            roll = functools.partial(_roll_expert, w, path, poses, ep.failure_step, tol)
             feasible = True
             if failure and 1 <= ep.failure_step <= steps:
                 n = 1 + roll(ep.failure_step - 1, 1)  # up to the period in which the joint fails
@@ -362,4 +371,5 @@ class EpisodeDrawer:
                 feasible = all(obstacle_in_the_way(sc, poses, poly) for poly in ep.obstacles)
             if feasible:
                 return ep
-        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) in {MAX_PATH_DRAWS} draws")
+        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) "
+                           f"in {MAX_PATH_DRAWS} draws")

@@ -36,11 +36,10 @@ from a reachable initial pose (the centre or a corner of ``initial_pose``).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 from typing import Any
-
-import itertools
 
 import numpy as np
 import yaml
@@ -79,8 +78,8 @@ def _discover() -> tuple[tuple[str, ...], tuple[str, ...]]:
 #: The shipped tasks (``configs/tasks/*.yaml``).
 TASK_NAMES, PHYSICS_TASKS = _discover()
 
-_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world", "physics",
-         "arrival_time", "handover"}
+_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world",
+         "physics", "arrival_time", "handover"}
 
 
 def _num(source: str, field_name: str, value: Any) -> float:
@@ -125,7 +124,8 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
     allowed = {"params", "grasp_types", "obstacle", "disturbance"}
     unknown = sorted(set(map(str, raw)) - allowed)
     if unknown:
-        raise ConfigError(f"{source}: physics.{key_name(unknown[0])}: unknown key; allowed: {', '.join(sorted(allowed))}")
+        raise ConfigError(f"{source}: physics.{key_name(unknown[0])}: unknown key; "
+                          f"allowed: {', '.join(sorted(allowed))}")
     params = raw.get("params")
     params = {} if params is None else params
     if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
@@ -155,8 +155,9 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
                               f"need 0 <= low <= high <= 1, got {brief(o.get('along'))}")
         reach = 0.5 * math.hypot(*scenario.object_size) + 0.5 * obstacle.size
         if not 0 <= obstacle.offset < reach:
-            raise ConfigError(f"{source}: physics.obstacle.offset: must be >= 0 and below {reach:.3g} m (half the box's "
-                              f"diagonal plus half the post), else the post is never in the box's way; got {obstacle.offset:g}")
+            raise ConfigError(f"{source}: physics.obstacle.offset: must be >= 0 and below {reach:.3g} m "
+                              f"(half the box's diagonal plus half the post), else the post is never in the box's "
+                              f"way; got {obstacle.offset:g}")
     disturbance = None
     if raw.get("disturbance") is not None:
         d = raw["disturbance"]
@@ -170,7 +171,8 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
         )
         if not (disturbance.rate >= 0 and disturbance.duration > 0):
             raise ConfigError(f"{source}: physics.disturbance: need rate >= 0 and duration > 0")
-    return PhysicsSpec(params=tuple(sorted(params.items())), grasp_types=kinds, obstacle=obstacle, disturbance=disturbance)
+    return PhysicsSpec(params=tuple(sorted(params.items())), grasp_types=kinds, obstacle=obstacle,
+                       disturbance=disturbance)
 
 
 def _section(source: str, raw: dict, key: str, cls) -> Any:
@@ -182,13 +184,14 @@ def _section(source: str, raw: dict, key: str, cls) -> Any:
     unknown = sorted(set(map(str, value)) - allowed)
     if unknown:
         raise ConfigError(f"{source}: {key}.{key_name(unknown[0])}: unknown key; allowed: {', '.join(sorted(allowed))}")
-    out = {}
+    out: dict[str, Any] = {}
     for name, v in value.items():
         want = {f.name: f.type for f in dataclasses.fields(cls)}[name]
         if name == "arrival_window":  # [t_lo, t_hi] seconds (Success)
             if v is not None and (not isinstance(v, (list, tuple)) or len(v) != 2):
                 raise ConfigError(f"{source}: {key}.{name}: must be [t_lo, t_hi] seconds, got {brief(v)}")
-            out[name] = None if v is None else (_num(source, f"{key}.{name}[0]", v[0]), _num(source, f"{key}.{name}[1]", v[1]))
+            out[name] = None if v is None else (_num(source, f"{key}.{name}[0]", v[0]),
+                                                _num(source, f"{key}.{name}[1]", v[1]))
             continue
         out[name] = _whole(source, f"{key}.{name}", v) if "int" in str(want) else _num(source, f"{key}.{name}", v)
     return cls(**out)
@@ -276,7 +279,8 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
     if failure is not None:
         if (not isinstance(failure, dict) or set(failure) != {"time"} or not isinstance(failure["time"], (list, tuple))
                 or len(failure["time"]) != 2):
-            raise ConfigError(f"{source}: randomise.joint_failure: must be {{time: [t_min, t_max]}}, got {brief(failure)}")
+            raise ConfigError(f"{source}: randomise.joint_failure: must be {{time: [t_min, t_max]}}, "
+                              f"got {brief(failure)}")
         failure_time = (_num(source, "randomise.joint_failure.time[0]", failure["time"][0]),
                         _num(source, "randomise.joint_failure.time[1]", failure["time"][1]))
         if not 0 <= failure_time[0] <= failure_time[1]:
@@ -309,7 +313,8 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
                               f"an episode ({spec.timing.max_cycles} steps of {spec.timing.control_period:g} s = "
                               f"{length:g} s): the joint would never fail")
         if failure_time[1] > 1e6:
-            raise ConfigError(f"{source}: randomise.joint_failure.time: t_max must be at most 1e6 s, got {failure_time[1]:g}")
+            raise ConfigError(f"{source}: randomise.joint_failure.time: t_max must be at most 1e6 s, "
+                              f"got {failure_time[1]:g}")
     _check_worlds(spec, source)
     check_reach(spec, source)
     return spec
@@ -371,7 +376,7 @@ def _check_draw(spec: TaskSpec, source: str) -> None:
     from .episodes import MAX_DRAWS, sample_episode
 
     rng = np.random.default_rng(0)
-    draws = 0
+    draws: float = 0  # inf once a draw gives up
     for found in range(1, _PROBE_EPISODES + 1):
         try:
             draws += sample_episode(spec, rng).draws
@@ -379,10 +384,10 @@ def _check_draw(spec: TaskSpec, source: str) -> None:
             draws = math.inf
         if draws > _PROBE_DRAWS:
             rate = "none" if draws == math.inf else f"about 1 in {draws / found:.0f}"
+            room = " with room for the obstacle" if spec.physics.obstacle else ""
             raise ConfigError(
-                f"{source}: randomise: too few draws are feasible ({rate} puts every arm within reach"
-                f"{' with room for the obstacle' if spec.physics.obstacle else ''}; a reset gives up after {MAX_DRAWS}); "
-                f"narrow the ranges or move them towards the arms") from None
+                f"{source}: randomise: too few draws are feasible ({rate} puts every arm within reach{room}; "
+                f"a reset gives up after {MAX_DRAWS}); narrow the ranges or move them towards the arms") from None
 
 
 def _box_points(ranges) -> list[tuple[str, np.ndarray]]:
@@ -391,7 +396,7 @@ def _box_points(ranges) -> list[tuple[str, np.ndarray]]:
     hi = np.array([r[1] for r in ranges], dtype=float)
     points = [("centre", 0.5 * (lo + hi))]
     seen = {tuple(points[0][1])}
-    for corner in itertools.product(*[(a, b) for a, b in zip(lo, hi)]):
+    for corner in itertools.product(*[(a, b) for a, b in zip(lo, hi, strict=True)]):
         if tuple(corner) not in seen:
             seen.add(tuple(corner))
             points.append(("corner " + _vec(corner), np.array(corner)))
@@ -445,7 +450,7 @@ def check_reach(spec: TaskSpec, source: str) -> None:
     masks = [active]
     if spec.randomise.locked_joint:  # each draw locks one random free joint: some choice must work
         masks = []
-        for i, jj in zip(*np.nonzero(active)):
+        for i, jj in zip(*np.nonzero(active), strict=True):
             mask = active.copy()
             mask[i, jj] = 0.0
             masks.append(mask)

@@ -18,8 +18,8 @@ import numpy as np
 from ..planner import LAWS
 from ..scenario import ConfigError, Scenario, check_times, stable_dt
 from ..scenario.tuning import tune_inertia
-from ..worlds import DEFAULT_WORLD, substeps_for, world_names
 from ..validation import MAX_CONTROL_PERIOD, MAX_PARAMETER, MAX_SECONDS, MIN_PARAMETER, MIN_STEP, number, seconds, whole
+from ..worlds import DEFAULT_WORLD, substeps_for, world_names
 from ..yamlio import brief
 
 
@@ -168,7 +168,7 @@ class TaskSpec:
     physics: PhysicsSpec = field(default_factory=PhysicsSpec)
     handover: HandoverSpec | None = None
 
-    def with_overrides(self, **overrides: Any) -> "TaskSpec":
+    def with_overrides(self, **overrides: Any) -> TaskSpec:
         """A copy with flat overrides, e.g. ``max_cycles=100, residual_scale=5.0``.
 
         Every field of :class:`Timing`, :class:`Success`, :class:`Reward`,
@@ -176,7 +176,8 @@ class TaskSpec:
         numbers, or ``"auto"`` for :func:`~vd_env.scenario.tuning.tune_inertia`) may be
         overridden by name.
         """
-        groups = {"timing": self.timing, "success": self.success, "reward": self.reward, "action": self.action}
+        groups: dict[str, Any] = {"timing": self.timing, "success": self.success, "reward": self.reward,
+                                  "action": self.action}
         changes: dict[str, dict[str, Any]] = {g: {} for g in groups}
         top: dict[str, Any] = {}
         for key, value in overrides.items():
@@ -208,9 +209,9 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
     field = f"{source} overrides: inertia"
     if isinstance(inertia, (str, bytes)) or not isinstance(inertia, (list, tuple, np.ndarray)) or len(inertia) != 3:
         raise ConfigError(f"{field}: must be 'auto' or three positive numbers, got {brief(inertia)}")
-    values = tuple(number(v, f"{field}[{k}]", minimum=MIN_PARAMETER, maximum=MAX_PARAMETER, error=ConfigError)
-                   for k, v in enumerate(inertia))
-    return dataclasses.replace(scenario, inertia=values, inertia_auto=False)
+    mx, my, mphi = (number(v, f"{field}[{k}]", minimum=MIN_PARAMETER, maximum=MAX_PARAMETER, error=ConfigError)
+                    for k, v in enumerate(inertia))
+    return dataclasses.replace(scenario, inertia=(mx, my, mphi), inertia_auto=False)
 
 
 def override_names() -> set[str]:
@@ -264,8 +265,8 @@ def validate_task(spec: TaskSpec, source: str) -> None:
     if window is not None:
         if isinstance(window, (str, bytes)) or not isinstance(window, (list, tuple)) or len(window) != 2:
             raise ConfigError(f"{source}: success.arrival_window: must be [t_lo, t_hi] seconds, got {brief(window)}")
-        lo, hi = (number(v, f"{source}: success.arrival_window[{k}]", minimum=0.0, maximum=MAX_SECONDS, error=ConfigError)
-                  for k, v in enumerate(window))
+        lo, hi = (number(v, f"{source}: success.arrival_window[{k}]", minimum=0.0, maximum=MAX_SECONDS,
+                         error=ConfigError) for k, v in enumerate(window))
         if not lo <= hi:
             raise ConfigError(f"{source}: success.arrival_window: must be [t_lo, t_hi] seconds with t_lo <= t_hi, "
                               f"got {brief(window)}")
@@ -273,9 +274,11 @@ def validate_task(spec: TaskSpec, source: str) -> None:
     for name in ("residual_scale", "absolute_scale"):
         v = getattr(spec.action, name)
         if not lo <= v <= hi:
-            raise ConfigError(f"{source}: action.{name}: must be between {lo:g} and {hi:g} N m per unit action, got {v:g}")
+            raise ConfigError(f"{source}: action.{name}: must be between {lo:g} and {hi:g} N m per unit action, "
+                              f"got {v:g}")
     if not 0.0 <= spec.reward.failure_refund <= 1.0:
-        raise ConfigError(f"{source}: reward.failure_refund: must be between 0 and 1, got {spec.reward.failure_refund!r}")
+        raise ConfigError(f"{source}: reward.failure_refund: must be between 0 and 1, "
+                          f"got {spec.reward.failure_refund!r}")
     for name in ("progress", "success_bonus", "effort", "failure_penalty"):
         v = getattr(spec.reward, name)
         if v < 0:
