@@ -23,6 +23,9 @@ AFTER_END = "step() called on a finished episode; call reset() first"
 class _MaxCycles:
     """``max_cycles`` of the wrapped env, the same on every view."""
 
+    #: the wrapped env (the PettingZoo wrapper this is mixed into sets it)
+    env: Any
+
     @property
     def max_cycles(self) -> int:
         """Steps (full rounds of turns) before truncation; setting it takes effect at once."""

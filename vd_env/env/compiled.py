@@ -8,7 +8,7 @@ observation, reward, termination and info arrays, for the whole batch in
 :func:`step_batch_serial` (or ``_parallel``).  For a world that steps itself and keeps the
 planner's state of what it measures (pymunk), the parts on either side of its step:
 :func:`act_batch` (actions -> torques) and :func:`finish_batch` (sensing -> infos, with the
-world's grasp table ``G``).  Everything is written into arrays the core allocates once
+world's grasp table ``grasps``).  Everything is written into arrays the core allocates once
 (:class:`~vd_env.env.fast.CompiledStep`).
 
 It is the generic path's arithmetic, operation for operation, so that both give the same bits:
@@ -26,16 +26,36 @@ It is the generic path's arithmetic, operation for operation, so that both give 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from ..geometry import wrap_angle_compiled as _np_wrap
-from ..planner.kernel import (APPROACHING, COUPLED, DIAG_POSES, COUNT_REFERENCES, POINT, _evaluate_copy, _rk4_copy,
-                              project_one)
-from .layout import (ANGULAR_VELOCITY_SCALE, BASE_SCALE, ERROR_SCALE, FORCE_SCALE, INFO_BOOL, INFO_FLOAT, OFFSET_SCALE,
-                     QD_SCALE, STATE_LIMIT, VELOCITY_SCALE)
+from ..planner.kernel import (
+    APPROACHING,
+    COUNT_REFERENCES,
+    COUPLED,
+    DIAG_POSES,
+    POINT,
+    _evaluate_copy,
+    _rk4_copy,
+    project_one,
+)
+from .layout import (
+    ANGULAR_VELOCITY_SCALE,
+    BASE_SCALE,
+    ERROR_SCALE,
+    FORCE_SCALE,
+    OFFSET_SCALE,
+    QD_SCALE,
+    STATE_LIMIT,
+    VELOCITY_SCALE,
+)
+
+#: numba's reference counting in the per-copy kernels (:data:`~vd_env.planner.kernel.COUNT_REFERENCES`),
+#: given as keywords: ``_nrt`` is a private option, not in numba's typed signature of ``njit``
+_REFERENCES: dict[str, Any] = {"_nrt": COUNT_REFERENCES}
 
 #: Layout of the float configuration vector ``cf`` (:class:`~vd_env.env.fast.CompiledStep` fills
 #: it from the task): a vector indexed by these names rather than a record of scalars, because
@@ -197,19 +217,19 @@ def _out_of_range(x):
 
 
 # ---------------------------------------------------------------------------- arms that join (§12)
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _arrived(b, S, P, join_pos, join_ori, join_speed, flat, out):
-    """:meth:`Planner.arrived` of copy ``b`` into ``out`` (n,) bool: approaching arms within the
+@njit(cache=True, **_REFERENCES)
+def _arrived(b, state, P, join_pos, join_ori, join_speed, flat, arrived):
+    """:meth:`Planner.arrived` of copy ``b`` into ``arrived`` (n,) bool: approaching arms within the
     join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
     n_joints, links, base, contact, grasp = P[0], P[1], P[2], P[5], P[6]  # the planner's parameter tuple
-    q, qd, mode = S.q, S.qd, S.mode
-    Xb = S.task_pose[b]
-    Vb = S.task_vel[b]
+    q, qd, mode = state.q, state.qd, state.mode
+    Xb = state.task_pose[b]
+    Vb = state.task_vel[b]
     c = math.cos(Xb[2])
     s_ = math.sin(Xb[2])
     any_arrived = False
     for i in range(n_joints.shape[0]):
-        out[i] = False
+        arrived[i] = False
         if mode[b, i] != APPROACHING:
             continue
         m = n_joints[i]
@@ -238,33 +258,34 @@ def _arrived(b, S, P, join_pos, join_ori, join_speed, flat, out):
         ori = abs(_np_wrap(Xb[2] + grasp[i, 2] - th_last)) if contact[i] != POINT else 0.0
         speed = math.hypot(Vb[0] + Vb[2] * -ry - vx, Vb[1] + Vb[2] * rx - vy)
         if pos < join_pos and ori < join_ori and speed < join_speed:
-            out[i] = True
+            arrived[i] = True
             any_arrived = True
     return any_arrived
 
 
 # ---------------------------------------------------------------------------- sensing and observing
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
+@njit(cache=True, **_REFERENCES)
+def _sense_copy(b, state, P, cf, ci, ws, sensed, scratch):
     """The world's snapshot of copy ``b`` (:meth:`VirtualWorld.snapshot` and :meth:`Planner.sense`):
     the planner's ``lambda``, ``tau`` and end poses at the state with no residual, the pose error,
     the closed-chain error and the energy; the state copied beside them.  Returns whether any
     observed quantity is out of range (the divergence guard)."""
-    X, V, q, qd, target, mode = S.task_pose, S.task_vel, S.q, S.qd, S.target, S.mode
-    lam, tau, end_pose, pose_error, diag, gain_arm = O.lam, O.tau, O.end_pose, O.pose_error, O.diag, O.gain_per_arm
+    X, V, q, qd, target, mode = state.task_pose, state.task_vel, state.q, state.qd, state.target, state.mode
+    lam, tau, end_pose, pose_error = sensed.lam, sensed.tau, sensed.end_pose, sensed.pose_error
+    diag, gain_arm = sensed.diag, sensed.gain_per_arm
     n, M = q.shape[1], q.shape[2]
-    _evaluate_copy(b, S.t, X, V, q, qd, target, S.active, mode, O.zero_torque, 1.0, S.start, S.arrival, P, ws,
-                   O.task_acc, O.qdd, lam, tau, diag, DIAG_POSES)
-    O.t[b] = S.t[b]
+    _evaluate_copy(b, state.t, X, V, q, qd, target, state.active, mode, sensed.zero_torque, 1.0, state.start,
+                   state.arrival, P, ws, sensed.task_acc, sensed.qdd, lam, tau, diag, DIAG_POSES)
+    sensed.t[b] = state.t[b]
     for j in range(3):
-        O.task_pose[b, j] = X[b, j]
-        O.task_vel[b, j] = V[b, j]
-        O.target[b, j] = target[b, j]
+        sensed.task_pose[b, j] = X[b, j]
+        sensed.task_vel[b, j] = V[b, j]
+        sensed.target[b, j] = target[b, j]
     for i in range(n):
         for k in range(M):
-            O.q[b, i, k] = q[b, i, k]
-            O.qd[b, i, k] = qd[b, i, k]
-            O.active[b, i, k] = S.active[b, i, k]
+            sensed.q[b, i, k] = q[b, i, k]
+            sensed.qd[b, i, k] = qd[b, i, k]
+            sensed.active[b, i, k] = state.active[b, i, k]
     pe0 = target[b, 0] - X[b, 0]
     pe1 = target[b, 1] - X[b, 1]
     pe2 = _np_wrap(target[b, 2] - X[b, 2])
@@ -273,7 +294,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     pose_error[b, 2] = pe2
     # kinetic: 0.5 sum(inertia Xdot^2) + 0.5 sum(qdot^2) (numpy's pairwise order over the (n, M) block)
     for j in range(3):
-        scratch[j] = O.inertia[j] * (V[b, j] * V[b, j])
+        scratch[j] = sensed.inertia[j] * (V[b, j] * V[b, j])
     kin_task = _np_sum(scratch, 0, 3)
     for i in range(n):
         for k in range(M):
@@ -294,7 +315,7 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
                 sv = diag[b, i, 6 + j]
                 scratch[i * 3 + j] = gain_arm[i, j] * (1.0 if mode[b, i] == COUPLED else 0.0) * (sv * sv)
         potential = 0.5 * _np_sum(scratch, 0, 3 * n)
-    O.energy[b] = potential + kinetic
+    sensed.energy[b] = potential + kinetic
     worst = 0.0
     for i in range(n):
         cpl = 1.0 if mode[b, i] == COUPLED else 0.0
@@ -304,9 +325,9 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
         worst = d if i == 0 else _np_max(worst, d)
         for j in range(3):
             end_pose[b, i, j] = diag[b, i, j]
-    O.constraint_error[b] = worst
+    sensed.constraint_error[b] = worst
     # the divergence guard over everything observed (the grasps' loads: _loads_out_of_range)
-    bad = _out_of_range(O.energy[b]) or _out_of_range(worst)
+    bad = _out_of_range(sensed.energy[b]) or _out_of_range(worst)
     for j in range(3):
         bad = bad or _out_of_range(X[b, j]) or _out_of_range(V[b, j]) or _out_of_range(pose_error[b, j])
     for i in range(n):
@@ -317,25 +338,25 @@ def _sense_copy(b, S, P, cf, ci, ws, O, scratch):
     return bad
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _zero_observed(b, O):
+@njit(cache=True, **_REFERENCES)
+def _zero_observed(b, sensed):
     """Zero copy ``b``'s observed quantities in the snapshot (a diverged copy observes zeros)."""
-    O.task_pose[b, :] = 0.0
-    O.task_vel[b, :] = 0.0
-    O.q[b, :, :] = 0.0
-    O.qd[b, :, :] = 0.0
-    O.lam[b, :, :] = 0.0
-    O.tau[b, :, :] = 0.0
-    O.end_pose[b, :, :] = 0.0
-    O.pose_error[b, :] = 0.0
-    O.constraint_error[b] = 0.0
-    O.energy[b] = 0.0
+    sensed.task_pose[b, :] = 0.0
+    sensed.task_vel[b, :] = 0.0
+    sensed.q[b, :, :] = 0.0
+    sensed.qd[b, :, :] = 0.0
+    sensed.lam[b, :, :] = 0.0
+    sensed.tau[b, :, :] = 0.0
+    sensed.end_pose[b, :, :] = 0.0
+    sensed.pose_error[b, :] = 0.0
+    sensed.constraint_error[b] = 0.0
+    sensed.energy[b] = 0.0
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _errors_copy(b, O, cf, pos_err, ori_err):
+@njit(cache=True, **_REFERENCES)
+def _errors_copy(b, sensed, cf, pos_err, ori_err):
     """:func:`~vd_env.geometry.pose_errors` of the snapshot and the reward's error ``e``."""
-    snap_pose, snap_target = O.task_pose, O.target
+    snap_pose, snap_target = sensed.task_pose, sensed.target
     d0 = snap_target[b, 0] - snap_pose[b, 0]
     d1 = snap_target[b, 1] - snap_pose[b, 1]
     pos = math.hypot(d0, d1)
@@ -345,12 +366,13 @@ def _errors_copy(b, O, cf, pos_err, ori_err):
     return pos / cf[CF_POS_SCALE] + ori / cf[CF_ORI_SCALE]
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _observe_copy(b, O, ci, cf, static, coupled, obs):
+@njit(cache=True, **_REFERENCES)
+def _observe_copy(b, sensed, ci, cf, static, coupled, obs):
     """:meth:`MultiArmCore.observations` of copy ``b`` (see :func:`vd_env.env.core.observation_layout`),
     float32; returns False if any entry is not finite (then the copy observes zeros)."""
     snap_pose, snap_vel, snap_q, snap_qd, snap_active, lam, tau, end_pose, pose_error = (
-        O.task_pose, O.task_vel, O.q, O.qd, O.active, O.lam, O.tau, O.end_pose, O.pose_error)
+        sensed.task_pose, sensed.task_vel, sensed.q, sensed.qd, sensed.active, sensed.lam, sensed.tau, sensed.end_pose,
+        sensed.pose_error)
     exists, base, contact, obstacle = static.joint_exists, static.base, static.contact, static.obstacle
     n, M = exists.shape
     D = obs.shape[2]
@@ -409,48 +431,49 @@ def _observe_copy(b, O, ci, cf, static, coupled, obs):
 
 
 @njit(cache=True, inline="always")
-def _loads_out_of_range(b, G):
+def _loads_out_of_range(b, grasps):
     """Whether a grasp load of copy ``b`` (the one observed quantity that is not the planner's)
     is beyond the divergence guard."""
-    load = G.grip_load
+    load = grasps.grip_load
     for i in range(load.shape[1]):
         if _out_of_range(load[b, i]):
             return True
     return False
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _write_infos(b, O, E, G, R):
+@njit(cache=True, **_REFERENCES)
+def _write_infos(b, sensed, book, grasps, out):
     """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`, columns
-    :data:`~vd_env.env.layout.INFO_FLOAT` and ``INFO_BOOL``) from the sensing ``O``, the
-    bookkeeping ``E`` and the world's grasps ``G``."""
-    info_f, info_b, arm_b = R.info_float, R.info_bool, R.info_arm
-    info_f[b, 0] = R.position_error[b]
-    info_f[b, 1] = R.orientation_error[b]
-    info_f[b, 2] = O.constraint_error[b]
-    info_f[b, 3] = O.energy[b]
-    ttt = E.time_to_target[b]
+    :data:`~vd_env.env.layout.INFO_FLOAT` and ``INFO_BOOL``) from the sensing ``sensed``, the
+    bookkeeping ``book`` and the world's grasps ``grasps``."""
+    info_f, info_b, arm_b = out.info_float, out.info_bool, out.info_arm
+    info_f[b, 0] = out.position_error[b]
+    info_f[b, 1] = out.orientation_error[b]
+    info_f[b, 2] = sensed.constraint_error[b]
+    info_f[b, 3] = sensed.energy[b]
+    ttt = book.time_to_target[b]
     info_f[b, 4] = np.inf if ttt != ttt else ttt  # "not yet": inf in every env (a NaN never equals itself)
-    info_b[b, 0] = E.success[b]
-    info_b[b, 1] = E.world_failed[b] or E.diverged[b] or E.chain_broken[b] or E.overspeed[b]
-    info_b[b, 2] = E.chain_broken[b]
-    info_b[b, 3] = E.overspeed[b]
-    info_b[b, 4] = E.failure_step[b] >= 0 and E.steps[b] >= E.failure_step[b]
-    grasp = G.state
-    info_b[b, 5] = G.lost[b]
-    for i in range(E.coupled.shape[1]):
+    info_b[b, 0] = book.success[b]
+    info_b[b, 1] = book.world_failed[b] or book.diverged[b] or book.chain_broken[b] or book.overspeed[b]
+    info_b[b, 2] = book.chain_broken[b]
+    info_b[b, 3] = book.overspeed[b]
+    info_b[b, 4] = book.failure_step[b] >= 0 and book.steps[b] >= book.failure_step[b]
+    grasp = grasps.state
+    info_b[b, 5] = grasps.lost[b]
+    for i in range(book.coupled.shape[1]):
         arm_b[b, i, 0] = grasp[b, i, 0]
         arm_b[b, i, 1] = grasp[b, i, 1]
         arm_b[b, i, 2] = grasp[b, i, 2]
-        arm_b[b, i, 3] = E.coupled[b, i]
+        arm_b[b, i, 3] = book.coupled[b, i]
 
 
 # ---------------------------------------------------------------------------- the step
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _act_copy(b, actions, S, P, cf, E, R, scratch):
-    """Copy ``b``'s actions as joint torques into ``R``'s torque (locked joints, padding and free
+@njit(cache=True, **_REFERENCES)
+def _act_copy(b, actions, state, P, cf, book, out, scratch):
+    """Copy ``b``'s actions as joint torques into ``out``'s torque (locked joints, padding and free
     arms ignore theirs, §12; clipped to [-1, 1] and counted); returns the reward's effort."""
-    active, coupled, clipped_total, clipped, torque = S.active, E.coupled, E.clipped_total, R.clipped, R.torque
+    active, coupled, clipped_total = state.active, book.coupled, book.clipped_total
+    clipped, torque = out.clipped, out.torque
     n, M = torque.shape[1], torque.shape[2]
     scale = cf[CF_SCALE]
     # actions -> torques: locked joints, padding and free arms ignore theirs (§12); clip, count
@@ -472,12 +495,13 @@ def _act_copy(b, actions, S, P, cf, E, R, scratch):
     return _np_sum(scratch, 0, n * M) / max(n_active, 1)
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
-    """The virtual world's step of copy ``b`` with ``R``'s torque, and what the env does right
+@njit(cache=True, **_REFERENCES)
+def _advance_copy(b, state, P, cf, ci, ws, sensed, book, out, scratch, mode_before, arrived):
+    """The virtual world's step of copy ``b`` with ``out``'s torque, and what the env does right
     after it: the step count, who holds the object, a scheduled joint failure."""
-    t, X, V, q, qd, target, active, mode = S.t, S.task_pose, S.task_vel, S.q, S.qd, S.target, S.active, S.mode
-    steps, coupled = E.steps, E.coupled
+    t, X, V, q, qd = state.t, state.task_pose, state.task_vel, state.q, state.qd
+    target, active, mode = state.target, state.active, state.mode
+    steps, coupled = book.steps, book.coupled
     n = q.shape[1]
     # the world's step: RK4 with the projection; an approaching arm joins at the end of the step it arrives in
     substeps = ci[CI_SUBSTEPS]
@@ -486,13 +510,13 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
     for i in range(n):
         if mode[b, i] == APPROACHING:
             approaching = True
-    diag_dummy = O.task_acc  # a float (., 3) array RK4 never writes (no diagnostics inside it)
+    diag_dummy = sensed.task_acc  # a float (., 3) array RK4 never writes (no diagnostics inside it)
     # one call site of the (inlined) integrator: all substeps at once, or one by one while an arm approaches
     calls, per_call = (substeps, 1) if approaching else (1, substeps)
     for _ in range(calls):
-        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, R.torque, cf[CF_PLANNER_WEIGHT],
-                  S.start, S.arrival, P, project, ws, diag_dummy)
-        if approaching and _arrived(b, S, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
+        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, out.torque, cf[CF_PLANNER_WEIGHT],
+                  state.start, state.arrival, P, project, ws, diag_dummy)
+        if approaching and _arrived(b, state, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
             for i in range(n):
                 if arrived[i]:
                     mode[b, i] = COUPLED
@@ -505,13 +529,13 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
             now = mode[b, i] == COUPLED
             if now != (mode_before[b, i] == COUPLED):
                 if now:
-                    E.joined[b] = True
+                    book.joined[b] = True
                 else:
-                    E.left[b] = True
+                    book.left[b] = True
             coupled[b, i] = now
     # a scheduled joint failure: lock it, and project the impulse onto the chains twice (§8)
-    if steps[b] == E.failure_step[b]:
-        i, k = E.failure_joint[b, 0], E.failure_joint[b, 1]
+    if steps[b] == book.failure_step[b]:
+        i, k = book.failure_joint[b, 0], book.failure_joint[b, 1]
         active[b, i, k] = 0.0
         qd[b, i, k] = 0.0
         if project:
@@ -519,24 +543,24 @@ def _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived):
                 project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
+@njit(cache=True, **_REFERENCES)
+def _finish_copy(b, effort, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch):
     """After any world's step of copy ``b``: sensing, the divergence guard (over the grasps'
-    loads in ``G`` too), success, reward, termination, observation and infos."""
-    steps, within, success, diverged, prev_error = E.steps, E.within, E.success, E.diverged, E.prev_error
-    pos_err, ori_err = R.position_error, R.orientation_error
-    n, M = S.q.shape[1], S.q.shape[2]
+    loads in ``grasps`` too), success, reward, termination, observation and infos."""
+    steps, within, success, diverged, prev_error = book.steps, book.within, book.success, book.diverged, book.prev_error
+    pos_err, ori_err = out.position_error, out.orientation_error
+    n, M = state.q.shape[1], state.q.shape[2]
     # sensing, the divergence guard
-    if _sense_copy(b, S, P, cf, ci, ws, O, scratch) or _loads_out_of_range(b, G):
+    if _sense_copy(b, state, P, cf, ci, ws, sensed, scratch) or _loads_out_of_range(b, grasps):
         diverged[b] = True
-        _zero_observed(b, O)
-    error = _errors_copy(b, O, cf, pos_err, ori_err)
+        _zero_observed(b, sensed)
+    error = _errors_copy(b, sensed, cf, pos_err, ori_err)
     # success: held for hold_time (after the handover), begun inside the arrival window
     done = True
     if ci[CI_HAS_JOIN]:
-        done = done and E.joined[b]
+        done = done and book.joined[b]
     if ci[CI_HAS_LEAVE]:
-        done = done and E.left[b]
+        done = done and book.left[b]
     inside = pos_err[b] < cf[CF_POS_TOL] and ori_err[b] < cf[CF_ORI_TOL] and done
     within[b] = within[b] + 1 if inside else 0
     hold = ci[CI_HOLD]
@@ -545,41 +569,41 @@ def _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
         begun = _np_round9(float(steps[b] - within[b] + 1) * cf[CF_PERIOD])
         ok = ok and begun >= cf[CF_WIN_LO] and begun <= cf[CF_WIN_HI]
     if ok and not success[b]:
-        E.time_to_target[b] = _np_round9(float(steps[b] - hold + 1) * cf[CF_PERIOD])
+        book.time_to_target[b] = _np_round9(float(steps[b] - hold + 1) * cf[CF_PERIOD])
     success[b] = success[b] or ok
-    if O.constraint_error[b] > cf[CF_MAX_CERR]:
-        E.chain_broken[b] = True
-    fastest = abs(O.qd[b, 0, 0])
+    if sensed.constraint_error[b] > cf[CF_MAX_CERR]:
+        book.chain_broken[b] = True
+    fastest = abs(sensed.qd[b, 0, 0])
     for i in range(n):
         for k in range(M):
-            fastest = _np_max(fastest, abs(O.qd[b, i, k]))
+            fastest = _np_max(fastest, abs(sensed.qd[b, i, k]))
     if fastest > cf[CF_MAX_SPEED]:
-        E.overspeed[b] = True
-    failed = E.world_failed[b] or diverged[b] or E.chain_broken[b] or E.overspeed[b]
+        book.overspeed[b] = True
+    failed = book.world_failed[b] or diverged[b] or book.chain_broken[b] or book.overspeed[b]
     # reward (core.MultiArmCore.step's formula, grouped as there)
     progress = 0.0 if diverged[b] else prev_error[b] - error
     r = cf[CF_PROGRESS] * progress - cf[CF_EFFORT] * effort
     r = r + cf[CF_BONUS] * (1.0 if ok else 0.0) - cf[CF_PENALTY] * (1.0 if failed else 0.0)
-    paid = E.initial_error[b] - prev_error[b] + progress
+    paid = book.initial_error[b] - prev_error[b] + progress
     r = r - cf[CF_REFUND] * cf[CF_PROGRESS] * paid * (1.0 if failed else 0.0)
     prev_error[b] = error
-    R.reward[b] = r
-    R.terminated[b] = ok or failed
-    R.success[b] = ok
-    R.failed[b] = failed
-    R.truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
-    if not _observe_copy(b, O, ci, cf, static, E.coupled, R.obs):
+    out.reward[b] = r
+    out.terminated[b] = ok or failed
+    out.success[b] = ok
+    out.failed[b] = failed
+    out.truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
+    if not _observe_copy(b, sensed, ci, cf, static, book.coupled, out.obs):
         diverged[b] = True  # the last net (unreachable with the bounds above)
-    _write_infos(b, O, E, G, R)
+    _write_infos(b, sensed, book, grasps, out)
 
 
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
-    effort = _act_copy(b, actions, S, P, cf, E, R, scratch)
-    _advance_copy(b, S, P, cf, ci, ws, O, E, R, scratch, mode_before, arrived)
-    _finish_copy(b, effort, S, P, cf, ci, ws, O, E, G, static, R, scratch)
+@njit(cache=True, **_REFERENCES)
+def _step_copy(b, actions, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch, mode_before, arrived):
+    effort = _act_copy(b, actions, state, P, cf, book, out, scratch)
+    _advance_copy(b, state, P, cf, ci, ws, sensed, book, out, scratch, mode_before, arrived)
+    _finish_copy(b, effort, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch)
 
 
 @njit(cache=True)
@@ -593,7 +617,8 @@ def first_bad_action(actions):
 
 
 @njit(cache=True, parallel=True)
-def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
+def step_batch_parallel(actions, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch, mode_before,
+                        arrived):
     """One environment step of every copy (see the module docstring), the copies spread over
     numba's threads; returns the flat index of the first non-finite action (then nothing has
     moved), else -1.  Copies share nothing but read-only parameters (``scratch`` and
@@ -606,54 +631,56 @@ def step_batch_parallel(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, 
     if bad >= 0:
         return bad
     for b in prange(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b])
+        _step_copy(b, actions, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch[b], mode_before,
+                   arrived[b])
     return -1
 
 
 @njit(cache=True)
-def step_batch_serial(actions, S, P, cf, ci, ws, O, E, G, static, R, scratch, mode_before, arrived):
+def step_batch_serial(actions, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch, mode_before, arrived):
     """:func:`step_batch_parallel` in a plain loop (small batches)."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
     for b in range(actions.shape[0]):
-        _step_copy(b, actions, S, P, cf, ci, ws, O, E, G, static, R, scratch[b], mode_before, arrived[b])
+        _step_copy(b, actions, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch[b], mode_before,
+                   arrived[b])
     return -1
 
 
 @njit(cache=True)
-def act_batch(actions, S, P, cf, E, R, scratch, effort):
+def act_batch(actions, state, P, cf, book, out, scratch, effort):
     """The first part of :func:`step_batch_serial` for a world stepped outside (pymunk): every
-    copy's actions as torques into ``R``'s torque and its effort into ``effort`` (B,); returns
+    copy's actions as torques into ``out``'s torque and its effort into ``effort`` (B,); returns
     the flat index of the first non-finite action (then nothing is written), else -1."""
     bad = first_bad_action(actions)
     if bad >= 0:
         return bad
     for b in range(actions.shape[0]):
-        effort[b] = _act_copy(b, actions, S, P, cf, E, R, scratch[b])
+        effort[b] = _act_copy(b, actions, state, P, cf, book, out, scratch[b])
     return -1
 
 
 @njit(cache=True)
-def finish_batch(effort, S, P, cf, ci, ws, O, E, G, static, R, scratch):
+def finish_batch(effort, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch):
     """The last part of :func:`step_batch_serial` after that world's step (see :func:`_finish_copy`)."""
     for b in range(effort.shape[0]):
-        _finish_copy(b, effort[b], S, P, cf, ci, ws, O, E, G, static, R, scratch[b])
+        _finish_copy(b, effort[b], state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch[b])
 
 
 @njit(cache=True)
-def reset_batch(index, S, P, cf, ci, ws, O, E, G, static, R, scratch):
+def reset_batch(index, state, P, cf, ci, ws, sensed, book, grasps, static, out, scratch):
     """The snapshot, errors, observation and infos of the copies ``index`` just reset; the
     initial error ``e_0`` is written to ``prev_error`` and ``initial_error``.  Returns the
     number of those copies whose state is out of range (the caller refuses the draw)."""
     n_bad = 0
     for b in index:
-        if _sense_copy(b, S, P, cf, ci, ws, O, scratch[b]) or _loads_out_of_range(b, G):
+        if _sense_copy(b, state, P, cf, ci, ws, sensed, scratch[b]) or _loads_out_of_range(b, grasps):
             n_bad += 1
-        e = _errors_copy(b, O, cf, R.position_error, R.orientation_error)
-        E.prev_error[b] = e
-        E.initial_error[b] = e
-        if not _observe_copy(b, O, ci, cf, static, E.coupled, R.obs):
-            E.diverged[b] = True
-        _write_infos(b, O, E, G, R)
+        e = _errors_copy(b, sensed, cf, out.position_error, out.orientation_error)
+        book.prev_error[b] = e
+        book.initial_error[b] = e
+        if not _observe_copy(b, sensed, ci, cf, static, book.coupled, out.obs):
+            book.diverged[b] = True
+        _write_infos(b, sensed, book, grasps, out)
     return n_bad

@@ -46,6 +46,7 @@ is failed ("diverged") and observed as zeros, and the task's scales are bounded
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,11 +56,23 @@ from ..geometry import pose_errors
 from ..kinematics import joint_positions
 from ..tasks import Episode, EpisodeDrawer, TaskSpec, joint_mask
 from ..validation import copies_fit, mapping, whole
-from ..worlds import WorldSnapshot, world_class, world_names
+from ..worlds import World, WorldSnapshot, world_class, world_names
 from .compiled import first_bad_action as _first_bad_action
 from .fast import CompiledStep
-from .layout import (ANGULAR_VELOCITY_SCALE, BASE_SCALE, CONTACT_TYPES, ERROR_SCALE, FORCE_SCALE, OFFSET_SCALE,
-                     PER_ARM_INFO, QD_SCALE, STATE_LIMIT, VELOCITY_SCALE, observation_layout, observation_size)
+from .layout import (
+    ANGULAR_VELOCITY_SCALE,
+    BASE_SCALE,
+    CONTACT_TYPES,
+    ERROR_SCALE,
+    FORCE_SCALE,
+    OFFSET_SCALE,
+    PER_ARM_INFO,
+    QD_SCALE,
+    STATE_LIMIT,
+    VELOCITY_SCALE,
+    observation_layout,
+    observation_size,
+)
 
 ACTION_MODES = ("residual", "absolute")
 __all__ = ["ACTION_MODES", "ANGULAR_VELOCITY_SCALE", "BASE_SCALE", "CONTACT_TYPES", "ERROR_SCALE", "FORCE_SCALE",
@@ -147,8 +160,10 @@ class MultiArmCore:
         self.obs_size = observation_size(M, self.has_presence)
         tm = task.timing
         options = {**world_class(world).task_options(task), **_world_options(world, world_options)}
+        #: every world takes the planner's step and law (World's constructor contract) and its own options
+        make_world: Callable[..., World] = world_class(world)
         with compile_notice():  # building a world may compile its kernels
-            self.world = world_class(world)(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
+            self.world = make_world(sc, B, tm.control_period, planner_dt=tm.planner_dt, law=task.law, **options)
         self.scale = task.action.residual_scale if action_mode == "residual" else task.action.absolute_scale
         self._hold_steps = max(1, int(round(task.success.hold_time / tm.control_period)))
         # static per-arm parts of the observation
@@ -205,6 +220,13 @@ class MultiArmCore:
     @snap.setter
     def snap(self, value: WorldSnapshot | None) -> None:
         self._snap = value
+
+    def _snapshot(self) -> WorldSnapshot:
+        """:attr:`snap` where one is needed (drawing): there is one once :meth:`reset` has run."""
+        snap = self.snap
+        if snap is None:
+            raise RuntimeError("no snapshot before reset(); call reset() first")
+        return snap
 
     def reset(self, index, rngs: list[np.random.Generator]) -> None:
         """Start new episodes in the copies ``index``, drawing copy ``index[k]``'s episode
@@ -263,7 +285,8 @@ class MultiArmCore:
     def _action_array(self, actions) -> np.ndarray:
         if not self._ready:
             raise RuntimeError("step() called before reset(); call reset() first")
-        return action_array(actions, "actions (copies, agents, joints)", (self.batch_size, self.n_agents, self.max_joints))
+        return action_array(actions, "actions (copies, agents, joints)",
+                            (self.batch_size, self.n_agents, self.max_joints))
 
     def _refuse_action(self, a: np.ndarray, where) -> None:
         b, i, j = where
@@ -298,11 +321,11 @@ class MultiArmCore:
         self.steps += 1  # in place: the compiled step holds this array
         if self.handover is not None:  # only handover tasks change who holds the object
             self._record_coupling(mode_before)
-        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before)]
+        self._step_events = [ev[k:] for ev, k in zip(self.world.events, before, strict=True)]
         fail_now = self.steps == self.failure_step
         if fail_now.any():
-            self.world.lock_joints(joint_mask(
-                self.batch_size, self.n_agents, self.max_joints, [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]))
+            failing = [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]
+            self.world.lock_joints(joint_mask(self.batch_size, self.n_agents, self.max_joints, failing))
 
     def _compiled_step(self, actions) -> StepResult:
         """:meth:`step` in one compiled call (:mod:`vd_env.env.compiled`); the same results."""
@@ -373,7 +396,7 @@ class MultiArmCore:
         mode = self.world.coupling()
         self.coupled[:] = mode == 0  # in place: the compiled step holds this array
         changed = (mode_before == 0) != (mode == 0)
-        for b, i in zip(*np.nonzero(changed)):
+        for b, i in zip(*np.nonzero(changed), strict=True):
             kind = "join" if mode[b, i] == 0 else "leave"
             self.coupling_events[b].append({"t": round(float(self.steps[b] * self.task.timing.control_period), 9),
                                             "arm": int(i), "kind": kind})
@@ -395,10 +418,12 @@ class MultiArmCore:
                     wrench[b] = 0.0
                 continue
             rng = self._rngs[b]
+            assert rng is not None  # every copy has its generator once reset() has run
             if rng.random() < p_start:
                 angle = 2 * np.pi * rng.random()
                 force = spec.force[0] + (spec.force[1] - spec.force[0]) * rng.random()
-                moment = (spec.torque[0] + (spec.torque[1] - spec.torque[0]) * rng.random()) * (1 if rng.random() < 0.5 else -1)
+                moment = (spec.torque[0] + (spec.torque[1] - spec.torque[0]) * rng.random())
+                moment *= 1 if rng.random() < 0.5 else -1
                 wrench[b] = (force * np.cos(angle), force * np.sin(angle), moment)
                 self._push_left[b] = spec.duration
 
@@ -439,7 +464,7 @@ class MultiArmCore:
         """A :class:`vd_env.render.SceneDrawing` of copy ``b``."""
         from ..render import ArmDrawing, SceneDrawing
 
-        s = self.snap
+        s = self._snapshot()
         arms = []
         for i, arm in enumerate(self.scenario.arms):
             m = arm.n_joints
@@ -457,8 +482,9 @@ class MultiArmCore:
         text = [f"{self.task.name} ({self.world_name})  t = {s.t[b]:.2f} s",
                 f"error {pos * 100:.1f} cm, {np.degrees(ori):.1f} deg" + ("  SUCCESS" if self.success[b] else "")]
         if self.coupling_events[b]:  # arms that leave and join
-            text.append(", ".join(f"{self.agents[e['arm']]} {'joined' if e['kind'] == 'join' else 'left'} at {e['t']:.2f} s"
-                                  for e in self.coupling_events[b]))
+            text.append(", ".join(
+                f"{self.agents[e['arm']]} {'joined' if e['kind'] == 'join' else 'left'} at {e['t']:.2f} s"
+                for e in self.coupling_events[b]))
         contacts = self.world.contact_points(b)
         wrench = self.world.external_wrench
         if wrench is not None and np.any(wrench[b] != 0):
@@ -472,7 +498,7 @@ class MultiArmCore:
         with room for the motion (fixed for the episode by the caller)."""
         from ..render import auto_view
 
-        s = self.snap
+        s = self._snapshot()
         pts = [np.asarray(arm.base[:2])[None] for arm in self.scenario.arms]
         for i, arm in enumerate(self.scenario.arms):
             pts.append(joint_positions(arm.base, np.asarray(arm.links), s.q[0, i, : arm.n_joints]))

@@ -61,7 +61,7 @@ class CompiledStep:
         ci[K.CI_LAW_PAPER] = planner.law == "paper"
         self.cf, self.ci = cf, ci
         f = lambda *shape: np.zeros(shape)  # noqa: E731
-        self.O = K.Sensed(
+        self.sensed = K.Sensed(
             t=f(B), task_pose=f(B, 3), task_vel=f(B, 3), target=f(B, 3), q=f(B, n, M), qd=f(B, n, M),
             active=f(B, n, M), lam=f(B, n, 3), tau=f(B, n, M), end_pose=f(B, n, 3), pose_error=f(B, 3),
             constraint_error=f(B), energy=f(B), task_acc=f(B, 3), qdd=f(B, n, M), diag=f(B, n, 12),
@@ -70,7 +70,7 @@ class CompiledStep:
         self.torque = np.zeros((B, n, M))
         if self.virtual:
             world._torque = self.torque  # the virtual world's record of its last torque
-        self.R = K.Outputs(
+        self.out = K.Outputs(
             reward=f(B), terminated=np.zeros(B, bool), truncated=np.zeros(B, bool), success=np.zeros(B, bool),
             failed=np.zeros(B, bool), clipped=np.zeros((B, n), np.int64), torque=self.torque, position_error=f(B),
             orientation_error=f(B), info_float=f(B, len(INFO_FLOAT)), info_bool=np.zeros((B, len(INFO_BOOL)), bool),
@@ -82,8 +82,8 @@ class CompiledStep:
         self.world_failed = np.zeros(B, bool)
         # what the world measures beside the planner's state: per arm (grasp ok, broke, slipped this
         # step), the object lost this step, the grasps' loads
-        self.G = K.Grasps(state=np.zeros((B, n, 3), bool), lost=np.zeros(B, bool), grip_load=f(B, n))
-        self.grasp, self.lost, self.grip_load = self.G
+        self.grasps = K.Grasps(state=np.zeros((B, n, 3), bool), lost=np.zeros(B, bool), grip_load=f(B, n))
+        self.grasp, self.lost, self.grip_load = self.grasps
         self.grasp[..., 0] = True
         self.effort = f(B)
         self.scratch = f(B, 4 * n * M + 16)  # a row per copy: the kernel's loop over copies may be threaded
@@ -107,7 +107,7 @@ class CompiledStep:
                           joined=c._joined, left=c._left, world_failed=self.world_failed)
 
     def set_obstacles(self, index, obstacles) -> None:
-        for b, obs in zip(index, obstacles):
+        for b, obs in zip(index, obstacles, strict=True):
             self.obstacle[b] = 0.0
             if obs:  # the first obstacle's centre, as the generic path computes it
                 self.obstacle[b, :2] = obs[0].mean(axis=0)
@@ -118,16 +118,16 @@ class CompiledStep:
         state is out of range."""
         if not self.virtual:
             self.observe_world([[] for _ in range(self.core.batch_size)])
-        bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                            self.G, self.static, self.R, self.scratch)
+        bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(),
+                            self.grasps, self.static, self.out, self.scratch)
         return bad == 0
 
     def step(self, a: np.ndarray, mode_before: np.ndarray) -> int:
         """One step of every copy with actions ``a`` (B, n, M) float64, C order; returns the flat
         index of the first non-finite action (nothing moved) or -1."""
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(), self.G, self.static,
-                self.R, self.scratch, mode_before, self.arrived)
+        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(), self.grasps,
+                self.static, self.out, self.scratch, mode_before, self.arrived)
         with threads.kernel_region(self.core.batch_size, self._planner.num_threads) as parallel:  # the planner's rule
             return (K.step_batch_parallel if parallel else K.step_batch_serial)(*args)
 
@@ -135,7 +135,7 @@ class CompiledStep:
     def act(self, a: np.ndarray) -> int:
         """The actions ``a`` (B, n, M) float64, C order, as torques in :attr:`torque` (and their
         effort and clip counts); returns the flat index of the first non-finite action or -1."""
-        return K.act_batch(a, self._state(), self._params, self.cf, self._book(), self.R, self.scratch, self.effort)
+        return K.act_batch(a, self._state(), self._params, self.cf, self._book(), self.out, self.scratch, self.effort)
 
     def observe_world(self, step_events: list[list[dict]]) -> None:
         """Read what the world measures beside the planner's state: its grasps (and this step's
@@ -158,34 +158,35 @@ class CompiledStep:
         """Everything after the world's step: sensing to infos (:func:`~vd_env.env.compiled.finish_batch`)."""
         self.observe_world(step_events)
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        K.finish_batch(self.effort, self._state(), self._params, self.cf, self.ci, self._ws, self.O, self._book(),
-                       self.G, self.static, self.R, self.scratch)
+        K.finish_batch(self.effort, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(),
+                       self.grasps, self.static, self.out, self.scratch)
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):
         """(reward, terminated, truncated, success, failed, clipped) of the last step, fresh arrays."""
-        R = self.R
-        return R.reward.copy(), R.terminated.copy(), R.truncated.copy(), R.success.copy(), R.failed.copy(), \
-            R.clipped.copy()
+        out = self.out
+        return out.reward.copy(), out.terminated.copy(), out.truncated.copy(), out.success.copy(), \
+            out.failed.copy(), out.clipped.copy()
 
     def snapshot(self) -> WorldSnapshot:
-        O = self.O
-        return WorldSnapshot(t=O.t.copy(), task_pose=O.task_pose.copy(), task_vel=O.task_vel.copy(),
-                             target=O.target.copy(), q=O.q.copy(), qd=O.qd.copy(), active=O.active.copy(),
-                             lam=O.lam.copy(), tau=O.tau.copy(), end_pose=O.end_pose.copy(),
-                             pose_error=O.pose_error.copy(), constraint_error=O.constraint_error.copy(),
-                             energy=O.energy.copy(), grasp_ok=self.grasp[..., 0].copy(),
+        sensed = self.sensed
+        return WorldSnapshot(t=sensed.t.copy(), task_pose=sensed.task_pose.copy(), task_vel=sensed.task_vel.copy(),
+                             target=sensed.target.copy(), q=sensed.q.copy(), qd=sensed.qd.copy(),
+                             active=sensed.active.copy(), lam=sensed.lam.copy(), tau=sensed.tau.copy(),
+                             end_pose=sensed.end_pose.copy(), pose_error=sensed.pose_error.copy(),
+                             constraint_error=sensed.constraint_error.copy(), energy=sensed.energy.copy(),
+                             grasp_ok=self.grasp[..., 0].copy(),
                              grip_load=np.where(self.core._diverged[:, None], 0.0, self.grip_load),
                              failed=self.world_failed.copy())
 
     def errors(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.R.position_error.copy(), self.R.orientation_error.copy()
+        return self.out.position_error.copy(), self.out.orientation_error.copy()
 
     def observations(self) -> np.ndarray:
-        return self.R.obs.copy()
+        return self.out.obs.copy()
 
     def info_arrays(self) -> dict[str, np.ndarray]:
-        f, bo, arm = self.R.info_float, self.R.info_bool, self.R.info_arm
+        f, bo, arm = self.out.info_float, self.out.info_bool, self.out.info_arm
         out = {key: f[:, j].copy() for j, key in enumerate(INFO_FLOAT[:4])}
         out.update((key, bo[:, j].copy()) for j, key in enumerate(INFO_BOOL[:4]))
         out["time_to_target"] = f[:, 4].copy()
@@ -196,16 +197,17 @@ class CompiledStep:
         return out
 
     def _shared(self, b: int) -> tuple[list, bool]:
-        f, bo = self.R.info_float[b].tolist(), self.R.info_bool[b].tolist()
+        f, bo = self.out.info_float[b].tolist(), self.out.info_bool[b].tolist()
         return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], bo[5]
 
     def infos(self, b: int) -> dict:
         head, lost = self._shared(b)
-        arm = self.R.info_arm[b]
-        return dict(zip(AGENT_INFO_KEYS, head + [arm[:, j].copy() for j in range(4)] + [lost]))
+        arm = self.out.info_arm[b]
+        # every key but the last, "clipped" (the Gymnasium env adds its own total)
+        return dict(zip(AGENT_INFO_KEYS[:-1], head + [arm[:, j].copy() for j in range(4)] + [lost], strict=True))
 
     def agent_infos(self, b: int, clipped) -> list[dict]:
         head, lost = self._shared(b)
-        rows = self.R.info_arm[b].tolist()
+        rows = self.out.info_arm[b].tolist()
         counts = np.asarray(clipped).tolist()
-        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + [lost, counts[i]])) for i in range(len(rows))]
+        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + [lost, counts[i]], strict=True)) for i in range(len(rows))]

@@ -35,6 +35,7 @@ from ..tasks import TaskSpec, make_task
 from .core import MultiArmCore, action_array
 from .view import RENDER_FPS, CopyView
 
+
 def _spaces(core: MultiArmCore) -> tuple[gymnasium.spaces.Box, gymnasium.spaces.Box]:
     n, M, D = core.n_agents, core.max_joints, core.obs_size
     return (gymnasium.spaces.Box(-np.inf, np.inf, (n * D,), np.float32),
@@ -73,7 +74,8 @@ class MultiArmGymEnv(gymnasium.Env):
             raise RuntimeError("step() called before reset(); call reset() first" if self._state == "unreset" else
                                "step() called after the episode ended (terminated or truncated); call reset() "
                                "to start a new one")
-        a = action_array(action, "action (every arm's joints, in agent order)", self.action_space.shape)
+        a = action_array(action, "action (every arm's joints, in agent order)",
+                         (self.core.n_agents * self.core.max_joints,))
         result = self.core.step(a.reshape(1, self.core.n_agents, self.core.max_joints))
         if result.terminated[0] or result.truncated[0]:
             self._state = "ended"
@@ -111,7 +113,8 @@ class MultiArmVectorEnv(VectorEnv):
                  render_mode: str | None = None, max_cycles: int | None = None, action_mode: str = "residual",
                  world_options: dict | None = None, max_episode_steps: int | None = None, **overrides):
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, numbers.Integral):
-            raise TypeError(f"num_envs must be a whole number of copies (an int), got {type(num_envs).__name__} {num_envs!r}")
+            raise TypeError(f"num_envs must be a whole number of copies (an int), "
+                            f"got {type(num_envs).__name__} {num_envs!r}")
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -121,16 +124,18 @@ class MultiArmVectorEnv(VectorEnv):
         self.task = make_task(task, max_cycles=max_cycles, **overrides)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
-        self.core = MultiArmCore(self.task, self.num_envs, world=world, action_mode=action_mode, world_options=world_options)
+        self.core: MultiArmCore = MultiArmCore(self.task, self.num_envs, world=world, action_mode=action_mode,
+                                               world_options=world_options)
         self.single_observation_space, self.single_action_space = _spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        self._view = CopyView(self.core, render_mode)
-        self._started = False
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._needs_reset: np.ndarray = np.zeros(self.num_envs, dtype=bool)
+        self._view: CopyView = CopyView(self.core, render_mode)
+        self._started: bool = False
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        seeds: list[int | None]
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, numbers.Integral) and not isinstance(seed, (bool, np.bool_)):

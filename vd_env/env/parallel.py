@@ -107,7 +107,7 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 
 from __future__ import annotations
 
-import functools
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -122,8 +122,8 @@ from .view import RENDER_FPS, CopyView
 class MultiArmParallelEnv(ParallelEnv):
     """See the module docstring."""
 
-    metadata = {"name": "multi_arm_v0", "render_modes": ["human", "rgb_array"], "render_fps": RENDER_FPS,
-                "is_parallelizable": True}
+    metadata: dict[str, Any] = {"name": "multi_arm_v0", "render_modes": ["human", "rgb_array"],
+                                "render_fps": RENDER_FPS, "is_parallelizable": True}
 
     def __init__(self, task: str | TaskSpec = "Carry", world: str | None = None, render_mode: str | None = None,
                  max_cycles: int | None = None, action_mode: str = "residual", world_options: dict | None = None,
@@ -146,7 +146,7 @@ class MultiArmParallelEnv(ParallelEnv):
         # and Ray pickle it before any reset) then draw different episodes, like Gymnasium envs
         self.np_random: np.random.Generator | None = None
         self._view = CopyView(self.core, render_mode)
-        self._obs = None
+        self._obs: np.ndarray | None = None  # the agents' observations (n, D) since the last reset or step
 
     @property
     def max_cycles(self) -> int:
@@ -161,11 +161,11 @@ class MultiArmParallelEnv(ParallelEnv):
         self.task = self.task.with_overrides(max_cycles=int(value))
         self.core.task = self.task
 
-    @functools.lru_cache(maxsize=None)
+    # every call returns the one space object built in __init__ (PettingZoo's API test asks for
+    # the same object each time; its examples cache the method, which would keep every env alive)
     def observation_space(self, agent: str) -> gymnasium.spaces.Box:
         return self._observation_space
 
-    @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> gymnasium.spaces.Box:
         return self._action_space
 
@@ -200,7 +200,8 @@ class MultiArmParallelEnv(ParallelEnv):
         batch = np.zeros((1, self.core.n_agents, M))
         for i, agent in enumerate(self.possible_agents):
             if agent in self.agents:  # an absent arm's action, if given, is ignored (design doc §12)
-                batch[0, i] = action_array(actions[agent], f"action of agent {agent!r}", (M,))  # NaN / inf is refused, naming the agent, by the core's step
+                # NaN / inf is refused, naming the agent, by the core's step
+                batch[0, i] = action_array(actions[agent], f"action of agent {agent!r}", (M,))
         result = self.core.step(batch)
         self._obs = self.core.observations()[0]
         self._view.record()
@@ -240,7 +241,9 @@ class MultiArmParallelEnv(ParallelEnv):
 
     def _observation_dict(self, keys=None) -> dict:
         keys = self.agents if keys is None else keys
-        return {a: self._obs[i].copy() for i, a in enumerate(self.possible_agents) if a in keys}
+        obs = self._obs
+        assert obs is not None  # set by reset() and step() before they call this
+        return {a: obs[i].copy() for i, a in enumerate(self.possible_agents) if a in keys}
 
     def _infos(self, clipped, keys=None) -> dict:
         keys = self.agents if keys is None else keys

@@ -1,6 +1,7 @@
 """Register every task with Gymnasium and PettingZoo.
 
-Ids are ``vd_env/<Task>-v<N>`` (N = 0, 1; see ``vd_env.tasks.load.VERSIONS``) in both registries (see :data:`vd_env.tasks.TASK_NAMES`: every file in ``configs/tasks/``)::
+Ids are ``vd_env/<Task>-v<N>`` (N = 0, 1; see ``vd_env.tasks.load.VERSIONS``) in both registries
+(see :data:`vd_env.tasks.TASK_NAMES`: every file in ``configs/tasks/``)::
 
     import gymnasium, vd_env
     env = gymnasium.make("vd_env/Carry-v1")                       # one agent, the whole team
@@ -47,7 +48,8 @@ def register_all() -> None:
         for task in TASK_NAMES:
             for version in VERSIONS:
                 kwargs = {"task": task, "version": version}
-                if env_id(task, version) not in pettingzoo.parallel_registry:
-                    pettingzoo.register("parallel", env_id(task, version), "vd_env.multi_arm_v0:parallel_env", kwargs=kwargs)
-                if env_id(task, version) not in pettingzoo.aec_registry:
-                    pettingzoo.register("aec", env_id(task, version), "vd_env.multi_arm_v0:env", kwargs=kwargs)
+                name = env_id(task, version)
+                if name not in pettingzoo.parallel_registry:
+                    pettingzoo.register("parallel", name, "vd_env.multi_arm_v0:parallel_env", kwargs=kwargs)
+                if name not in pettingzoo.aec_registry:
+                    pettingzoo.register("aec", name, "vd_env.multi_arm_v0:env", kwargs=kwargs)

@@ -4,9 +4,13 @@ lazily opened :class:`~vd_env.render.Renderer` (shared by the PettingZoo and Gym
 from __future__ import annotations
 
 from collections import deque
+from typing import TYPE_CHECKING
 
 import gymnasium
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..render import Renderer
 
 #: Frames per second of ``human`` rendering and of videos.
 RENDER_FPS = 20
@@ -25,7 +29,7 @@ class CopyView:
         self.core = core
         self.render_mode = render_mode
         self.index = index
-        self._renderer = None
+        self._renderer: Renderer | None = None  # opened at the first render() (pygame is imported then)
         self._trail: deque = deque(maxlen=TRAIL_LENGTH)
 
     def restart(self) -> None:

@@ -26,6 +26,8 @@ import multiprocessing as mp
 import numbers
 import os
 import traceback
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
 
 import gymnasium
 import numpy as np
@@ -99,15 +101,18 @@ class WorkerVectorEnv(VectorEnv):
         if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number of copies, at least 1, got {num_envs!r}")
         workers = min(int(num_envs), os.cpu_count() or 1) if workers is None else workers
-        if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, numbers.Integral) or not 1 <= workers <= num_envs:
+        if (isinstance(workers, (bool, np.bool_)) or not isinstance(workers, numbers.Integral)
+                or not 1 <= workers <= num_envs):
             raise ValueError(f"workers must be a whole number from 1 to num_envs ({num_envs}), got {workers!r}")
         self.num_envs = int(num_envs)
         self.render_mode = kwargs.get("render_mode")
         bounds = np.linspace(0, self.num_envs, int(workers) + 1).round().astype(int)
         #: each worker's copies [lo, hi)
-        self.groups = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        self.groups: list[tuple[int, int]] = [(int(lo), int(hi))
+                                              for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
         ctx = mp.get_context(context)
-        self._conns, self._procs = [], []
+        self._conns: list[Connection] = []
+        self._procs: list[BaseProcess] = []
         self.closed = False
         try:
             for lo, hi in self.groups:
@@ -150,7 +155,8 @@ class WorkerVectorEnv(VectorEnv):
             if len(seed) != self.num_envs:
                 raise ValueError(f"seed list must have {self.num_envs} entries, got {len(seed)}")
             return [list(seed[lo:hi]) for lo, hi in self.groups]
-        raise TypeError(f"seed must be None, an int or a list of {self.num_envs} ints (or None), got {type(seed).__name__}")
+        raise TypeError(f"seed must be None, an int or a list of {self.num_envs} ints (or None), "
+                        f"got {type(seed).__name__}")
 
     @staticmethod
     def _concat_infos(parts: list) -> dict:
@@ -158,7 +164,7 @@ class WorkerVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ VectorEnv API
     def reset(self, *, seed=None, options: dict | None = None):
-        for conn, seeds in zip(self._conns, self._split_seeds(seed)):
+        for conn, seeds in zip(self._conns, self._split_seeds(seed), strict=True):
             conn.send(("reset", (seeds, options)))
         parts = self._gather()
         return np.concatenate([p[0] for p in parts]), self._concat_infos([p[1] for p in parts])
@@ -167,7 +173,7 @@ class WorkerVectorEnv(VectorEnv):
         actions = np.asarray(actions)
         if actions.shape[:1] != (self.num_envs,):
             raise ValueError(f"actions must have one row per copy ({self.num_envs}), got shape {actions.shape}")
-        for conn, (lo, hi) in zip(self._conns, self.groups):
+        for conn, (lo, hi) in zip(self._conns, self.groups, strict=True):
             conn.send(("step", actions[lo:hi]))
         parts = self._gather()
         obs, reward, terminated, truncated = (np.concatenate([p[k] for p in parts]) for k in range(4))
