@@ -13,12 +13,12 @@ import pickle
 import numpy as np
 import pytest
 
-from oracles.pymunk_loop import PythonLoopWorld
-
 from vd_env import scenario_from_dict
 from vd_env.env.parallel import parallel_env
 from vd_env.worlds import register_world, world_names
 from vd_env.worlds.pymunk import PhysicsParams, PymunkWorld, native
+
+from oracles.pymunk_loop import PythonLoopWorld
 
 #: The oracle as a world of its own: what a third world takes (one class, one registration).
 LOOP = "pymunk_python_loop"

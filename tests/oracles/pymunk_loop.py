@@ -80,7 +80,7 @@ class _BodyIO:
         return arr
 
     def _write_loop(self) -> None:
-        for bd, tq in zip(self.links, self.torque.tolist()):
+        for bd, tq in zip(self.links, self.torque.tolist(), strict=True):
             _SET_TORQUE(bd, tq)
 
 

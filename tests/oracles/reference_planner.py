@@ -424,7 +424,7 @@ def reference_derivatives(scenario: Scenario, t: float, task_pose, task_vel, q: 
     # ---- task point: (M_c + sum G W G^T) Xddot_c = - sum G W c (eqs. 16-17) -------------
     lhs = M_c.copy()
     rhs = np.zeros(3)
-    for arm, data in zip(arms, per_arm):
+    for arm, data in zip(arms, per_arm, strict=True):
         if not arm.holds_object:
             continue  # relative arms add nothing to the sum in (16)
         G, W, c = data["G"], data["W"], data["c"]
@@ -434,7 +434,7 @@ def reference_derivatives(scenario: Scenario, t: float, task_pose, task_vel, q: 
 
     # ---- broadcast back: lambda and qddot per arm (eqs. 15, 21) ----------------------------
     qdd_out, lam_out, tau_out = [], [], []
-    for arm, data in zip(arms, per_arm):
+    for arm, data in zip(arms, per_arm, strict=True):
         m = arm.n_joints
         idx, A, W, G, c, tau_a = (data[k] for k in ("idx", "A", "W", "G", "c", "tau_a"))
         lam = W @ (G.T @ task_acc + c)
