@@ -110,7 +110,7 @@ REQUIRED_MODULES = {"vd_env.cli", "baselines.train", "baselines.evaluation", "ba
 def documented_commands() -> tuple[set[str], set[str]]:
     """The modules run as ``python -m M`` and the scripts run as ``python tools/X.py`` in the documents."""
     text = "\n".join(p.read_text() for p in DOCUMENTS)
-    modules = set(re.findall(r"python3? -m ((?:vd_env|baselines)(?:\.\w+)*)", text))
+    modules = set(re.findall(r"python3? -m ((?:vd_env|baselines)(?:\.\w+)+)", text))
     scripts = set(re.findall(r"python3? (tools/\w+\.py)", text))
     return modules | REQUIRED_MODULES, scripts
 
