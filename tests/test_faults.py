@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from baselines import faults
 from vd_env.cli import main
@@ -151,7 +150,9 @@ def test_adversarial_actions_never_leak_non_finite_values(scale, mode, value, se
     assert faults._finite_outputs(obs, infos)
     rng = np.random.default_rng(seed)
     for k in range(8):
-        action = np.full(env.action_space.shape, value) if k % 2 else faults._adversarial(rng, env.action_space.shape, k)
+        action = (
+            np.full(env.action_space.shape, value) if k % 2 else faults._adversarial(rng, env.action_space.shape, k)
+        )
         obs, reward, _, _, infos = env.step(action)
         assert obs.dtype == np.float32 and np.isfinite(obs).all()
         assert np.isfinite(reward.astype(np.float32)).all()
@@ -203,8 +204,10 @@ def test_deep_nesting_and_huge_integers(tmp_path):
     _refused(load_scenario, _write(tmp_path, "a:\n" + "".join("  " * i + "b:\n" for i in range(1, 200)), "b.yaml"),
              "nested more than")
     _refused(load_scenario, _write(tmp_path, FIG5.replace("dt: 0.01", "dt: 1" + "0" * 400), "c.yaml"),
-             r"dt: is too large")
-    expr = FIG5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '" + "(" * 300 + "pi" + ")" * 300 + "']")
+             r"dt: must be a finite number of ordinary size, got a whole number of 401 digits")
+    expr = FIG5.replace(
+        "target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '" + "(" * 300 + "pi" + ")" * 300 + "']"
+    )
     _refused(load_scenario, _write(tmp_path, expr, "d.yaml"), r"task_point\.target\[2\]")
 
 
@@ -228,26 +231,40 @@ def test_repeated_keys_are_refused(tmp_path):
     _task_refused(tmp_path, CARRY.replace("timing:", "timing: {max_cycles: 5}\ntiming:"), "repeated key 'timing'")
 
 
-@pytest.mark.parametrize("edit, match", [
-    (("scenario: paper_fig5", "scenario: 5"), r"scenario: must be the path"),
-    (("randomise:\n", "randomise: 5\nx_randomise:\n"), r"randomise: must be a mapping"),
-    (("x: [0.05, 0.3]", "x: [null, 0.3]"), r"randomise\.target\.x\[0\]: must be a number"),
-    (("x: [0.05, 0.3]", "x: [a, 0.3]"), r"randomise\.target\.x\[0\]: must be a number"),
-    (("  initial_pose:", "  joint_failure: {time: 5}\n  initial_pose:"), r"randomise\.joint_failure: must be"),
-    (("  initial_pose:", "  locked_joint: \"no\"\n  initial_pose:"), r"randomise\.locked_joint: must be true or false"),
-    (("  initial_pose:", "  collision_free: \"false\"\n  initial_pose:"), r"collision_free: must be true or false"),
-    (("  initial_pose:", "  locked_joint: 1\n  initial_pose:"), r"locked_joint: must be true or false"),
-    (("max_cycles: 300", "max_cycles: 1.7"), r"timing\.max_cycles: must be a whole number"),
-    (("max_cycles: 300", "max_cycles: true"), r"timing\.max_cycles: must be a whole number"),
-    (("position_tolerance: 0.01", "position_tolerance: true"), r"success\.position_tolerance: must be a number"),
-    (("control_period: 0.05, planner_dt: 0.05", "control_period: 0.5, planner_dt: 0.5"),
-     r"timing\.planner_dt: 0.5 s is beyond RK4's stability limit .* every episode fails"),
-    (("x: [0.05, 0.3], y: [0.05, 0.35]", "x: [3.0, 4.0], y: [3.0, 4.0]"), r"randomise\.target: out of reach.*centre"),
-    (("x: [0.05, 0.3]", "x: [0.05, 300.0]"), r"randomise: too few draws are feasible \(about 1 in"),
-    (("  initial_pose:", "  joint_failure: {time: [20, 30]}\n  initial_pose:"), r"the joint would never fail"),
-    (("  initial_pose:", "  joint_failure: {time: [1, 1e300]}\n  initial_pose:"), r"joint_failure.time\[1\]: must be at most"),
-    (("name: Carry", "name: " + "C" * 10_000), r"name: must be a string of at most"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (("scenario: paper_fig5", "scenario: 5"), r"scenario: must be the path"),
+        (("randomise:\n", "randomise: 5\nx_randomise:\n"), r"randomise: must be a mapping"),
+        (("x: [0.05, 0.3]", "x: [null, 0.3]"), r"randomise\.target\.x\[0\]: must be a number"),
+        (("x: [0.05, 0.3]", "x: [a, 0.3]"), r"randomise\.target\.x\[0\]: must be a number"),
+        (("  initial_pose:", "  joint_failure: {time: 5}\n  initial_pose:"), r"randomise\.joint_failure: must be"),
+        (
+            ("  initial_pose:", '  locked_joint: "no"\n  initial_pose:'),
+            r"randomise\.locked_joint: must be true or false",
+        ),
+        (("  initial_pose:", '  collision_free: "false"\n  initial_pose:'), r"collision_free: must be true or false"),
+        (("  initial_pose:", "  locked_joint: 1\n  initial_pose:"), r"locked_joint: must be true or false"),
+        (("max_cycles: 300", "max_cycles: 1.7"), r"timing\.max_cycles: must be a whole number"),
+        (("max_cycles: 300", "max_cycles: true"), r"timing\.max_cycles: must be a whole number"),
+        (("position_tolerance: 0.01", "position_tolerance: true"), r"success\.position_tolerance: must be a number"),
+        (
+            ("control_period: 0.05, planner_dt: 0.05", "control_period: 0.5, planner_dt: 0.5"),
+            r"timing\.planner_dt: 0.5 s is beyond RK4's stability limit .* every episode fails",
+        ),
+        (
+            ("x: [0.05, 0.3], y: [0.05, 0.35]", "x: [3.0, 4.0], y: [3.0, 4.0]"),
+            r"randomise\.target: out of reach.*centre",
+        ),
+        (("x: [0.05, 0.3]", "x: [0.05, 300.0]"), r"randomise: too few draws are feasible \(about 1 in"),
+        (("  initial_pose:", "  joint_failure: {time: [20, 30]}\n  initial_pose:"), r"the joint would never fail"),
+        (
+            ("  initial_pose:", "  joint_failure: {time: [1, 1e300]}\n  initial_pose:"),
+            r"joint_failure.time\[1\]: must be at most",
+        ),
+        (("name: Carry", "name: " + "C" * 10_000), r"name: must be a string of at most"),
+    ],
+)
 def test_task_fields_are_checked(tmp_path, edit, match):
     old, new = edit
     assert old in CARRY, old
@@ -272,7 +289,9 @@ def test_fixed_joints_must_be_a_list(tmp_path):
 
 
 def test_implicit_multiplication_by_pi(tmp_path):
-    sc = load_scenario(_write(tmp_path, FIG5.replace("0.5235987755982988", "'pi/6'").replace("3.141592653589793", "1pi")))
+    sc = load_scenario(
+        _write(tmp_path, FIG5.replace("0.5235987755982988", "'pi/6'").replace("3.141592653589793", "1pi"))
+    )
     ref = load_scenario(CONFIG_DIR / "paper_fig5.yaml")
     assert sc.target == pytest.approx(ref.target) and sc.arms[1].grasp == pytest.approx(ref.arms[1].grasp)
     d = yaml.safe_load(FIG5)
@@ -307,9 +326,15 @@ def test_physics_params_are_validated_at_load(tmp_path):
 
 def test_what_the_physics_world_would_refuse_is_refused_at_load(tmp_path):
     text = (TASK_DIR / "CarryFriction.yaml").read_text().replace("../paper_fig5.yaml", "paper_fig5")
-    _task_refused(tmp_path, text.replace("[friction, friction, rigid]", "[friction, glue, rigid]"), "unknown grasp type 'glue'")
+    _task_refused(
+        tmp_path, text.replace("[friction, friction, rigid]", "[friction, glue, rigid]"), "unknown grasp type 'glue'"
+    )
     text = (TASK_DIR / "CarryPhysics.yaml").read_text().replace("../paper_fig5.yaml", "paper_fig5")
-    _task_refused(tmp_path, text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 0.003"), "whole multiple of physics.params.dt")
+    _task_refused(
+        tmp_path,
+        text.replace("torque_limit: 30.0", "torque_limit: 30.0, dt: 0.003"),
+        "whole multiple of physics.params.dt",
+    )
 
 
 def test_training_configs_use_the_same_reader(tmp_path):
@@ -317,11 +342,15 @@ def test_training_configs_use_the_same_reader(tmp_path):
     from baselines.train import TrainConfigError, load_config
 
     smoke = (CONFIG_DIR / "train" / "smoke.yaml").read_text()
-    for text, match in ((smoke + "seed: 1\n", "repeated key"), (_bomb(), "aliases"), (b"\xff\xfe\x00", "text file|UTF-8"),
-                        (smoke.replace("n_epochs: 2", "n_epochs: true"), "n_epochs"),
-                        (smoke.replace("n_epochs: 2", "n_epochs: 1" + "0" * 40), "n_epochs"),
-                        (smoke.replace("seed: 0", "seed: 1" + "0" * 400), "seed"),
-                        (smoke.replace("net_arch: [32, 32]", "net_arch: 5"), "net_arch")):
+    for text, match in (
+        (smoke + "seed: 1\n", "repeated key"),
+        (_bomb(), "aliases"),
+        (b"\xff\xfe\x00", "text file|UTF-8"),
+        (smoke.replace("n_epochs: 2", "n_epochs: true"), "n_epochs"),
+        (smoke.replace("n_epochs: 2", "n_epochs: 1" + "0" * 40), "n_epochs"),
+        (smoke.replace("seed: 0", "seed: 1" + "0" * 400), "seed"),
+        (smoke.replace("net_arch: [32, 32]", "net_arch: 5"), "net_arch"),
+    ):
         with pytest.raises(TrainConfigError, match=match):
             load_config(_write(tmp_path, text))
 
@@ -377,17 +406,23 @@ def _cli(argv, capsys) -> tuple[int, str]:
     return rc, err
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["plan", "paper_fig5", "--dt", "1e-9", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
-    (["plan", "paper_fig5", "--duration", "1e12", "--out", "{tmp}/x.npz"], "--duration must be at most 100000 s"),
-    (["plan", "paper_fig5", "--duration", "5000", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
-    (["bench", "--suite", "planner", "--seconds", "1e300"], "--seconds must be at most 600 s"),
-    (["render", "Carry", "--seed", "-1", "--out", "{tmp}/x.png"], "--seed must be at least 0"),
-    (["render", "Carry", "--frame", "-1000", "--out", "{tmp}/x.png"], "--frame must be at least 0"),
-    (["render", "Carry", "--frame", "-1", "--out", "{tmp}/x.png"], "--frame must be at least 0"),
-    (["render", "Carry", "--max-steps", "-5", "--out", "{tmp}/x.png"], "--max-steps must be at least 1"),
-    (["bench", "--suite", "bogus"], "unknown suite"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["plan", "paper_fig5", "--dt", "1e-9", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
+        (
+            ["plan", "paper_fig5", "--duration", "1e12", "--out", "{tmp}/x.npz"],
+            "--duration: must be at most 100000, got 1e\\+12",
+        ),
+        (["plan", "paper_fig5", "--duration", "5000", "--out", "{tmp}/x.npz"], "plan runs at most 200000"),
+        (["bench", "--suite", "planner", "--seconds", "1e300"], "--seconds: must be at most 600, got 1e\\+300"),
+        (["render", "Carry", "--seed", "-1", "--out", "{tmp}/x.png"], "--seed: must be at least 0, got -1"),
+        (["render", "Carry", "--frame", "-1000", "--out", "{tmp}/x.png"], "--frame: must be at least 0, got -1000"),
+        (["render", "Carry", "--frame", "-1", "--out", "{tmp}/x.png"], "--frame: must be at least 0, got -1"),
+        (["render", "Carry", "--max-steps", "-5", "--out", "{tmp}/x.png"], "--max-steps: must be at least 1, got -5"),
+        (["bench", "--suite", "bogus"], "unknown suite"),
+    ],
+)
 def test_cli_refuses_with_exit_2(argv, match, tmp_path, capsys):
     rc, err = _cli([a.replace("{tmp}", str(tmp_path)) for a in argv], capsys)
     assert rc == 2 and re.search(match, err), err
@@ -407,7 +442,9 @@ def test_cli_check_of_a_bad_file_exits_2(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- env API
-@pytest.mark.parametrize("make", [lambda: MultiArmGymEnv(), lambda: MultiArmVectorEnv(num_envs=2)], ids=["gym", "vector"])
+@pytest.mark.parametrize(
+    "make", [lambda: MultiArmGymEnv(), lambda: MultiArmVectorEnv(num_envs=2)], ids=["gym", "vector"]
+)
 def test_step_before_reset_is_refused(make):
     env = make()
     with pytest.raises(RuntimeError, match=r"call reset\(\) first"):
