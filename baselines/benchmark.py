@@ -371,16 +371,19 @@ def write_table(rows: list[dict], out: str | Path, command: str | None = None, s
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     n = sorted({r["episodes"] for r in rows})
-    head = [f"Episodes k = 0 ... {max(n) - 1 if n else 0} seeded {seed} + k, the same for every policy of a task "
-            f"(initial-observation digests in table.json).  Success: Wilson 95% interval.  Failed: episodes ended by a "
-            f"failure (closed chain opened, joint overspeed, physics: a grasp broke).  Time to target: mean ± 95% CI "
-            f"over the successful episodes (n).  Learned rows with seeds: success is the mean over the training seeds and the "
-            f"episodes, its interval a 95% stratified bootstrap over seeds and episodes, then each seed's rate; the other "
-            f"columns pool every seed's episodes.  Errors: median / mean ± 95% CI over all episodes.  Effort: mean "
-            f"squared clipped action (mode-dependent: the residual expert's is 0); torque RMS: the commanded joint "
-            f"torque, mode-independent.  Wall: the row's episodes, one process, single-threaded.  Learned rows' models are "
-            f"in policies/ (table.json names each seed's file; `python -m baselines.benchmark --from-policies` remakes "
-            f"the rows from them); † marks a row whose models were not kept (retrain it with training.md's commands)."]
+    head = [
+        f"Episodes k = 0 ... {max(n) - 1 if n else 0} seeded {seed} + k, the same for every policy of a task "
+        f"(initial-observation digests in table.json).  Success: Wilson 95% interval.  Failed: episodes ended by a "
+        f"failure (closed chain opened, joint overspeed, physics: a grasp broke).  Time to target: mean ± 95% CI over "
+        f"the successful episodes (n).  Learned rows with seeds: success is the mean over the training seeds and the "
+        f"episodes, its interval a 95% stratified bootstrap over seeds and episodes, then each seed's rate; the other "
+        f"columns pool every seed's episodes.  Errors: median / mean ± 95% CI over all episodes.  Effort: mean "
+        f"squared clipped action (mode-dependent: the residual expert's is 0); torque RMS: the commanded joint "
+        f"torque, mode-independent.  Wall: the row's episodes, one process, single-threaded.  Learned rows' models "
+        f"are in policies/ (table.json names each seed's file; `python -m baselines.benchmark --from-policies` "
+        f"remakes the rows from them); † marks a row whose models were not kept (retrain it with training.md's "
+        f"commands)."
+    ]
     if command:
         head.append(f"\nMade by `{command}`.")
     md = "\n".join(head) + "\n\n" + markdown_table(rows)
@@ -388,8 +391,10 @@ def write_table(rows: list[dict], out: str | Path, command: str | None = None, s
     md_path.write_text(md)
     if markdown_only:
         return md_path, json_path
-    json_rows = [{k: v for k, v in r.items() if k not in ("episodes_detail", "initial_observations", "torque_rms_per_episode")}
-                 for r in rows]
+    json_rows = [
+        {k: v for k, v in r.items() if k not in ("episodes_detail", "initial_observations", "torque_rms_per_episode")}
+        for r in rows
+    ]
     json_path.write_text(json.dumps(_clean({"seed": seed, "command": command, "rows": json_rows}), indent=1) + "\n")
     return md_path, json_path
 
@@ -615,7 +620,9 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES, metavar="TASK",
                    help=f"tasks for the built-in policies (default: all {len(TASK_NAMES)})")
-    p.add_argument("--episodes", type=whole_arg("--episodes", minimum=1), default=20, help="episodes per row (default 20)")
+    p.add_argument(
+        "--episodes", type=whole_arg("--episodes", minimum=1), default=20, help="episodes per row (default 20)"
+    )
     p.add_argument("--seed", type=whole_arg("--seed", minimum=0), default=DEFAULT_SEED,
                    help=f"episode k is seeded SEED + k (default {DEFAULT_SEED})")
     p.add_argument("--policies", default=",".join(DEFAULT_POLICIES),
@@ -633,8 +640,11 @@ def main(argv: list[str] | None = None) -> int:
     shipped = p.add_argument_group("shipped policies (baselines.shipped, baselines.marl_eval)")
     shipped.add_argument("--table", default="docs/benchmark/table.json",
                          help="the table the options below read (default docs/benchmark/table.json)")
-    shipped.add_argument("--from-policies", action="store_true",
-                         help="re-evaluate every learned row's shipped policies (no training) and write the table to --out")
+    shipped.add_argument(
+        "--from-policies",
+        action="store_true",
+        help="re-evaluate every learned row's shipped policies (no training) and write the table to --out",
+    )
     shipped.add_argument("--check-episodes", type=whole_arg("--check-episodes", minimum=1), default=None, metavar="N",
                          help="with --from-policies: only the first N episodes, compared with the table's records")
     shipped.add_argument("--ship", nargs="+", metavar="RUN_DIR",

@@ -24,7 +24,11 @@ def untuned_scenarios():
     rng = np.random.default_rng(2024)
     out = [random_scenario(rng) for _ in range(5)]
     out.append(ring_scenario(2, links=[(0.45, 0.4, 0.35), (0.3, 0.3, 0.3, 0.3, 0.3)]))
-    out.append(ring_scenario(3, contacts=["rigid", "point", "relative"], fixed_joints=[(0,), (), (1,)], relative_profile="quintic"))
+    out.append(
+        ring_scenario(
+            3, contacts=["rigid", "point", "relative"], fixed_joints=[(0,), (), (1,)], relative_profile="quintic"
+        )
+    )
     return out
 
 

@@ -209,7 +209,9 @@ def test_a_divergence_names_the_time_and_the_arm():
     from vd_env.scenario.generators import ring_scenario
 
     sc = replace(ring_scenario(2), target=(1000.0, 0.0, 0.0))
-    with pytest.raises(PlannerDivergence, match=r"^the planner diverged by t = 0\.06 s: arm_0's joints are no longer finite; reduce dt"):
+    with pytest.raises(
+        PlannerDivergence, match=r"^the planner diverged by t = 0\.06 s: arm_0's joints are no longer finite; reduce dt"
+    ):
         simulate(sc, duration=2.0)
 
 

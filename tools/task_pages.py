@@ -311,10 +311,13 @@ def index_page(names: list[str], note: dict[str, dict[str, str]]) -> str:
         row = names[i:i + 4] + [""] * (4 - len(names[i:i + 4]))
         out += ["| " + " | ".join(f"[{t}]({t}.md)" if t else "" for t in row) + " |", "|---|---|---|---|",
                 "| " + " | ".join(f"![{t}](../figures/tasks/{t}.png)" if t else "" for t in row) + " |", ""]
-    out += [f"Frames made by `{RENDER.format(task='TASK', frame='30', out='docs/figures/tasks/TASK.png')}` "
-            "(each page gives its own command; a `.gif` or `.mp4` path writes the whole episode; Gymnasium's `RecordVideo` works too). In the physics frames the grasp "
-            "markers turn from green to red with the grip's load, contacts are dark red dots, a broken grasp is an "
-            "open grey circle."]
+    out += [
+        f"Frames made by `{RENDER.format(task='TASK', frame='30', out='docs/figures/tasks/TASK.png')}` "
+        "(each page gives its own command; a `.gif` or `.mp4` path writes the whole episode; Gymnasium's "
+        "`RecordVideo` works too). In the physics frames the grasp "
+        "markers turn from green to red with the grip's load, contacts are dark red dots, a broken grasp is an "
+        "open grey circle."
+    ]
     return "\n".join(out) + "\n"
 
 
