@@ -85,31 +85,9 @@ def test_benchmarl_actor_export_matches_the_policy(tmp_path):
     from baselines.policies import MLPPolicy, read_meta
 
     out = tmp_path / "bm"
-    assert (
-        main(
-            [
-                "CarryPointContact",
-                "--algorithm",
-                "ippo",
-                "--frames",
-                "640",
-                "--seed",
-                "1",
-                "--out",
-                str(out),
-                "--max-cycles",
-                "20",
-                "--eval-episodes",
-                "2",
-                "--batch-frames",
-                "320",
-                "--n-envs",
-                "8",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
+    args = ["CarryPointContact", "--algorithm", "ippo", "--frames", "640", "--seed", "1", "--out", str(out),
+            "--max-cycles", "20", "--eval-episodes", "2", "--batch-frames", "320", "--n-envs", "8", "--quiet"]
+    assert main(args) == 0
     res = json.loads((out / "result.json").read_text())
     actor = MLPPolicy.load(res["actor"])
     meta = read_meta(res["actor"])
@@ -165,31 +143,9 @@ def test_benchmarl_task_trains_and_writes_result(tmp_path, algorithm):
     from baselines.benchmarl import main
 
     out = tmp_path / "bm"
-    assert (
-        main(
-            [
-                "CarryPhysics",
-                "--algorithm",
-                algorithm,
-                "--frames",
-                "600",
-                "--seed",
-                "3",
-                "--out",
-                str(out),
-                "--max-cycles",
-                "30",
-                "--eval-episodes",
-                "2",
-                "--batch-frames",
-                "300",
-                "--n-envs",
-                "10",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
+    args = ["CarryPhysics", "--algorithm", algorithm, "--frames", "600", "--seed", "3", "--out", str(out),
+            "--max-cycles", "30", "--eval-episodes", "2", "--batch-frames", "300", "--n-envs", "10", "--quiet"]
+    assert main(args) == 0
     res = json.loads((out / "result.json").read_text())
     assert {k: res[k] for k in ("algorithm", "task", "world", "frames", "seed")} == {
         "algorithm": algorithm, "task": "CarryPhysics", "world": "pymunk", "frames": 600, "seed": 3}
