@@ -114,10 +114,8 @@ def collect(task: str, episodes: int, out: str | Path | None = None, *, seed: in
     core = env.unwrapped.core
     n, M, D = core.n_agents, core.max_joints, core.obs_size
     expert = ExpertPolicy(M, action_mode)
-    buffers, per_agent = (
-        [],
-        {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminations", "truncations", "episode")},
-    )
+    buffers: list = []
+    per_agent = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminations", "truncations", "episode")}
     seeds, successes, returns = [], [], []
     try:
         for k in range(episodes):
@@ -186,10 +184,11 @@ def collect(task: str, episodes: int, out: str | Path | None = None, *, seed: in
                     algorithm_name="vd_env virtual-dynamics expert (ExpertPolicy)",
                     author="vd-env",
                     code_permalink="baselines/collect_demos.py",
-                    description=f"{episodes} episodes of the analytic expert on {task} ({action_mode} mode, "
-                    f"{world} world); "
-                    f"episode k seeded {seed} + k. Team view: observations/actions concatenated in agent order "
-                    f"{core.agents}.",
+                    description=(
+                        f"{episodes} episodes of the analytic expert on {task} ({action_mode} mode, {world} world); "
+                        f"episode k seeded {seed} + k. Team view: observations/actions concatenated in agent order "
+                        f"{core.agents}."
+                    ),
                     ref_max_score=float(np.mean(returns)),
                     data_format="hdf5",
                 )

@@ -204,9 +204,8 @@ class EvalResult:
         self.position_errors.append(float(info["position_error"]))
         self.orientation_errors.append(float(info["orientation_error"]))
         ttt = info.get("time_to_target")
-        self.time_to_target.append(
-            None if ttt is None or not math.isfinite(ttt) else float(ttt)
-        )  # env: inf until success
+        # the env says inf until success; a JSON row says None
+        self.time_to_target.append(None if ttt is None or not math.isfinite(ttt) else float(ttt))
 
     def summary(self) -> dict:
         return {

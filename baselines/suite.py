@@ -212,23 +212,8 @@ def train_commands(row: LearnedRow, task: str, seed: int, runs: Path, *, python:
     if row.trainer == "bc":
         cmds = []
         if not demos_path(runs, task).exists():
-            cmds.append(
-                [
-                    python,
-                    "-m",
-                    "baselines.collect_demos",
-                    task,
-                    "--episodes",
-                    "100",
-                    "--out",
-                    str(runs / "demos"),
-                    "--action-mode",
-                    "absolute",
-                    "--overwrite",
-                    "--quiet",
-                    "--no-minari",
-                ]
-            )
+            cmds.append([python, "-m", "baselines.collect_demos", task, "--episodes", "100", "--out",
+                         str(runs / "demos"), "--action-mode", "absolute", "--overwrite", "--quiet", "--no-minari"])
         epochs = row.budget_for(task)
         cmds.append([python, "-m", "baselines.bc", str(demos_path(runs, task)), "--out", str(out), "--config",
                      row.config_for(task), "--seed", str(seed)] + (["--epochs", str(epochs)] if epochs else []))
