@@ -288,9 +288,19 @@ def test_team_model_as_pettingzoo_policy():
         evaluate_parallel(policy, "Carry", 1, action_mode="absolute")
 
 
+class _ZeroModel:
+    """A model with SB3's ``predict`` that answers zero torques for every copy."""
+
+    def __init__(self, n_joints: int):
+        self.n_joints = n_joints
+
+    def predict(self, obs, deterministic=True):
+        return np.zeros((len(obs), self.n_joints)), None
+
+
 def test_evaluate_vec_counts_each_copy_episode_once():
     env = MultiArmVecEnv("Carry", 3, max_cycles=4)
-    zero = type("Zero", (), {"predict": lambda self, o, deterministic=True: (np.zeros((len(o), env.max_joints)), None)})()
+    zero = _ZeroModel(env.max_joints)
     res = evaluate_vec(zero, env, 5, seed=0)
     assert len(res.returns) == 5 and res.lengths == [4] * 5
     again = evaluate_vec(zero, env, 5, seed=0)
@@ -301,7 +311,7 @@ def test_batched_and_pettingzoo_evaluations_see_the_same_episodes():
     """With one episode per copy, evaluate_vec(seed=s) plays the episodes that
     evaluate_parallel(seed=s) plays one by one (copy c = episode c = seed s + c)."""
     env = MultiArmVecEnv("Carry", 3)
-    zero = type("Zero", (), {"predict": lambda self, o, deterministic=True: (np.zeros((len(o), env.max_joints)), None)})()
+    zero = _ZeroModel(env.max_joints)
     batched = evaluate_vec(zero, env, 3, seed=77)
     single = evaluate_parallel(ExpertPolicy(env.max_joints), "Carry", 3, seed=77)
     assert batched.lengths == single.lengths
