@@ -47,6 +47,7 @@ import yaml
 from ..resources import TASK_DIR, config_path
 from ..scenario import ConfigError, Scenario, load_scenario
 from ..scenario.load import MAX_NAME, _Ctx, _number
+from ..validation import flag, whole
 from ..worlds import DEFAULT_WORLD, world_class, world_names
 from ..yamlio import MAX_MESSAGE, brief, key_name, read_yaml, shorten
 from .spec import (
@@ -88,19 +89,13 @@ def _num(source: str, field_name: str, value: Any) -> float:
 
 
 def _whole(source: str, field_name: str, value: Any) -> int:
-    """A whole number (``1.7`` and ``true`` are refused), or a ConfigError naming the field."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"{source}: {field_name}: must be a whole number, got {brief(value)}")
-    if isinstance(value, (float, np.floating)) and not (math.isfinite(value) and value == int(value)):
-        raise ConfigError(f"{source}: {field_name}: must be a whole number, got {brief(value)}")
-    return int(value)
+    """A whole number (``3.0`` is 3; ``1.7`` and ``true`` are refused), or a ConfigError naming the field."""
+    return whole(value, f"{source}: {field_name}", error=ConfigError)
 
 
 def _flag(source: str, field_name: str, value: Any) -> bool:
     """A real boolean (``"false"``, ``"no"`` and ``0`` are refused: YAML ``true``/``false``)."""
-    if not isinstance(value, bool):
-        raise ConfigError(f"{source}: {field_name}: must be true or false, got {brief(value)}")
-    return value
+    return flag(value, f"{source}: {field_name}", error=ConfigError)
 
 
 def _pair(source: str, field_name: str, raw: Any, default: tuple[float, float]) -> tuple[float, float]:

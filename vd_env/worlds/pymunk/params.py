@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ...validation import MIN_STEP
+from ...validation import MIN_STEP, number
 from ...yamlio import brief
 
 #: Smallest object mass (kg) and link density (kg/m): a gram, a thousandth of the defaults.
@@ -230,17 +230,9 @@ def _set(obj, name, value) -> None:
 
 
 def _number(name: str, value, *, minimum: float | None = None, strict: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {brief(value)}")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise ValueError(f"{name} is too large, got {brief(value)}") from None
-    if not math.isfinite(x) or abs(x) > 1e12:
-        raise ValueError(f"{name} must be finite (at most 1e12 in magnitude), got {brief(value)}")
-    if minimum is not None:
-        if strict and x <= minimum:
-            raise ValueError(f"{name} must be positive, got {brief(value)}")
-        if not strict and x < minimum:
-            raise ValueError(f"{name} must be >= {minimum:g}, got {brief(value)}")
-    return x
+    """A finite number of magnitude at most 1e12 (:func:`vd_env.validation.number`); ``strict``:
+    above ``minimum``, else at least it."""
+    x = number(value, name, magnitude=1e12)
+    if minimum is not None and strict and not x > minimum:
+        raise ValueError(f"{name}: must be {'positive' if minimum == 0 else f'above {minimum:g}'}, got {x:g}")
+    return number(x, name, minimum=None if strict else minimum)
