@@ -1017,8 +1017,10 @@ def _cli_case(report: Report, category: str, argv: list[str], *, must_refuse: bo
         report.add(category, "crash", f"{name}: {err[-200:]}")
     elif not must_refuse and rc != 0:
         report.add(category, "crash", f"{name}: exit {rc}: {err[-200:]}")
-    elif must_refuse and (elapsed > SLOW_SECONDS * 5 or len(err) > MAX_MESSAGE + 1500):
-        report.add(category, "slow", f"{name}: {elapsed:.1f} s, {len(err)} characters")
+    elif must_refuse and len(err) > MAX_MESSAGE + 1500:
+        report.add(category, "slow", f"{name}: a {len(err)}-character message")
+    elif must_refuse and elapsed > SLOW_SECONDS * 5:
+        report.add(category, "slow", f"{name}: refused in {elapsed:.1f} s")
     else:
         report.add(category, "ok")
 

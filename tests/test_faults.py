@@ -534,7 +534,10 @@ def test_a_list_instead_of_the_action_dict():
 def test_a_small_campaign_is_clean():
     report = faults.campaign(cases=20, seed=3, long_steps=60, log=lambda m: None,
                              extra_kinds=[faults.training_configs()])
-    for outcome in faults.OUTCOMES[1:]:
+    for outcome in ("crash", "non-finite", "silent"):
         assert report.total(outcome) == 0, report.examples[outcome]
+    # "slow" mixes the wall clock (which a busy machine stretches: the campaign reports it, the
+    # tests do not judge it) with messages too long to read, which must not occur
+    assert not [e for e in report.examples["slow"] if "character" in e], report.examples["slow"]
     table = report.table()
     assert "| **all** |" in table and "crashes" in table
