@@ -14,8 +14,9 @@
 ``null`` when it never arrived), from ``table.json``'s ``seed_results``.  The steps are the
 run's learning curve from ``training.json`` (an SB3 run's periodic evaluations: per-episode
 ``success_rate`` and ``return``; a BenchMARL run's training rollouts: their mean ``return``,
-one value a step), then a last step at the trained budget with the absolute metrics.
-``step_count`` counts copy steps (every arm's step: BenchMARL's frames).  The expert is
+one value a step), then a last step with the absolute metrics at the steps trained.
+``step_count`` counts copy steps (every arm's step: BenchMARL's frames; an SB3 run's arm steps
+divided by the arms), but a new row's last step, which is its model's own count.  The expert is
 deterministic and untrained: one ``seed_0`` with one step at 0.  Rows whose models were not
 kept (no per-episode record) are left out.
 
@@ -70,7 +71,8 @@ def to_marl_eval(table: dict, training: list[dict]) -> dict:
         if row["kind"] != "model" or not results or any("success" not in r for r in results):
             continue
         runs = {}
-        for res in results:
+        models = row.get("models") or [{}] * len(results)
+        for res, model in zip(results, models, strict=True):
             m = _metrics(res)
             steps = {}
             seed_train = curves.get((row["task"], row["policy"], res["seed"])) or {}
@@ -80,11 +82,7 @@ def to_marl_eval(table: dict, training: list[dict]) -> dict:
                 if curve.get("success"):
                     step["success_rate"] = [float(x) for x in curve["success"][k]]
                 steps[f"step_{k}"] = step
-            final = seed_train.get("trained_timesteps") or (row.get("training") or {}).get("budget") or 0
-            if row["training"].get("trainer") == "sb3" and seed_train.get("trained_timesteps"):
-                from vd_env.tasks import load_task
-
-                final = int(final) // load_task(row["task"]).scenario.n_arms  # SB3 counts arm steps
+            final = seed_train.get("trained_copy_steps") or model.get("trained_timesteps") or 0
             steps[f"step_{len(steps)}"] = {"step_count": int(final), **m}
             runs[f"seed_{res['seed']}"] = {**steps, "absolute_metrics": m}
         task[row["policy"]] = runs

@@ -46,7 +46,8 @@ def _dump(path: Path, data: Any) -> None:
 def table_command(table: dict) -> str:
     """The table's command line: the suite's (built-in rows), then how its shipped rows are remade."""
     base = str(table.get("command") or "").split("; ")[0]
-    return f"{base}; learned rows with shipped models: python -m baselines.benchmark --from-policies --out docs/benchmark"
+    remake = "python -m baselines.benchmark --from-policies --out docs/benchmark"
+    return f"{base}; learned rows with shipped models: {remake}"
 
 
 def table_episodes(table: dict, task: str) -> tuple[int, int]:
@@ -90,8 +91,8 @@ def learned_row(seed_rows: list[dict], policies: list[str | None], training: dic
     from .suite import aggregate_seeds
 
     row = aggregate_seeds(seed_rows)
-    row["seed_results"] = [seed_result(r, p) for r, p in zip(seed_rows, policies)]
-    for model, path in zip(row["models"], policies):
+    row["seed_results"] = [seed_result(r, p) for r, p in zip(seed_rows, policies, strict=True)]
+    for model, path in zip(row["models"], policies, strict=True):
         model["path"] = path
     if training is not None:
         row["training"] = training
@@ -175,9 +176,12 @@ def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE
     evaluation = evaluate_seed(shipped, row["policy"], episodes, episode_seed, seed)
     # this seed's command: its run folder follows "/" (--out runs/...) or "=" (run_name=...)
     commands = [c for c in row["training"]["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
+    steps = meta.get("trained_timesteps")
+    per_copy = 1 if ext == ".npz" or meta.get("team") else load_task(task).scenario.n_arms  # SB3: arm steps
     record = {"policy": shipped.as_posix(), "row_id": row_id, "row": row["policy"], "task": task, "seed": seed,
               "training": {"command": commands[0] if commands else None, "wall_s": _training_wall(run_dir),
-                           "trained_timesteps": meta.get("trained_timesteps"),
+                           "trained_timesteps": steps,
+                           "trained_copy_steps": None if steps is None else int(steps) // per_copy,
                            "budget": row["training"]["budget"], "budget_unit": row["training"]["budget_unit"]},
               "curve": run_curve(run_dir, load_task(task).scenario.n_arms), "evaluation": evaluation}
     out = policy_dir / f"{run_dir.name}.json"
@@ -217,7 +221,7 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
         else:
             row = dict(row)
             old = row.get("seed_results") or [{"seed": s, "success_rate": v} for s, v in
-                                               zip(row["seeds"], row["success_per_seed"])]
+                                               zip(row["seeds"], row["success_per_seed"], strict=True)]
             row["seed_results"] = [{**o, "policy": None} for o in old]
             row["models"] = [{**m, "path": None} for m in row.get("models") or []]
             rows.append(row)
@@ -243,6 +247,7 @@ def write_training_curves(rows: list[dict], records: dict, out_dir: Path) -> Pat
             seeds.append({"seed": s, "policy": rec["policy"] if rec else None,
                           "wall_s": rec["training"]["wall_s"] if rec else None,
                           "trained_timesteps": rec["training"]["trained_timesteps"] if rec else None,
+                          "trained_copy_steps": rec["training"].get("trained_copy_steps") if rec else None,
                           "curve": rec["curve"] if rec else None})
         summary.append({"task": row["task"], "row": row["policy"], "seeds": row["seeds"], **t, "per_seed": seeds})
     path = Path(out_dir) / "training.json"
@@ -267,7 +272,8 @@ def record_builtins(table_path: str | Path = TABLE, names: tuple[str, ...] = ("e
         ev = evaluate_row(builtin_spec(row["policy"]), row["task"], row["episodes"], row["seed"], keep_episodes=True)
         if ev["successes"] != row["successes"] or ev["initial_obs_digest"] != row["initial_obs_digest"]:
             raise RuntimeError(f"{row['task']} / {row['policy']}: the rerun scored {ev['successes']} (digest "
-                               f"{ev['initial_obs_digest']}), the table {row['successes']} ({row['initial_obs_digest']})")
+                               f"{ev['initial_obs_digest']}), the table {row['successes']} "
+                               f"({row['initial_obs_digest']})")
         ev.pop("initial_observations")
         ev["training_seed"] = 0
         row["seed_results"] = [seed_result(json.loads(json.dumps(_clean(ev))), row["policy"])]
@@ -293,12 +299,13 @@ def regenerate(table_path: str | Path = TABLE, *, out_dir: str | Path | None = N
         if row["kind"] != "model" or not results or any(r.get("policy") is None for r in results):
             rows.append(row)
             continue
-        n = row["episodes"] if episodes is None else min(episodes, row["episodes"])
+        per_seed = len(results[0]["success"])  # row["episodes"] pools the seeds
+        n = per_seed if episodes is None else min(episodes, per_seed)
         seed_rows = []
         for rec in results:
             ev = evaluate_seed(rec["policy"], row["policy"], n, row["episode_seed"], rec["seed"])
             got = [int(bool(e["success"])) for e in ev["episodes_detail"]]
-            wrong = [k for k, (a, b) in enumerate(zip(got, rec["success"][:n])) if a != b]
+            wrong = [k for k, (a, b) in enumerate(zip(got, rec["success"][:n], strict=True)) if a != b]
             report.append({"task": row["task"], "row": row["policy"], "seed": rec["seed"], "policy": rec["policy"],
                            "episodes": n, "success_rate": ev["success_rate"],
                            "recorded": float(np.mean(rec["success"][:n])), "mismatched_episodes": wrong})
@@ -306,7 +313,7 @@ def regenerate(table_path: str | Path = TABLE, *, out_dir: str | Path | None = N
                 f"success {100 * ev['success_rate']:5.1f}%  (table {100 * report[-1]['recorded']:5.1f}%, "
                 f"{len(wrong)} episode(s) differ)")
             seed_rows.append(ev)
-        if n == row["episodes"]:
+        if n == per_seed:
             new = learned_row(seed_rows, [r["policy"] for r in results], row.get("training"))
             rows.append(json.loads(json.dumps(_clean(new))))
         else:
@@ -340,7 +347,7 @@ def add_row(name: str, policies: list[str | Path], *, table_path: str | Path = T
     if len(seeds) != len(policies) or len(set(seeds)) != len(seeds):
         raise ValueError(f"add_row: expected {len(policies)} distinct seeds, got {seeds}")
     episodes, episode_seed = table_episodes(table, task)
-    seed_rows = [evaluate_seed(p, name, episodes, episode_seed, s) for p, s in zip(policies, seeds)]
+    seed_rows = [evaluate_seed(p, name, episodes, episode_seed, s) for p, s in zip(policies, seeds, strict=True)]
     digest = task_digest(table, task)
     if digest is not None and seed_rows[0]["initial_obs_digest"] != digest:
         raise ValueError(f"add_row: {policies[0]} met other episodes than the table's {task} rows "
