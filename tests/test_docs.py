@@ -11,9 +11,10 @@ generated tables, :data:`GENERATED`) is a test with the id ``<file>:<line>``:
 * ``text``: not code (diagrams), not run.
 
 A document's blocks run in order in one temporary folder that stands in for the checkout
-(``configs/``, ``baselines/`` and ``tools/`` are linked into it; everything a command writes
-stays there), so a block may use what an earlier block of the same document made: a test
-run on its own first runs the earlier blocks of its document.  Nothing is changed in a
+(``configs/``, ``baselines/`` and ``tools/`` are linked into it, ``policies/`` and the
+benchmark's tables copied, :data:`COPIED`; everything a command writes stays there), so a
+block may use what an earlier block of the same document made: a test run on its own first
+runs the earlier blocks of its document.  Nothing is changed in a
 command but what :data:`BUDGET` says, and nothing is left out but what :data:`SKIP` says,
 each with its reason (a skipped python block is still compiled); a rule that no documented
 command uses is a failure (:func:`test_every_rule_is_used`).  Blocks that take more than ~20 s
@@ -32,6 +33,7 @@ import dataclasses
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -127,6 +129,9 @@ NEEDS: list[tuple[str, str, str, str]] = [
      "the scenario file the block above writes"),
 ]
 
+#: Folders of the checkout a document's commands read, copied into its folder (so that what a
+#: command writes there, e.g. a row added to ``docs/benchmark/table.json``, never reaches the checkout).
+COPIED = ("policies", "docs/benchmark", "docs/results")
 LANGS = {"bash", "sh", "python", "yaml", "text"}
 TIMEOUT = 600  # s per command
 FENCE = re.compile(r"^(\s*)```\s*([\w-]*)\s*$")
@@ -213,6 +218,9 @@ class Workspace:
         self.path = path
         for name in ("configs", "baselines", "tools"):
             (path / name).symlink_to(ROOT / name, target_is_directory=True)
+        for name in COPIED:  # what commands read and may rewrite (a table, a shipped policy): copies
+            if (ROOT / name).is_dir():
+                shutil.copytree(ROOT / name, path / name)
         self.env = dict(os.environ)
         self.env.update({
             "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
