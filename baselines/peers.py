@@ -166,11 +166,15 @@ def run_peers_bench(*, quick: bool = False, log: Callable[[str], None] = print) 
     return {"peers": rows}
 
 
+#: The first line of the peers' table.
+HEADER = "| ratio | vd-env | steps/s | peer | steps/s |"
+
+
 def markdown(results: dict) -> str:
     rows = results.get("peers") or []
     if not rows:
         return ""
-    lines = ["| ratio | vd-env | steps/s | peer | steps/s |", "|---:|---|---:|---|---:|"]
+    lines = [HEADER, "|---:|---|---:|---|---:|"]
     for r in rows:
         lines.append(f"| {r['ratio']:.2f} | {r['ours']} | {r['ours_steps_per_s']:,.0f} | {r['peer_env']} | "
                      f"{r['peer_steps_per_s']:,.0f} |")
@@ -193,7 +197,10 @@ def merge(results: dict, out: str | Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(data, indent=2) + "\n")
     md = out.with_suffix(".md")
-    kept = md.read_text().split(MARKER)[0].rstrip("\n") if md.exists() else ""
+    kept = md.read_text() if md.exists() else ""
+    for start in (MARKER, HEADER):  # an earlier merge's table, or the one vd-env bench wrote with the peers suite
+        kept = kept.split(start)[0]
+    kept = kept.rstrip("\n")
     md.write_text((kept + "\n\n" if kept else "") + MARKER + "\n" + markdown(results))
     return md
 

@@ -58,6 +58,16 @@ def test_the_peers_merge_into_the_bench_files_and_replace_their_own_table(tmp_pa
     assert "| 3.00 | vd-env PettingZoo env, Carry, expert | 2,000 |" in text and "| 2.00 |" not in text
 
 
+def test_a_peers_table_written_before_the_marker_is_replaced_too(tmp_path):
+    """docs/bench.md as ``vd-env bench --suite ...,peers`` wrote it: the peers' table last, unmarked."""
+    out = tmp_path / "bench.json"
+    md = bench.write({"peers": [ROW]}, ["| library table |\n|---|\n", peers.markdown({"peers": [ROW]})], out)
+    peers.merge({"peers": [{**ROW, "ratio": 3.0}]}, out)
+    text = md.read_text()
+    assert text.count(peers.HEADER) == 1 and "| 3.00 |" in text and "| 2.00 |" not in text
+    assert text.startswith("| library table |")
+
+
 def test_the_peers_merge_into_missing_files(tmp_path):
     md = peers.merge({"peers": [ROW]}, tmp_path / "new" / "bench.json")
     assert json.loads((tmp_path / "new" / "bench.json").read_text()) == {"peers": [ROW]}
