@@ -685,6 +685,13 @@ def _misuse_cases() -> list[tuple[str, Callable[[], Any], bool]]:
 
 
 def api_misuse(report: Report) -> None:
+    # build each env kind once first: a process's first env loads the compiled kernels from
+    # numba's cache (1-3 s), which is start-up, not the refusal being timed
+    from vd_env.env.gym import MultiArmGymEnv, MultiArmVectorEnv
+    from vd_env.env.parallel import parallel_env
+
+    for make in (MultiArmGymEnv, parallel_env, lambda: MultiArmVectorEnv(num_envs=2)):
+        make().close()
     for name, fn, must in _misuse_cases():
         _run_case(report, "api misuse", name, fn, must_refuse=must)
 
