@@ -311,7 +311,7 @@ def _raw_files(tmp: Path) -> list[tuple[str, Path, bool]]:
         fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, '9**9**9']"),
     )
     add(
-        "4pi/3 written as in the README",
+        "4pi/3 written as in docs/custom-tasks.md",
         fig5.replace("target: [0.2, 0.25, 0.5235987755982988]", "target: [0.2, 0.25, pi/6]").replace(
             "grasp: [0.1, 0.0, 3.141592653589793]", "grasp: [0.1, 0.0, 1pi]"
         ),

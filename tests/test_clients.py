@@ -1,7 +1,7 @@
 """The env in the field's libraries, each in its own venv (their pins clash with the main
 one and with each other): TorchRL (``.venvs/torchrl``), RLlib (``.venvs/rllib``),
 BenchMARL (``.venvs/benchmarl``, which also runs the TorchRL tests on its TorchRL 0.11).
-Marked ``clients`` and kept out of the default run; the README ("With other RL libraries") has
+Marked ``clients`` and kept out of the default run; docs/libraries.md has
 the commands, e.g.
 
     .venvs/torchrl/bin/python -m pytest -q -m clients tests/test_clients.py
@@ -129,6 +129,29 @@ def test_rllib_trains_a_shared_policy_on_two_env_runner_processes(tmp_path):
         algo.stop()
     finally:
         ray.shutdown()
+
+
+def test_rllib_runs_with_the_same_seed_repeat(tmp_path):
+    """Two runs with ``--seed 0`` on two env-runner processes give the same returns at every
+    iteration, the second sampling with weights the first trained (before ``PYTHONHASHSEED``
+    was fixed: 90.13 and 89.16 at iteration 1); another seed gives others."""
+    pytest.importorskip("ray.rllib")
+    import json
+
+    from baselines.rllib import main
+
+    def run(name: str, seed: int) -> list[dict]:
+        out = tmp_path / name
+        assert main(["Carry", "--iterations", "2", "--env-runners", "2", "--out", str(out), "--max-cycles", "40",
+                     "--train-batch-size", "400", "--minibatch-size", "200", "--num-epochs", "2", "--seed", str(seed),
+                     "--quiet"]) == 0
+        keep = ("iterations", "timesteps", "episodes", "episode_return_mean", "success_rate")
+        return [{k: json.loads(line)[k] for k in keep} for line in (out / "progress.jsonl").read_text().splitlines()]
+
+    first = run("a", 0)
+    assert len(first) == 2 and all(np.isfinite(r["episode_return_mean"]) for r in first)
+    assert run("b", 0) == first
+    assert run("c", 1) != first
 
 
 # ----------------------------------------------------------------------------- BenchMARL

@@ -161,7 +161,7 @@ def test_curves_write_png(tmp_path):
 
 
 def test_collect_demos_relative_out(tmp_path, monkeypatch):
-    """Regression: a relative ``--out`` (the README's ``--out demos/``) made Minari's
+    """Regression: a relative ``--out`` (docs/baselines.md's ``--out demos/``) made Minari's
     ``get_size`` join the dataset path twice (FileNotFoundError after the .npz was written)."""
     pytest.importorskip("minari")
     from baselines.collect_demos import collect, load_minari

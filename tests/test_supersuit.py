@@ -1,6 +1,6 @@
 """The route of PettingZoo's SB3 tutorial: SuperSuit's ``pettingzoo_env_to_vec_env_v1`` +
 ``concat_vec_envs_v1`` (which cloudpickles the env) on every task, and the workarounds the
-README gives for its pitfalls."""
+docs/libraries.md ("SuperSuit") gives for its pitfalls."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def test_supersuit_copies_of_a_fresh_env_draw_different_episodes_and_seeding_rep
     obs = _supersuit("Carry").reset()  # unseeded: each copy draws its own episodes
     assert not np.array_equal(obs[:3], obs[3:])
     first = []
-    for _ in range(2):  # the README's workaround: venv.venv.reset(seed=s) seeds copy i with s + i
+    for _ in range(2):  # docs/libraries.md's workaround: venv.venv.reset(seed=s) seeds copy i with s + i
         venv = _supersuit("Carry")
         venv.venv.reset(seed=0)
         first.append(venv.reset())

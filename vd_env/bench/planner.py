@@ -116,7 +116,7 @@ def _numba_threads() -> int:
 
 
 def markdown(results: dict) -> str:
-    """The bench results as the README's tables."""
+    """The bench results as the tables of docs/speed.md."""
     lines = ["| batch | steps/s, 1 step per call | steps/s, 50 steps per call |", "|---:|---:|---:|"]
     for r in results["paper_3x4"]:
         lines.append(f"| {r['batch']} | {r['steps_per_s_1_per_call']:,.0f} | {r['steps_per_s_50_per_call']:,.0f} |")

@@ -1,4 +1,4 @@
-"""Figures of what the project adds beyond the paper (README "Beyond the paper").
+"""Figures of what the project adds beyond the paper (docs/beyond-the-paper.md).
 
     python -m vd_env.paper.extensions --out docs/figures
 

@@ -23,8 +23,8 @@ user's own file is accepted wherever a task name is::
     action:    {residual_scale: 10.0, absolute_scale: 50.0}
 
 ``scenario`` is a scenario YAML (relative to the task file, or the name of a shipped one
-such as ``paper_fig5``); every section but ``scenario`` is optional.  See the README's
-"Your own tasks" for a worked example.
+such as ``paper_fig5``); every section but ``scenario`` is optional.  See the docs page
+docs/custom-tasks.md ("Your own tasks") for a worked example.
 
 Files are read by :func:`vd_env.yamlio.read_yaml` (bounded, repeated keys refused).  Numbers
 must be numbers (``true`` is not 1), whole numbers where a count is meant (``max_cycles``),
