@@ -14,8 +14,13 @@ shared reward), ``success_rate`` (episodes ending in success, over RLlib's metri
 plus the task, world, seed and versions; ``OUT/progress.jsonl`` has one line per iteration.
 
 Seeding: ``--seed`` goes to ``config.debugging(seed=...)``, which seeds every env runner (and
-through it its envs' resets) and the learner; RLlib does not promise bit-identical runs beyond
-that (results depend on the order in which runners return samples).
+through it its envs' resets) and the learner.  That alone left two runs with the same seed
+apart from the first step (iteration 1's return 90.13 and 89.16, same weights, same random
+numbers): RLlib keeps the agents that act next as a ``set`` of their names, so which arm got
+which of the sampled actions (and the rows of the train batch) followed Python's string
+hashing, salted anew in every process.  So the run's processes hash with
+:data:`HASH_SEED`: :func:`main` reruns itself with ``PYTHONHASHSEED`` set when it is not,
+and Ray starts every worker with it (``runtime_env``); the runs are then repeatable.
 
 Growing past one machine: start a Ray cluster (``ray start --head`` on one node, ``ray start
 --address=HEAD_IP:6379`` on the others, each with the ``rllib`` extra installed:
@@ -30,12 +35,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 from pathlib import Path
 
 from vd_env.validation import number_arg, whole_arg
 
 POLICY = "shared"
+#: ``PYTHONHASHSEED`` of the driver and of every Ray worker (see "Seeding" above).
+HASH_SEED = "0"
 
 try:
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
@@ -120,10 +128,14 @@ def train(task: str, iterations: int, env_runners: int, out: str | Path, *, seed
 
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    # every worker hashes strings alike (RLlib's sets of agent names; see "Seeding" above)
+    runtime_env = {"env_vars": {"PYTHONHASHSEED": HASH_SEED}}
     if address:
-        ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+        ray.init(address=address, runtime_env=runtime_env, ignore_reinit_error=True, include_dashboard=False,
+                 log_to_driver=False)
     else:
-        ray.init(num_cpus=env_runners + 1, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+        ray.init(num_cpus=env_runners + 1, runtime_env=runtime_env, ignore_reinit_error=True,
+                 include_dashboard=False, log_to_driver=False)
     try:
         config = build_config(task, env_runners=env_runners, seed=seed, world=world, max_cycles=max_cycles, **hyper)
         algo = config.build_algo()
@@ -166,6 +178,15 @@ def train(task: str, iterations: int, env_runners: int, out: str | Path, *, seed
         ray.shutdown()
 
 
+def _rerun_with_hash_seed(argv: list[str]) -> int:
+    """Run this command again in a process that hashes strings with :data:`HASH_SEED` (the
+    local learner lives in this process; a running interpreter cannot change its own)."""
+    env = {**os.environ, "PYTHONHASHSEED": HASH_SEED}
+    root = str(Path(__file__).resolve().parent.parent)  # baselines/ runs from the checkout
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
+    return subprocess.run([sys.executable, "-m", "baselines.rllib", *argv], env=env).returncode
+
+
 def main(argv: list[str] | None = None) -> int:
     from vd_env.tasks import TASK_NAMES
 
@@ -194,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     if ParallelPettingZooEnv is None:
         print("error: RLlib is not installed: pip install torch==2.13.0 -e \".[rllib]\"", file=sys.stderr)
         return 2
+    if os.environ.get("PYTHONHASHSEED") != HASH_SEED:
+        return _rerun_with_hash_seed(sys.argv[1:] if argv is None else list(argv))
     res = train(args.task, args.iterations, args.env_runners, args.out, seed=args.seed, address=args.address,
                 world=args.world, max_cycles=args.max_cycles, verbose=not args.quiet,
                 train_batch_size=args.train_batch_size, minibatch_size=args.minibatch_size, num_epochs=args.num_epochs,
