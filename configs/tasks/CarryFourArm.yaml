@@ -1,6 +1,6 @@
 # Four arms of 3 to 5 links carry the box.
 name: CarryFourArm
-description: four arms of different lengths (3, 4, 5, 4 links) carry the box rigidly
+description: four arms of different lengths (4, 3, 5, 4 links) carry the box rigidly
 scenario: ../four_arm.yaml
 timing: {control_period: 0.05, planner_dt: 0.05, max_cycles: 300}
 randomise:
