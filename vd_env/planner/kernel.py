@@ -28,11 +28,13 @@ Conventions (see ``vd_env.planner.planner`` for the packing):
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
 from ..geometry import sym3_cofactors, wrap_angle_compiled
+from .obstacles import joint_points, link_torques, object_force
 
 RIGID, POINT, RELATIVE = 0, 1, 2
 LAW_PAPER, LAW_CONTACT_SPRING = 0, 1
@@ -48,6 +50,20 @@ DIAG_NONE, DIAG_FULL, DIAG_POSES = 0, 1, 2
 #: bound: beyond it ``lambda_min >= det / (tr / 2)^2 > 4 threshold^2``, so even with the rounding of
 #: the eigen-solve ``sqrt(lambda_min) > threshold`` and the damping (and every bit) equals DIAG_FULL's.
 POSES_EIG_MARGIN = 4.0
+
+#: The planner's parameters, one record per scenario (built by ``Planner._pack``); numba
+#: compiles attribute access on it.  Per arm (n, ...) unless noted:
+#: ``n_joints`` (n,) int, ``links`` / ``gain_b`` / ``home`` (n, M), ``base`` / ``gain_k`` /
+#: ``grasp`` / ``rel_start`` / ``rel_end`` (n, 3), ``contact`` / ``rel_profile`` (n,) int,
+#: ``rel_t0`` / ``rel_duration`` (n,), ``inertia`` (3,) ``M_c``, ``law`` code, Baumgarte ``kp``,
+#: ``kd``, the damped inverse's ``sing_threshold``, ``sing_damping``, ``free_gain`` (n, 7);
+#: avoidance (design doc §13): ``object_half`` (2,) the box's half sizes, ``avoid`` 0/1,
+#: ``avoid_gain`` (len(AVOID_FIELDS),), ``obstacles`` (rows, MAX_OBSTACLES, 3) discs per copy
+#: (copy ``b`` reads row ``min(b, rows - 1)``; the last row is always empty).
+PlannerParams = namedtuple("PlannerParams", (
+    "n_joints", "links", "base", "gain_k", "gain_b", "contact", "grasp", "rel_start", "rel_end", "rel_t0",
+    "rel_duration", "rel_profile", "inertia", "law", "kp", "kd", "sing_threshold", "sing_damping", "home", "free_gain",
+    "object_half", "avoid", "avoid_gain", "obstacles"))
 
 TWO_PI = 2.0 * math.pi
 #: Task-point speed (m/s, rad/s) below which a planned path counts as at rest (:func:`rollout_periods`).
@@ -72,13 +88,22 @@ PROJECTION_MAX_STEP = 0.1
 WS_NM = 9  # (n, M) blocks: qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, spare
 WS_N3 = 4  # (n, 3) blocks: lam (or the projection's cvel), cvec (cpos), lever, spare
 WS_V3 = 5  # (3,) vectors: Xs, Vs, acc_X, acc_V, task_acc
+WS_AVOID = 8  # the (n, M) block of the avoidance torques (the spare one)
 
 
 def make_workspace(batch: int, n_arms: int, max_joints: int) -> tuple:
     """The kernels' scratch for ``batch`` copies: ``((B, WS_NM, n, M), (B, WS_N3, n, 3), (B, n, 6),
-    (B, WS_V3, 3))`` float64; ``(B, n, 6)`` holds each arm's symmetric ``W``."""
+    (B, WS_V3, 3), (B, n, M + 1, 2))`` float64; ``(B, n, 6)`` holds each arm's symmetric ``W``, the
+    last every arm's joint positions (avoidance, design doc §13)."""
     return (np.zeros((batch, WS_NM, n_arms, max_joints)), np.zeros((batch, WS_N3, n_arms, 3)),
-            np.zeros((batch, n_arms, 6)), np.zeros((batch, WS_V3, 3)))
+            np.zeros((batch, n_arms, 6)), np.zeros((batch, WS_V3, 3)), np.zeros((batch, n_arms, max_joints + 1, 2)))
+
+
+@njit(cache=True, inline="always")
+def obstacle_row(P, b):
+    """Copy ``b``'s obstacle discs (MAX_OBSTACLES, 3)."""
+    rows = P.obstacles.shape[0]
+    return P.obstacles[b if b < rows else rows - 1]
 
 
 @njit(cache=True, inline="always")
@@ -213,10 +238,29 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used;
     :data:`DIAG_POSES` all but sigma_min and the condition number (the same bits otherwise).
     """
-    (n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0, rel_duration, rel_profile,
-     inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain) = P
-    Jx, Jy, wsym, cvec, lever, tau, lam, qdd, task_acc = scratch
+    n_joints, links, base, gain_k, gain_b = P.n_joints, P.links, P.base, P.gain_k, P.gain_b
+    contact, grasp, rel_start, rel_end, rel_t0 = P.contact, P.grasp, P.rel_start, P.rel_end, P.rel_t0
+    rel_duration, rel_profile, inertia, law, kp, kd = P.rel_duration, P.rel_profile, P.inertia, P.law, P.kp, P.kd
+    sing_threshold, sing_damping, home, free_gain = P.sing_threshold, P.sing_damping, P.home, P.free_gain
+    Jx, Jy, wsym, cvec, lever, tau, lam, qdd, task_acc, avoid_tau, pts, obst = scratch
     n = n_joints.shape[0]
+    # avoidance (design doc §13): every arm's -dU/dq^i, and the object's wrench shared by the holding arms
+    avoiding = P.avoid != 0
+    fo0 = fo1 = fo2 = 0.0
+    if avoiding:
+        for i in range(n):
+            joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
+        for i in range(n):
+            link_torques(i, n, n_joints, links, base, q, mode, P.avoid_gain, obst, pts, avoid_tau[i])
+        fo0, fo1, fo2 = object_force(X, V, target, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
+        holding = 0
+        for i in range(n):
+            if contact[i] != RELATIVE and mode[i] == COUPLED:
+                holding += 1
+        if holding > 0:  # eq. 13.4: each holding arm carries an equal share
+            fo0 /= holding
+            fo1 /= holding
+            fo2 /= holding
     c = math.cos(X[2])
     s = math.sin(X[2])
     w = V[2]
@@ -342,6 +386,17 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
                     sd2 = _wrap(xr2 + cphi - th)
                     u2 = gain_k[i, 2] * sd2
         fm = mode[i]
+        if avoiding and kind != RELATIVE and fm == COUPLED:  # eq. 13.4: + A^T G^+ F_o / n_h
+            if kind == RIGID:
+                u0 += fo0
+                u1 += fo1
+                u2 += fo2 + ry * fo0 - rx * fo1
+            else:
+                g0 = fo0 - ry * fo2
+                g1 = fo1 + rx * fo2
+                det = 1.0 + rx * rx + ry * ry
+                u0 += ((1.0 + rx * rx) * g0 + rx * ry * g1) / det
+                u1 += (rx * ry * g0 + (1.0 + ry * ry) * g1) / det
         if fm == APPROACHING:  # design doc §12: J^T (K_a (X_g - X^i) + D_a (Xdot_g - Xdot^i)), X_g its grasp
             u0 = free_gain[i, 0] * (xd0 - px) + free_gain[i, 3] * (vd0 - vx)
             u1 = free_gain[i, 1] * (xd1 - py) + free_gain[i, 4] * (vd1 - vy)
@@ -353,7 +408,11 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
         at2 = 0.0
         for k in range(mi):
             a = active[i, k]
-            tk = planner_weight * (Jx[i, k] * u0 + Jy[i, k] * u1 + a * u2 - gain_b[i, k] * qd[i, k])
+            if avoiding:  # eqs. 13.6-13.7: + (-dU/dq^i)
+                tk = planner_weight * (Jx[i, k] * u0 + Jy[i, k] * u1 + a * u2 - gain_b[i, k] * qd[i, k]
+                                       + avoid_tau[i, k])
+            else:
+                tk = planner_weight * (Jx[i, k] * u0 + Jy[i, k] * u1 + a * u2 - gain_b[i, k] * qd[i, k])
             tk = (tk + tau_extra[i, k]) * a
             tau[i, k] = tk
             at0 += Jx[i, k] * tk
@@ -365,6 +424,8 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
                 a = active[i, k]
                 tau[i, k] = (Jx[i, k] * u0 + Jy[i, k] * u1 + a * u2 + kq * (home[i, k] - q[i, k])
                              - gain_b[i, k] * qd[i, k] + tau_extra[i, k]) * a
+                if avoiding:  # a free arm keeps clear too
+                    tau[i, k] += avoid_tau[i, k] * a
         # --- W = (A A^T + mu^2 I)^-1, damped only near singular postures -----------------
         mu2 = 0.0
         if kind == POINT:
@@ -552,10 +613,9 @@ def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, leve
     joint, shared by the arm's other joints and the object in proportion to their inertia.
     Locked joints and padding never move (their columns of A are zero).
     """
-    (
-        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
-        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
-    ) = P
+    n_joints, links, base, contact, grasp = P.n_joints, P.links, P.base, P.contact, P.grasp
+    rel_start, rel_end, rel_t0, rel_duration, rel_profile = P.rel_start, P.rel_end, P.rel_t0, P.rel_duration, P.rel_profile
+    inertia, sing_threshold = P.inertia, P.sing_threshold
     n = n_joints.shape[0]
     c = math.cos(X[2])
     s = math.sin(X[2])
@@ -713,12 +773,10 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
 @njit(cache=True, _nrt=COUNT_REFERENCES)
 def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
               ws, diag_dummy):
-    (
-        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
-        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
-    ) = P
+    n_joints, contact, rel_t0, rel_duration, rel_profile = P.n_joints, P.contact, P.rel_t0, P.rel_duration, P.rel_profile
     n = n_joints.shape[0]
-    w_nm, w_n3, w_n6, w_v3 = ws
+    w_nm, w_n3, w_n6, w_v3, w_pts = ws
+    avoid_tau, pts, obst = w_nm[b, WS_AVOID], w_pts[b], obstacle_row(P, b)
     qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy = (w_nm[b, 0], w_nm[b, 1], w_nm[b, 2], w_nm[b, 3], w_nm[b, 4],
                                                 w_nm[b, 5], w_nm[b, 6], w_nm[b, 7])
     lam, cvec, lever = w_n3[b, 0], w_n3[b, 1], w_n3[b, 2]
@@ -764,7 +822,7 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
                 weight = 1.0 if (stage == 0 or stage == 3) else 2.0
                 # the middle of the (sub)step picks the profile's piece: no stage sees a switch
                 derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb, arrb,
-                            P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta), DIAG_NONE, diag_dummy)
+                            P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta, avoid_tau, pts, obst), DIAG_NONE, diag_dummy)
                 # accumulate k_stage and form the next stage's state
                 hn = 0.5 * h_step if stage < 2 else h_step
                 for j in range(3):
@@ -871,16 +929,14 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
-    (
-        n_joints, links, base, gain_k, gain_b, contact, grasp, rel_start, rel_end, rel_t0,
-        rel_duration, rel_profile, inertia, law, kp, kd, sing_threshold, sing_damping, home, free_gain,
-    ) = P
     w_nm, w_n3, w_n6 = ws[0], ws[1], ws[2]
+    avoid_tau, pts, obst = w_nm[b, WS_AVOID], ws[4][b], obstacle_row(P, b)
     Jx, Jy = w_nm[b, 6], w_nm[b, 7]
     cvec, lever = w_n3[b, 1], w_n3[b, 2]
     wsym = w_n6[b]
     derivatives(t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight, start[b],
-                arrival[b], P, (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b]), diag_mode,
+                arrival[b], P, (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b], avoid_tau, pts, obst),
+                diag_mode,
                 out_diag[b])
 
 

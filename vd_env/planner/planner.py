@@ -26,6 +26,7 @@ from ..geometry import wrap_angle
 from ..scenario import PROFILES, Scenario, check_times, stable_dt
 from ..validation import MIN_STEP, seconds
 from . import kernel
+from .obstacles import MAX_OBSTACLES, avoidance_potential, copy_clearances, polygon_disc
 
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
@@ -124,6 +125,8 @@ class Diagnostics:
         damping: the ``mu^2`` added to ``A A^T`` per arm (B, n); 0 in regular postures.
         end_pose: each end point's world pose (B, n, 3).
         pose_error: ``X_c* - X_c`` with the angle wrapped (B, 3).
+        avoidance_energy: the avoidance potential ``U`` (B,) (design doc §13), included in
+            ``energy`` where the scenario has ``avoidance``; 0 without.
     """
 
     task_acc: np.ndarray
@@ -141,6 +144,7 @@ class Diagnostics:
     damping: np.ndarray
     end_pose: np.ndarray
     pose_error: np.ndarray
+    avoidance_energy: np.ndarray
 
 
 class PlannerDivergence(ValueError):
@@ -247,7 +251,8 @@ class Planner:
         for i, arm in enumerate(sc.arms):
             home[i, : arm.n_joints] = arm.home_posture
         law_code = kernel.LAW_PAPER if self.law == "paper" else kernel.LAW_CONTACT_SPRING
-        return (
+        avoid = sc.avoidance
+        return kernel.PlannerParams(
             n_joints,
             links,
             np.array([a.base for a in sc.arms], dtype=float),
@@ -268,6 +273,10 @@ class Planner:
             float(sc.singularity.damping),
             home,
             np.tile(self._free_gain, (n, 1)),
+            0.5 * np.array(sc.object_size, dtype=float),
+            0 if avoid is None else 1,
+            np.zeros(9) if avoid is None else np.array(avoid.as_array(), dtype=float),
+            np.zeros((1, MAX_OBSTACLES, 3)),  # rows for the copies come with initial_state (set_obstacles)
         )
 
     def _workspace(self, batch: int) -> tuple:
@@ -300,6 +309,7 @@ class Planner:
         B, n, M = int(batch_size), self.n_arms, self.max_joints
         if B < 1:
             raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+        self._reserve_obstacle_rows(B)
         pose = np.broadcast_to(np.asarray(sc.task_pose if task_pose is None else task_pose, dtype=float), (B, 3)).copy()
         tgt = np.broadcast_to(np.asarray(sc.target if target is None else target, dtype=float), (B, 3)).copy()
         if q is None:
@@ -326,6 +336,71 @@ class Planner:
             mode=np.broadcast_to(np.array([RELEASED if a.start == "free" else COUPLED for a in sc.arms], dtype=np.int64),
                                  (B, n)).copy(),
         )
+
+    # ------------------------------------------------------------------ obstacles (design doc §13)
+    def _reserve_obstacle_rows(self, batch: int) -> None:
+        """Room in the parameters' obstacle table for ``batch`` copies, plus the empty last row
+        that every copy beyond the table reads (the table only grows; its rows keep their discs)."""
+        table = self._params.obstacles
+        if table.shape[0] >= batch + 1:
+            return
+        grown = np.zeros((batch + 1, MAX_OBSTACLES, 3))
+        grown[: table.shape[0] - 1] = table[:-1]
+        self._params = self._params._replace(obstacles=grown)
+
+    def set_obstacles(self, index, obstacles) -> None:
+        """The obstacles of the copies ``index``: per copy a list of convex polygons ((p, 2)
+        vertices, world frame), each seen by the planner as its circumscribed disc
+        (:func:`~vd_env.planner.obstacles.polygon_disc`), or of discs ``(x, y, r)``.  They act only
+        where the scenario has ``avoidance`` (design doc §13).  Copies beyond the largest batch of
+        :meth:`initial_state` so far cannot hold obstacles (ValueError)."""
+        index = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        obstacles = list(obstacles)
+        if len(obstacles) != len(index):
+            raise ValueError(f"set_obstacles: {len(index)} copies but {len(obstacles)} obstacle lists")
+        table = self._params.obstacles
+        for b, items in zip(index.tolist(), obstacles):
+            if not 0 <= b < table.shape[0] - 1:
+                raise ValueError(f"set_obstacles: copy {b} is beyond the {table.shape[0] - 1} copies of the largest "
+                                 f"initial_state so far; call initial_state(batch_size) first")
+            items = list(items)
+            if len(items) > MAX_OBSTACLES:
+                raise ValueError(f"set_obstacles: copy {b} has {len(items)} obstacles; at most {MAX_OBSTACLES}")
+            table[b] = 0.0
+            for o, item in enumerate(items):
+                item = np.asarray(item, dtype=float)
+                disc = tuple(item) if item.shape == (3,) else polygon_disc(item)
+                if not (np.isfinite(disc).all() and disc[2] > 0):
+                    raise ValueError(f"set_obstacles: copy {b}, obstacle {o}: need a finite disc of positive radius, "
+                                     f"got {disc}")
+                table[b, o] = disc
+
+    def obstacle_discs(self, b: int) -> np.ndarray:
+        """Copy ``b``'s obstacle discs (k, 3): ``x, y, r``."""
+        table = self._params.obstacles
+        row = table[min(int(b), table.shape[0] - 1)]
+        return row[row[:, 2] > 0].copy()
+
+    def avoidance_energy(self, state: PlannerState) -> np.ndarray:
+        """The avoidance potential ``U`` of each copy (B,) (eqs. 13.2, 13.5); 0 without ``avoidance``."""
+        avoid = self.scenario.avoidance
+        if avoid is None:
+            return np.zeros(state.batch_size)
+        return np.array([avoidance_potential(self.scenario, avoid, state.task_pose[b], state.q[b], self.obstacle_discs(b))
+                         for b in range(state.batch_size)])
+
+    def clearances(self, state: PlannerState) -> dict[str, np.ndarray]:
+        """Each copy's clearances (m, surfaces apart; ``inf`` where nothing is measured), (B,)
+        each: ``object`` (the box to the nearest obstacle), ``links`` (any link to an obstacle),
+        ``arms`` (two links of different arms), and ``min`` of the three.  Links are
+        ``avoidance.link_radius`` thick (0.02 m without avoidance, the physics world's links)."""
+        avoid = self.scenario.avoidance
+        radius = 0.02 if avoid is None else avoid.link_radius
+        rows = [copy_clearances(self.scenario, state.task_pose[b], state.q[b], self.obstacle_discs(b), radius)
+                for b in range(state.batch_size)]
+        out = {key: np.array([r[key] for r in rows]) for key in ("object", "links", "arms")}
+        out["min"] = np.minimum(np.minimum(out["object"], out["links"]), out["arms"])
+        return out
 
     def lock_joints(self, state: PlannerState, mask) -> None:
         """Lock joints (``mask`` True, shape (B, n, M) or (n, M)) from now on: their
@@ -567,6 +642,9 @@ class Planner:
         spring_potential = 0.5 * np.sum(K * spring**2 * holding[..., None], axis=(1, 2))
         paper_energy = paper_potential + kinetic
         energy = paper_energy if self.law == "paper" else spring_potential + kinetic
+        avoidance_energy = self.avoidance_energy(state)
+        if sc.avoidance is not None:  # design doc §13: H + U is the energy function (eq. 13.10)
+            energy = energy + avoidance_energy
         end_pose = diag[..., 0:3]
         offset = (diag[..., 3:5] - diag[..., 0:2]) * coupled[..., None]
         constraint_error = np.max(np.hypot(offset[..., 0], offset[..., 1]), axis=1)
@@ -589,6 +667,7 @@ class Planner:
             damping=diag[..., 11].copy(),
             end_pose=end_pose.copy(),
             pose_error=pose_error,
+            avoidance_energy=avoidance_energy,
         )
 
 

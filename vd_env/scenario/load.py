@@ -55,6 +55,8 @@ Schema (angles in radians, lengths in metres)::
 
 from __future__ import annotations
 
+import dataclasses
+
 import ast
 import math
 import operator
@@ -74,6 +76,7 @@ from .spec import (
     PROFILES,
     RK4_STABILITY_RADIUS,
     ArmSpec,
+    Avoidance,
     RelativeMotion,
     Scenario,
     Singularity,
@@ -93,7 +96,9 @@ MAX_ARMS = 16
 MAX_NAME = 100
 _MAX_EXPR = 64
 
-_TOP_KEYS = {"name", "duration", "dt", "task_point", "object", "arms", "stabilisation", "singularity", "description"}
+_TOP_KEYS = {"name", "duration", "dt", "task_point", "object", "arms", "stabilisation", "singularity", "description",
+             "avoidance"}
+_AVOID_KEYS = {f.name for f in dataclasses.fields(Avoidance)}
 _TASK_KEYS = {"pose", "target", "inertia", "arrival_time"}
 _OBJECT_KEYS = {"size"}
 _ARM_KEYS = {"name", "base", "links", "contact", "grasp", "q_guess", "q0", "fixed_joints", "K", "B", "relative_motion", "start", "home"}
@@ -347,6 +352,25 @@ def _fmt(v) -> str:
     return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
 
 
+def avoidance_from_raw(ctx: _Ctx, raw: Any) -> Avoidance | None:
+    """``avoidance:`` (design doc §13): ``null``/absent = off, ``true`` = the defaults of
+    :class:`Avoidance`, or a mapping overriding some of its fields (gains >= 0, ranges > 0)."""
+    if raw is None or raw is False:
+        return None
+    if raw is True:
+        return Avoidance()
+    raw = _mapping(ctx, "avoidance", raw, _AVOID_KEYS)
+    values = {}
+    for key, value in raw.items():
+        if key.endswith("_gain"):
+            values[key] = _number(ctx, f"avoidance.{key}", value)
+            if values[key] < 0:
+                raise ctx.fail(f"avoidance.{key}", f"must be >= 0, got {value}")
+        else:
+            values[key] = _positive(ctx, f"avoidance.{key}", value, MAX_LENGTH)
+    return Avoidance(**values)
+
+
 # ----------------------------------------------------------------------------- scenario
 def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
     """Validate a scenario mapping (as read from YAML) and resolve every arm's grasp and q0."""
@@ -410,6 +434,7 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
         stabilisation=stab,
         singularity=sing,
         arrival_time=arrival,
+        avoidance=avoidance_from_raw(ctx, raw.get("avoidance")),
     )
     check_times(scenario, dt, "dt", source, error=ConfigError)
     if auto:

@@ -126,6 +126,44 @@ class Singularity:
 
 
 @dataclass(frozen=True)
+class Avoidance:
+    """Obstacles and the other arms as virtual forces (design doc §13): potentials added to the
+    energy function ``H`` and one gyroscopic (workless) force, all zero outside their ranges.
+
+    Each potential is ``U = k/2 (d0 - d)^2`` for a clearance ``d < d0`` (eq. 13.1), a spring
+    that is C^1 at ``d0`` and bounded at contact (RK4-stable at the env's 0.05 s step).
+
+    Attributes:
+        object_gain, object_range: ``k_o`` (N/m), ``d0_o`` (m) of the box (at the task point,
+            its exact outline) against each obstacle disc; its force reaches the object
+            through every holding arm's ``tau^i`` as eq. 22's spring does (eq. 13.4).
+        link_gain, link_range: ``k_l``, ``d0_l`` of each link's centre line against each
+            obstacle disc (eq. 13.6).
+        arm_gain, arm_range: ``k_a``, ``d0_a`` of each link against every link of the other arms
+            (centre lines, eq. 13.7).
+        gyro_gain, gyro_range: ``g_0`` (N s/m) and shell ``d_g`` (m) of the gyroscopic force
+            ``F_g = g_0 (1 - d/d_g)^2 sigma J2 pdot_c`` on the task point (eq. 13.9): it turns the
+            object around a post without doing work (``sigma``: the short way round).
+        link_radius: half the physical thickness of a link (m): clearances are surfaces apart.
+    """
+
+    object_gain: float = 1500.0
+    object_range: float = 0.05
+    link_gain: float = 600.0
+    link_range: float = 0.07
+    arm_gain: float = 600.0
+    arm_range: float = 0.08
+    gyro_gain: float = 400.0
+    gyro_range: float = 0.15
+    link_radius: float = 0.02
+
+    def as_array(self) -> tuple[float, ...]:
+        """The kernel's order (:data:`vd_env.planner.obstacles.AVOID_FIELDS`)."""
+        return (self.object_gain, self.object_range, self.link_gain, self.link_range, self.arm_gain, self.arm_range,
+                self.gyro_gain, self.gyro_range, self.link_radius)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A cooperative-manipulation scenario: the task point, its target, and the arms.
 
@@ -145,6 +183,8 @@ class Scenario:
         arrival_time: ``T`` (s): the task point reaches its target at ``T`` along a minimum-jerk
             reference with feed-forward (design doc §11, ``task_point.arrival_time``); ``None``
             = the paper's autonomous dynamics.
+        avoidance: obstacles and the other arms as virtual forces (:class:`Avoidance`, design
+            doc §13, YAML ``avoidance:``); ``None`` = the paper's planner, bit for bit.
     """
 
     name: str
@@ -159,6 +199,7 @@ class Scenario:
     singularity: Singularity = field(default_factory=Singularity)
     inertia_auto: bool = False
     arrival_time: float | None = None
+    avoidance: Avoidance | None = None
 
     @property
     def n_arms(self) -> int:

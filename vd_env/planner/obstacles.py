@@ -1,0 +1,306 @@
+"""Obstacles and the other arms as virtual forces (design doc §13).
+
+Two kinds of term join the virtual dynamics, both chosen so that the paper's stability
+argument carries over (``H + U`` never rises with rigid grasps, eq. 13.10):
+
+* **potentials** ``U = k/2 (d0 - d)^2`` on a clearance ``d < d0`` (eq. 13.1): the box (at the
+  task point, its exact outline) against obstacle discs, each link against the discs, each link
+  against every link of the other arms.  The box's force reaches the object through the holding
+  arms' ``tau^i``, mapped by ``A^T G^+`` like eq. 22's spring (eq. 13.4); the links' forces are
+  joint torques ``-dU/dq^i`` (eqs. 13.6-13.7), each arm taking the gradient in its own joints
+  only, so that a pair of arms shares one potential;
+* a **gyroscopic force** on the task point, ``F_g = g(d) sigma J2 pdot_c`` (eq. 13.9): it is
+  perpendicular to the velocity, does no work, and turns the object around a post that stands
+  on its straight path, where the potentials alone hold it in a local minimum.
+
+The compiled parts (``@njit(inline="always")``) are called from
+:func:`vd_env.planner.kernel.derivatives`; the numpy parts below them (:func:`avoidance_potential`,
+:func:`clearances`) evaluate ``U`` and the clearances of a state for the energy, the tests and
+the env's episode report.  The numpy code is written independently of the compiled code (plain
+loops over every pair, no bounding tests), and ``tests/test_obstacles.py`` checks the kernel's
+torques against the finite-difference gradient of :func:`avoidance_potential`.
+
+Obstacles are discs ``(x, y, radius)`` in the world frame (a polygon becomes its circumscribed
+disc, :func:`polygon_disc`), at most :data:`MAX_OBSTACLES` per copy; a radius <= 0 is no obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Obstacle discs kept per copy of a batch.
+MAX_OBSTACLES = 4
+#: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
+AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
+                "gyro_range", "link_radius")
+(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL) = range(len(AVOID_FIELDS))
+
+
+def polygon_disc(poly) -> tuple[float, float, float]:
+    """The disc ``(x, y, r)`` that circumscribes a convex polygon about its vertex mean."""
+    poly = np.asarray(poly, dtype=float).reshape(-1, 2)
+    centre = poly.mean(axis=0)
+    return float(centre[0]), float(centre[1]), float(np.sqrt(((poly - centre) ** 2).sum(axis=1)).max())
+
+
+# ---------------------------------------------------------------------------- compiled geometry
+@njit(cache=True, inline="always")
+def _closest_on_segment(px, py, ax, ay, bx, by):
+    """The point of segment ``a b`` closest to ``p``."""
+    dx = bx - ax
+    dy = by - ay
+    l2 = dx * dx + dy * dy
+    s = 0.0
+    if l2 > 0.0:
+        s = ((px - ax) * dx + (py - ay) * dy) / l2
+        s = min(1.0, max(0.0, s))
+    return ax + s * dx, ay + s * dy
+
+
+@njit(cache=True, inline="always")
+def box_disc(X, half_w, half_h, cx, cy):
+    """Closest point ``w`` of the box (centre and angle ``X``, half sizes) to a disc centre ``c``:
+    returns ``(dist, nx, ny, vx, vy)`` with ``dist = |c - w|`` (negative inside: minus the depth),
+    ``n`` the unit vector from ``w`` to ``c`` and ``v = w - p_c`` (world frame)."""
+    c = math.cos(X[2])
+    s = math.sin(X[2])
+    rx = cx - X[0]
+    ry = cy - X[1]
+    lx = c * rx + s * ry  # R^T (c - p_c)
+    ly = -s * rx + c * ry
+    qx = min(half_w, max(-half_w, lx))
+    qy = min(half_h, max(-half_h, ly))
+    ex = lx - qx
+    ey = ly - qy
+    dist = math.sqrt(ex * ex + ey * ey)
+    if dist > 1e-12:
+        ex /= dist
+        ey /= dist
+    else:  # the centre is inside: leave through the nearest face
+        pen_x = half_w - abs(lx)
+        pen_y = half_h - abs(ly)
+        if pen_x < pen_y:
+            ex, ey = (1.0 if lx >= 0.0 else -1.0), 0.0
+            qx = half_w * ex
+            qy = ly
+            dist = -pen_x
+        else:
+            ex, ey = 0.0, (1.0 if ly >= 0.0 else -1.0)
+            qx = lx
+            qy = half_h * ey
+            dist = -pen_y
+    return dist, c * ex - s * ey, s * ex + c * ey, c * qx - s * qy, s * qx + c * qy
+
+
+@njit(cache=True, inline="always")
+def joint_points(base, links, m, q, out):
+    """Joint positions ``o_0 = base .. o_m = end point`` of one arm into ``out`` (m + 1, 2)."""
+    th = base[2]
+    x = base[0]
+    y = base[1]
+    out[0, 0] = x
+    out[0, 1] = y
+    for k in range(m):
+        th += q[k]
+        x += links[k] * math.cos(th)
+        y += links[k] * math.sin(th)
+        out[k + 1, 0] = x
+        out[k + 1, 1] = y
+
+
+@njit(cache=True, inline="always")
+def _push_link(pts, k, xx, xy, ux, uy, f, torque):
+    """Add ``f dd/dq_j = f u^T J2 (x - o_j)`` for the joints ``j <= k`` that move link ``k``'s point
+    ``x`` (eqs. 13.6-13.7; ``u`` the unit direction in which ``d`` grows)."""
+    for j in range(k + 1):
+        torque[j] += f * (uy * (xx - pts[j, 0]) - ux * (xy - pts[j, 1]))
+
+
+@njit(cache=True, inline="always")
+def link_torques(i, n, n_joints, links, base, q, mode, avoid, obst, pts, torque):
+    """Arm ``i``'s avoidance torque ``-dU/dq^i`` into ``torque`` (M,) (zeroed here): its links
+    against the obstacle discs ``obst`` (K, 3) and against the links of every other arm.
+    ``pts`` (n, M + 1, 2) holds every arm's joint positions (:func:`joint_points`)."""
+    m = n_joints[i]
+    for k in range(torque.shape[0]):
+        torque[k] = 0.0
+    kl = avoid[A_KL]
+    dl = avoid[A_DL]
+    ka = avoid[A_KA]
+    da = avoid[A_DA]
+    rl = avoid[A_RL]
+    for k in range(m):
+        ax = pts[i, k, 0]
+        ay = pts[i, k, 1]
+        bx = pts[i, k + 1, 0]
+        by = pts[i, k + 1, 1]
+        if kl > 0.0:
+            for o in range(obst.shape[0]):
+                r = obst[o, 2]
+                if r <= 0.0:
+                    continue
+                xx, xy = _closest_on_segment(obst[o, 0], obst[o, 1], ax, ay, bx, by)
+                ux = xx - obst[o, 0]
+                uy = xy - obst[o, 1]
+                dc = math.sqrt(ux * ux + uy * uy)
+                d = dc - r - rl
+                if d >= dl or dc <= 1e-12:
+                    continue
+                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
+        if ka <= 0.0:
+            continue
+        half = 0.5 * links[i, k]
+        mx = 0.5 * (ax + bx)
+        my = 0.5 * (ay + by)
+        for j in range(n):
+            if j == i:
+                continue
+            for kk in range(n_joints[j]):
+                cx0 = pts[j, kk, 0]
+                cy0 = pts[j, kk, 1]
+                cx1 = pts[j, kk + 1, 0]
+                cy1 = pts[j, kk + 1, 1]
+                reach = half + 0.5 * links[j, kk] + da + 2.0 * rl
+                ex = 0.5 * (cx0 + cx1) - mx
+                ey = 0.5 * (cy0 + cy1) - my
+                if ex * ex + ey * ey >= reach * reach:  # too far apart for any pair of points
+                    continue
+                # closest pair of two segments in the plane: an end point of one against the other
+                best = math.inf
+                px = py = ox = oy = 0.0
+                for e in range(4):
+                    if e < 2:  # an end of link k against link kk
+                        sx = ax if e == 0 else bx
+                        sy = ay if e == 0 else by
+                        tx, ty = _closest_on_segment(sx, sy, cx0, cy0, cx1, cy1)
+                        own_x, own_y, oth_x, oth_y = sx, sy, tx, ty
+                    else:
+                        sx = cx0 if e == 2 else cx1
+                        sy = cy0 if e == 2 else cy1
+                        tx, ty = _closest_on_segment(sx, sy, ax, ay, bx, by)
+                        own_x, own_y, oth_x, oth_y = tx, ty, sx, sy
+                    dx = own_x - oth_x
+                    dy = own_y - oth_y
+                    d2 = dx * dx + dy * dy
+                    if d2 < best:
+                        best = d2
+                        px, py, ox, oy = own_x, own_y, oth_x, oth_y
+                dc = math.sqrt(best)
+                d = dc - 2.0 * rl
+                if d >= da or dc <= 1e-12:
+                    continue
+                _push_link(pts[i], k, px, py, (px - ox) / dc, (py - oy) / dc, ka * (da - d), torque)
+
+
+@njit(cache=True, inline="always")
+def object_force(X, V, target, half_w, half_h, avoid, obst):
+    """The avoidance wrench ``(F_x, F_y, M)`` on the task point: the box's potential force
+    against each disc (eq. 13.3) plus the gyroscopic force (eq. 13.9)."""
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    ko = avoid[A_KO]
+    do = avoid[A_DO]
+    kg = avoid[A_KG]
+    dg = avoid[A_DG]
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        dist, nx, ny, vx, vy = box_disc(X, half_w, half_h, obst[o, 0], obst[o, 1])
+        d = dist - r
+        if ko > 0.0 and d < do:  # F = k (d0 - d) dd/dX,  dd/dp = -n,  dd/dphi = -(v x n)
+            f = ko * (do - d)
+            f0 -= f * nx
+            f1 -= f * ny
+            f2 -= f * (vx * ny - vy * nx)
+        if kg > 0.0 and d < dg:
+            # sigma: turn away from the side of the line to the target that the disc is on
+            cross = (target[0] - X[0]) * (obst[o, 1] - X[1]) - (target[1] - X[1]) * (obst[o, 0] - X[0])
+            sigma = -1.0 if cross > 0.0 else 1.0
+            u = 1.0 - max(d, 0.0) / dg
+            g = kg * u * u * sigma
+            f0 -= g * V[1]  # g J2 pdot = g (-pdot_y, pdot_x)
+            f1 += g * V[0]
+    return f0, f1, f2
+
+
+# ---------------------------------------------------------------------------- numpy: U and clearances
+def _joint_points_np(arm, q) -> np.ndarray:
+    th = arm.base[2] + np.cumsum(np.asarray(q, dtype=float)[: arm.n_joints])
+    steps = np.asarray(arm.links)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+    return np.vstack([np.asarray(arm.base[:2], dtype=float), arm.base[:2] + np.cumsum(steps, axis=0)])
+
+
+def _point_segment(p, a, b) -> float:
+    ab = b - a
+    l2 = float(ab @ ab)
+    s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / l2))
+    return float(np.hypot(*(a + s * ab - p)))
+
+
+def _segment_segment(a0, a1, b0, b1) -> float:
+    # in the plane the closest pair of two segments has an end point of one of them, unless they cross
+    d = min(_point_segment(a0, b0, b1), _point_segment(a1, b0, b1), _point_segment(b0, a0, a1),
+            _point_segment(b1, a0, a1))
+    return d
+
+
+def _box_disc_np(pose, size, centre) -> float:
+    """Signed distance from the box (pose, size) to a point (negative inside)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    rel = np.asarray(centre, dtype=float) - np.asarray(pose[:2], dtype=float)
+    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
+    half = 0.5 * np.asarray(size, dtype=float)
+    outside = np.maximum(np.abs(local) - half, 0.0)
+    if outside.any():
+        return float(np.hypot(*outside))
+    return -float(np.min(half - np.abs(local)))
+
+
+def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[str, float]:
+    """One copy's clearances (m, surfaces apart): ``object`` (box to the nearest disc), ``links``
+    (any link to the nearest disc), ``arms`` (any two links of different arms); ``inf`` where
+    there is nothing to measure."""
+    out = {"object": math.inf, "links": math.inf, "arms": math.inf}
+    pts = [_joint_points_np(arm, q[i]) for i, arm in enumerate(scenario.arms)]
+    for x, y, r in discs:
+        if r <= 0:
+            continue
+        c = np.array([x, y])
+        out["object"] = min(out["object"], _box_disc_np(task_pose, scenario.object_size, c) - r)
+        for p in pts:
+            for a, b in zip(p[:-1], p[1:]):
+                out["links"] = min(out["links"], _point_segment(c, a, b) - r - link_radius)
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            for a0, a1 in zip(pts[i][:-1], pts[i][1:]):
+                for b0, b1 in zip(pts[j][:-1], pts[j][1:]):
+                    out["arms"] = min(out["arms"], _segment_segment(a0, a1, b0, b1) - 2 * link_radius)
+    return out
+
+
+def avoidance_potential(scenario, avoidance, task_pose, q, discs) -> float:
+    """``U`` of one copy (eqs. 13.2, 13.5): the potentials of the box and every link against the
+    discs and of every pair of links of different arms (each pair once), in N m."""
+    a = avoidance
+    spring = lambda k, d0, d: 0.5 * k * (d0 - d) ** 2 if d < d0 else 0.0  # noqa: E731
+    pts = [_joint_points_np(arm, q[i]) for i, arm in enumerate(scenario.arms)]
+    total = 0.0
+    for x, y, r in discs:
+        if r <= 0:
+            continue
+        c = np.array([x, y])
+        total += spring(a.object_gain, a.object_range, _box_disc_np(task_pose, scenario.object_size, c) - r)
+        for p in pts:
+            for s0, s1 in zip(p[:-1], p[1:]):
+                total += spring(a.link_gain, a.link_range, _point_segment(c, s0, s1) - r - a.link_radius)
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            for a0, a1 in zip(pts[i][:-1], pts[i][1:]):
+                for b0, b1 in zip(pts[j][:-1], pts[j][1:]):
+                    total += spring(a.arm_gain, a.arm_range, _segment_segment(a0, a1, b0, b1) - 2 * a.link_radius)
+    return total
