@@ -147,11 +147,11 @@ class Avoidance:
         link_radius: half the physical thickness of a link (m): clearances are surfaces apart.
     """
 
-    object_gain: float = 1500.0
+    object_gain: float = 3000.0
     object_range: float = 0.05
-    link_gain: float = 600.0
+    link_gain: float = 300.0
     link_range: float = 0.07
-    arm_gain: float = 600.0
+    arm_gain: float = 300.0
     arm_range: float = 0.08
     gyro_gain: float = 400.0
     gyro_range: float = 0.15

@@ -47,7 +47,7 @@ import yaml
 
 from ..resources import TASK_DIR, config_path
 from ..scenario import ConfigError, Scenario, load_scenario
-from ..scenario.load import MAX_NAME, _Ctx, _number
+from ..scenario.load import MAX_NAME, _Ctx, _number, avoidance_from_raw
 from ..yamlio import MAX_MESSAGE, brief, key_name, read_yaml, shorten
 from .spec import (
     ActionScale,
@@ -79,7 +79,7 @@ def _discover() -> tuple[tuple[str, ...], tuple[str, ...]]:
 TASK_NAMES, PHYSICS_TASKS = _discover()
 
 _KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world", "physics",
-         "arrival_time", "handover"}
+         "arrival_time", "handover", "avoidance"}
 
 
 def _num(source: str, field_name: str, value: Any) -> float:
@@ -265,6 +265,8 @@ def load_task(name_or_path: str | Path) -> TaskSpec:
         if not arrival > 0:
             raise ConfigError(f"{source}: arrival_time: must be a positive number of seconds, got {arrival:g}")
         scenario = dataclasses.replace(scenario, arrival_time=arrival)
+    if "avoidance" in raw:  # issue 21: the scenario's avoidance (design doc §13), set by the task
+        scenario = dataclasses.replace(scenario, avoidance=avoidance_from_raw(_Ctx(source), raw["avoidance"]))
     rnd = raw.get("randomise")
     rnd = {} if rnd is None else rnd
     if not isinstance(rnd, dict):

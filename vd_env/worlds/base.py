@@ -113,7 +113,9 @@ class World(ABC):
 
     def set_obstacles(self, index: np.ndarray, obstacles) -> None:
         """Place static polygons (world frame) in the copies ``index``; a world without
-        bodies ignores them (the planner knows nothing of obstacles)."""
+        bodies ignores them, its planner sees them as discs where the scenario has avoidance."""
+        if getattr(self, "planner", None) is not None:  # issue 21 (design doc §13)
+            self.planner.set_obstacles(index, obstacles)
 
     def contact_points(self, b: int) -> np.ndarray | None:
         """World points (k, 2) where bodies of copy ``b`` touch now; None if the world has no contacts."""

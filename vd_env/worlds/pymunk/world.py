@@ -388,6 +388,7 @@ class PymunkWorld(World):
         :meth:`reset`.  They collide with the links and the object."""
         for b, polys in zip(np.atleast_1d(index), obstacles):
             self.obstacles_per_copy[int(b)] = [np.asarray(poly, dtype=float).reshape(-1, 2) for poly in polys]
+        self.planner.set_obstacles(index, obstacles)  # issue 21: seen where the scenario has avoidance
 
     def contact_points(self, b: int) -> np.ndarray:
         """World positions (c, 2) of copy ``b``'s current contacts on the object and the arms
