@@ -1,0 +1,166 @@
+"""Obstacles and the other arms as virtual forces (design doc §13, issue 21).
+
+The claims: the new torques are minus the gradient of the potential ``U`` that
+:func:`vd_env.planner.obstacles.avoidance_potential` evaluates independently (finite
+differences); the object's share does the power of ``-dU_o/dt`` and the gyroscopic force none;
+with rigid grasps ``H + U`` never rises and the chain stays shut; with avoidance on, no obstacle
+and the arms apart, the planner is the paper's bit for bit; a post on the straight path is
+passed with the gyroscopic force where the potentials alone leave the object closer to it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from vd_env import Planner, load_scenario
+from vd_env.planner.obstacles import avoidance_potential
+from vd_env.resources import config_path
+from vd_env.scenario import Avoidance, ConfigError, scenario_from_dict
+
+FIG5 = load_scenario(config_path("paper_fig5.yaml"))
+
+
+def _planner(avoidance, **replace) -> Planner:
+    return Planner(dataclasses.replace(FIG5, avoidance=avoidance, **replace), dt=0.05)
+
+
+def _avoidance_torque(avoidance, state_fn, discs):
+    """Planner torque with avoidance minus without, at rest with the target on the task point
+    (so eq. 22's spring and the damping are zero): the avoidance torque alone."""
+    out = []
+    for a in (avoidance, None):
+        p = _planner(a)
+        s = state_fn(p)
+        if a is not None:
+            p.set_obstacles([0], [discs])
+        out.append(p.diagnostics(s).tau[0])
+    return out[0] - out[1], p
+
+
+def _fd_gradient(sc, avoidance, pose, q, discs, i, m, h=1e-6):
+    qp, qm = q.copy(), q.copy()
+    qp[i, m] += h
+    qm[i, m] -= h
+    return (avoidance_potential(sc, avoidance, pose, qp, discs) - avoidance_potential(sc, avoidance, pose, qm, discs)) / (2 * h)
+
+
+def test_link_torques_are_minus_the_gradient_of_the_obstacle_potential():
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0)
+    base = _planner(None).initial_state()
+    # a disc beside arm 0's second link, far from the box
+    pts = np.array([-0.8, -0.4]) + np.cumsum(0.4 * np.stack([np.cos(np.cumsum(base.q[0, 0])), np.sin(np.cumsum(base.q[0, 0]))], 1), 0)
+    mid = 0.5 * (pts[0] + pts[1])
+    disc = (mid[0] + 0.08, mid[1] - 0.02, 0.04)
+
+    def state(p):
+        s = p.initial_state()
+        s.target[:] = s.task_pose
+        return s
+
+    torque, p = _avoidance_torque(avoid, state, [disc])
+    s = state(p)
+    assert np.abs(torque[0]).max() > 1.0  # the disc is in range
+    sc = p.scenario
+    for i, arm in enumerate(sc.arms):
+        for m in range(arm.n_joints):
+            expected = -_fd_gradient(sc, avoid, s.task_pose[0], s.q[0], [disc], i, m)
+            assert torque[i, m] == pytest.approx(expected, rel=1e-5, abs=1e-6)
+
+
+def test_arm_torques_share_one_potential_per_pair():
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3)
+    rng = np.random.default_rng(3)
+    q = FIG5.arms[0].q0
+    for _ in range(200):  # a posture (chains open: the torques depend on q alone) with two arms in range
+        qs = np.array([np.asarray(a.q0) + rng.normal(0, 0.4, 4) for a in FIG5.arms])
+        if avoidance_potential(FIG5, avoid, np.zeros(3), qs, []) > 1.0:
+            q = qs
+            break
+    else:
+        pytest.fail("no posture with two arms in range")
+
+    def state(p):
+        s = p.initial_state()
+        s.q[0] = q
+        s.target[:] = s.task_pose
+        return s
+
+    torque, p = _avoidance_torque(avoid, state, [])
+    for i in range(3):
+        for m in range(4):
+            expected = -_fd_gradient(FIG5, avoid, np.zeros(3), q, [], i, m)
+            assert torque[i, m] == pytest.approx(expected, rel=1e-5, abs=1e-6)
+
+
+def test_object_share_does_the_power_of_minus_dU_and_the_gyroscopic_force_none():
+    avoid = Avoidance(link_gain=0.0, arm_gain=0.0)
+    disc = (0.0, -0.17, 0.04)  # 3 cm below the box: in the object's range and the gyroscopic shell
+    xdot = np.array([0.05, -0.08, 0.2])
+
+    def state(p):
+        s = p.initial_state()
+        s.target[:] = s.task_pose
+        s.task_vel[0] = xdot
+        d = p.diagnostics(s)  # consistent joint velocities: qdot^i = A^+ G^T Xdot_c (rigid, 4 joints)
+        for i, arm in enumerate(p.scenario.arms):
+            th = arm.base[2] + np.cumsum(s.q[0, i])
+            L = np.asarray(arm.links)
+            J = np.array([[-(L[j:] * np.sin(th[j:])).sum() for j in range(4)],
+                          [(L[j:] * np.cos(th[j:])).sum() for j in range(4)], [1.0] * 4])
+            r = d.end_pose[0, i, :2] - s.task_pose[0, :2]
+            tr = np.array([xdot[0] - xdot[2] * r[1], xdot[1] + xdot[2] * r[0], xdot[2]])
+            s.qd[0, i] = np.linalg.pinv(J) @ tr
+        return s
+
+    torque, p = _avoidance_torque(avoid, state, [disc])
+    s = state(p)
+    power = float((s.qd[0] * torque).sum())
+    h = 1e-6
+    U = lambda pose: avoidance_potential(p.scenario, avoid, pose, s.q[0], [disc])  # noqa: E731
+    dU = (U(s.task_pose[0] + h * xdot) - U(s.task_pose[0] - h * xdot)) / (2 * h)
+    assert abs(dU) > 1.0  # in range
+    assert power == pytest.approx(-dU, rel=1e-5)
+
+
+def test_energy_never_rises_and_the_chain_stays_shut_round_a_post_on_the_straight_path():
+    target = (0.3, 0.35, np.pi / 6)
+    disc = (0.15, 0.175, 0.0424)  # half-way along the straight path
+    results = {}
+    for gyro in (0.0, 1000.0):
+        p = _planner(Avoidance(gyro_gain=gyro), target=target)
+        s = p.initial_state()
+        p.set_obstacles([0], [[disc]])
+        energy, clear = [], []
+        for _ in range(300):  # 15 s
+            p.step(s, 1)
+            d = p.diagnostics(s)
+            energy.append(d.energy[0])
+            clear.append(p.clearances(s)["object"][0])
+            assert d.constraint_error[0] < 1e-9
+        assert np.diff(energy).max() <= 1e-9 * energy[0]  # H + U never rises (eq. 13.10)
+        results[gyro] = min(clear)
+    # the potentials alone let the box into the post; the gyroscopic force takes it round
+    assert results[0.0] < 0.0 < results[1000.0]
+
+
+def test_avoidance_on_with_nothing_near_gives_the_papers_bits():
+    runs = []
+    for avoid in (None, Avoidance(arm_range=0.01)):
+        p = Planner(dataclasses.replace(FIG5, avoidance=avoid))
+        s = p.initial_state()
+        p.step(s, 300)
+        runs.append(np.concatenate([s.task_pose.ravel(), s.q.ravel(), s.qd.ravel()]))
+    assert runs[0].tobytes() == runs[1].tobytes()
+
+
+def test_a_bad_avoidance_field_is_named():
+    raw = {"task_point": {"target": [0.1, 0.1, 0.0]}, "arms": [dict(name="a", base=[-0.8, -0.4, 0.0], links=[0.4] * 4,
+                                                                    contact="rigid", q0=[1.2, -0.6, -0.6, 0.0])]}
+    with pytest.raises(ConfigError, match="avoidance.object_range"):
+        scenario_from_dict({**raw, "avoidance": {"object_range": -1}})
+    with pytest.raises(ConfigError, match="avoidance"):
+        scenario_from_dict({**raw, "avoidance": {"reach": 1}})
+    assert scenario_from_dict({**raw, "avoidance": True}).avoidance == Avoidance()
