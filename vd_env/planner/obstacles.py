@@ -37,6 +37,8 @@ MAX_OBSTACLES = 4
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
                 "gyro_range", "link_radius")
 (A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL) = range(len(AVOID_FIELDS))
+#: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
+RELATIVE_CODE, COUPLED_CODE = 2, 0
 
 
 def polygon_disc(poly) -> tuple[float, float, float]:
@@ -120,10 +122,11 @@ def _push_link(pts, k, xx, xy, ux, uy, f, torque):
 
 
 @njit(cache=True, inline="always")
-def link_torques(i, n, n_joints, links, base, q, mode, avoid, obst, pts, torque):
+def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque):
     """Arm ``i``'s avoidance torque ``-dU/dq^i`` into ``torque`` (M,) (zeroed here): its links
-    against the obstacle discs ``obst`` (K, 3) and against the links of every other arm.
-    ``pts`` (n, M + 1, 2) holds every arm's joint positions (:func:`joint_points`)."""
+    against the obstacle discs ``obst`` (K, 3) and against the links of every other arm but the
+    pairs of end links of two holding arms (eq. 13.5).  ``pts`` (n, M + 1, 2) holds every arm's
+    joint positions (:func:`joint_points`)."""
     m = n_joints[i]
     for k in range(torque.shape[0]):
         torque[k] = 0.0
@@ -155,10 +158,13 @@ def link_torques(i, n, n_joints, links, base, q, mode, avoid, obst, pts, torque)
         half = 0.5 * links[i, k]
         mx = 0.5 * (ax + bx)
         my = 0.5 * (ay + by)
+        own_end = k == m - 1 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE
         for j in range(n):
             if j == i:
                 continue
             for kk in range(n_joints[j]):
+                if own_end and kk == n_joints[j] - 1 and contact[j] != RELATIVE_CODE and mode[j] == COUPLED_CODE:
+                    continue  # two links held by the object: their gap is the grasps', not the plan's
                 cx0 = pts[j, kk, 0]
                 cy0 = pts[j, kk, 1]
                 cx1 = pts[j, kk + 1, 0]
@@ -298,9 +304,12 @@ def avoidance_potential(scenario, avoidance, task_pose, q, discs) -> float:
         for p in pts:
             for s0, s1 in zip(p[:-1], p[1:]):
                 total += spring(a.link_gain, a.link_range, _point_segment(c, s0, s1) - r - a.link_radius)
+    held = [arm.contact != "relative" for arm in scenario.arms]
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
-            for a0, a1 in zip(pts[i][:-1], pts[i][1:]):
-                for b0, b1 in zip(pts[j][:-1], pts[j][1:]):
+            for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:])):
+                for kk, (b0, b1) in enumerate(zip(pts[j][:-1], pts[j][1:])):
+                    if held[i] and held[j] and k == len(pts[i]) - 2 and kk == len(pts[j]) - 2:
+                        continue  # two end links held by the object (every arm coupled)
                     total += spring(a.arm_gain, a.arm_range, _segment_segment(a0, a1, b0, b1) - 2 * a.link_radius)
     return total

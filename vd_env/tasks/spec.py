@@ -184,7 +184,7 @@ class TaskSpec:
         top: dict[str, Any] = {}
         for key, value in overrides.items():
             owner = next((g for g, obj in groups.items() if key in {f.name for f in dataclasses.fields(obj)}), None)
-            if owner is None and key in ("law", "inertia"):
+            if owner is None and key in ("law", "inertia", "avoidance"):
                 top[key] = value
             elif owner is None:
                 # Python's own wording: wrappers that probe optional keywords (TorchRL's GymEnv
@@ -196,6 +196,10 @@ class TaskSpec:
         new = {g: dataclasses.replace(obj, **changes[g]) if changes[g] else obj for g, obj in groups.items()}
         if "inertia" in top:
             top["scenario"] = _with_inertia(self.scenario, top.pop("inertia"), top.get("law", self.law), self.name)
+        if "avoidance" in top:  # issue 21: true, false/null or a mapping of Avoidance fields (design doc §13)
+            from ..scenario.load import _Ctx, avoidance_from_raw  # noqa: PLC0415 (kept local: one override)
+            top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
+                _Ctx(f"{self.name} overrides"), top.pop("avoidance")))
         spec = dataclasses.replace(self, **new, **top)
         validate_task(spec, f"{self.name} overrides")
         return spec
@@ -218,7 +222,7 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
 
 def override_names() -> set[str]:
     """Every name :meth:`TaskSpec.with_overrides` accepts."""
-    names = {"law", "inertia"}
+    names = {"law", "inertia", "avoidance"}
     for cls in (Timing, Success, Reward, ActionScale):
         names |= {f.name for f in dataclasses.fields(cls)}
     return names
