@@ -20,10 +20,6 @@ the env's episode report.  The numpy code is written independently of the compil
 loops over every pair, no bounding tests), and ``tests/test_obstacles.py`` checks the kernel's
 torques against the finite-difference gradient of :func:`avoidance_potential`.
 
-numba's on-disk cache keys each compiled function on its own file: a change here alone leaves
-the kernels that inline these functions (:mod:`vd_env.planner.kernel`, :mod:`vd_env.env.compiled`)
-cached as they were; delete their ``__pycache__/*.nbi`` (or change those files) after editing.
-
 Obstacles are discs ``(x, y, radius)`` in the world frame (a polygon becomes its circumscribed
 disc, :func:`polygon_disc`), at most :data:`MAX_OBSTACLES` per copy; a radius <= 0 is no obstacle.
 """
@@ -139,17 +135,12 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
     ka = avoid[A_KA]
     da = avoid[A_DA]
     rl = avoid[A_RL]
-    held = contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE
     for k in range(m):
         ax = pts[i, k, 0]
         ay = pts[i, k, 1]
         bx = pts[i, k + 1, 0]
         by = pts[i, k + 1, 1]
-        own_end = held and k == m - 1
-        # a held end link moves with the object: it is pushed off a disc as the box is (eq. 13.5)
-        kd = avoid[A_KO] if own_end else kl
-        dd = avoid[A_DO] if own_end else dl
-        if kd > 0.0:
+        if kl > 0.0:
             for o in range(obst.shape[0]):
                 r = obst[o, 2]
                 if r <= 0.0:
@@ -159,14 +150,15 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
                 uy = xy - obst[o, 1]
                 dc = math.sqrt(ux * ux + uy * uy)
                 d = dc - r - rl
-                if d >= dd or dc <= 1e-12:
+                if d >= dl or dc <= 1e-12:
                     continue
-                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kd * (dd - d), torque)
+                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
         if ka <= 0.0:
             continue
         half = 0.5 * links[i, k]
         mx = 0.5 * (ax + bx)
         my = 0.5 * (ay + by)
+        own_end = k == m - 1 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE
         for j in range(n):
             if j == i:
                 continue
@@ -303,18 +295,16 @@ def avoidance_potential(scenario, avoidance, task_pose, q, discs) -> float:
     a = avoidance
     spring = lambda k, d0, d: 0.5 * k * (d0 - d) ** 2 if d < d0 else 0.0  # noqa: E731
     pts = [_joint_points_np(arm, q[i]) for i, arm in enumerate(scenario.arms)]
-    held = [arm.contact != "relative" for arm in scenario.arms]  # every arm coupled
     total = 0.0
     for x, y, r in discs:
         if r <= 0:
             continue
         c = np.array([x, y])
         total += spring(a.object_gain, a.object_range, _box_disc_np(task_pose, scenario.object_size, c) - r)
-        for i, p in enumerate(pts):
-            for k, (s0, s1) in enumerate(zip(p[:-1], p[1:])):
-                end = held[i] and k == len(p) - 2  # a held end link has the box's spring
-                gain, reach = (a.object_gain, a.object_range) if end else (a.link_gain, a.link_range)
-                total += spring(gain, reach, _point_segment(c, s0, s1) - r - a.link_radius)
+        for p in pts:
+            for s0, s1 in zip(p[:-1], p[1:]):
+                total += spring(a.link_gain, a.link_range, _point_segment(c, s0, s1) - r - a.link_radius)
+    held = [arm.contact != "relative" for arm in scenario.arms]
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
             for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:])):
