@@ -20,6 +20,10 @@ the env's episode report.  The numpy code is written independently of the compil
 loops over every pair, no bounding tests), and ``tests/test_obstacles.py`` checks the kernel's
 torques against the finite-difference gradient of :func:`avoidance_potential`.
 
+numba's on-disk cache keys each compiled function on its own file: a change here alone leaves
+the kernels that inline these functions (:mod:`vd_env.planner.kernel`, :mod:`vd_env.env.compiled`)
+cached as they were; delete their ``__pycache__/*.nbi`` (or change those files) after editing.
+
 Obstacles are discs ``(x, y, radius)`` in the world frame (a polygon becomes its circumscribed
 disc, :func:`polygon_disc`), at most :data:`MAX_OBSTACLES` per copy; a radius <= 0 is no obstacle.
 """
