@@ -221,7 +221,7 @@ def _out_of_range(x):
 def _arrived(b, state, P, join_pos, join_ori, join_speed, flat, arrived):
     """:meth:`Planner.arrived` of copy ``b`` into ``arrived`` (n,) bool: approaching arms within the
     join tolerance of their grasp (the numpy code's order: cumulative sums, then the base angle)."""
-    n_joints, links, base, contact, grasp = P[0], P[1], P[2], P[5], P[6]  # the planner's parameter tuple
+    n_joints, links, base, contact, grasp = P.n_joints, P.links, P.base, P.contact, P.grasp  # PlannerParams
     q, qd, mode = state.q, state.qd, state.mode
     Xb = state.task_pose[b]
     Vb = state.task_vel[b]

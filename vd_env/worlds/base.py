@@ -160,7 +160,9 @@ class World(ABC):
 
     def set_obstacles(self, index: np.ndarray, obstacles) -> None:  # noqa: B027 - an optional hook: no bodies, nothing to place
         """Place static polygons (world frame) in the copies ``index``; a world without
-        bodies ignores them (the planner knows nothing of obstacles)."""
+        bodies ignores them, its planner sees them as discs where the scenario has avoidance."""
+        if getattr(self, "planner", None) is not None:  # issue 21 (design doc §13)
+            self.planner.set_obstacles(index, obstacles)
 
     def grasp_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What the world measures beside the planner's state: ``grasp_ok`` (B, n) bool,
