@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
@@ -75,6 +76,10 @@ REST_SPEED = 1e-3
 #: call, which measured 45% of a serial RK4 step (5.7 against 2.0 us per copy-step on Carry, the
 #: same bits).  Nothing is lost: the entry points, which own the arrays, keep counting.
 COUNT_REFERENCES = False
+
+#: :data:`COUNT_REFERENCES` given as keywords: ``_nrt`` is a private option, not in numba's typed
+#: signature of ``njit``
+_REFERENCES: dict[str, Any] = {"_nrt": COUNT_REFERENCES}
 
 #: The projection's damped inverse (see :func:`project_copy`): far lighter than the dynamics'
 #: (``Singularity.damping``, 0.02), so that an arm passing close to a singular posture stays on
@@ -224,7 +229,7 @@ def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
 # a call passes every array flattened into ~8 words, and RK4 called this with ~40 arrays four times
 # a step (12% of an env step at 1024 copies; the same bits).  numba inlines only calls of fewer
 # than ~30 arguments (more compile to a ``*args`` call), hence the packed ``P`` and ``scratch``.
-@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
+@njit(cache=True, inline="always", **_REFERENCES)
 def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, scratch,
                 want_diag, diag_arm):
     """Accelerations of one copy: the task point's ``Xddot_c`` and every arm's ``qddot``.
@@ -591,7 +596,7 @@ def _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold, damping):
     return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
+@njit(cache=True, inline="always", **_REFERENCES)
 def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, lever):
     """Put one copy back on its closed chains: a Gauss-Newton step on the positions and the
     projection of the velocities, both linearised at the current posture.
@@ -614,7 +619,8 @@ def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, leve
     Locked joints and padding never move (their columns of A are zero).
     """
     n_joints, links, base, contact, grasp = P.n_joints, P.links, P.base, P.contact, P.grasp
-    rel_start, rel_end, rel_t0, rel_duration, rel_profile = P.rel_start, P.rel_end, P.rel_t0, P.rel_duration, P.rel_profile
+    rel_start, rel_end, rel_t0, rel_duration, rel_profile = (P.rel_start, P.rel_end, P.rel_t0, P.rel_duration,
+                                                             P.rel_profile)
     inertia, sing_threshold = P.inertia, P.sing_threshold
     n = n_joints.shape[0]
     c = math.cos(X[2])
@@ -675,7 +681,8 @@ def project_copy(t, X, V, q, qd, active, mode, P, Jx, Jy, wsym, cpos, cvel, leve
         cvel[i, 0] = v0
         cvel[i, 1] = v1
         cvel[i, 2] = v2
-        w00, w01, w02, w11, w12, w22 = _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold, PROJECTION_DAMPING)
+        w00, w01, w02, w11, w12, w22 = _inverse_arm(kind, a00, a01, a02, a11, a12, a22, sing_threshold,
+                                                    PROJECTION_DAMPING)
         wsym[i, 0] = w00
         wsym[i, 1] = w01
         wsym[i, 2] = w02
@@ -770,10 +777,11 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
     return best
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
-def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
-              ws, diag_dummy):
-    n_joints, contact, rel_t0, rel_duration, rel_profile = P.n_joints, P.contact, P.rel_t0, P.rel_duration, P.rel_profile
+@njit(cache=True, **_REFERENCES)
+def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+              project, ws, diag_dummy):
+    n_joints, contact, rel_t0, rel_duration, rel_profile = (P.n_joints, P.contact, P.rel_t0, P.rel_duration,
+                                                            P.rel_profile)
     n = n_joints.shape[0]
     w_nm, w_n3, w_n6, w_v3, w_pts = ws
     avoid_tau, pts, obst = w_nm[b, WS_AVOID], w_pts[b], obstacle_row(P, b)
@@ -821,8 +829,9 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
                 h = 0.0 if stage == 0 else (0.5 * h_step if stage < 3 else h_step)
                 weight = 1.0 if (stage == 0 or stage == 3) else 2.0
                 # the middle of the (sub)step picks the profile's piece: no stage sees a switch
-                derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb, arrb,
-                            P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta, avoid_tau, pts, obst), DIAG_NONE, diag_dummy)
+                derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb,
+                            arrb, P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta, avoid_tau, pts, obst), DIAG_NONE,
+                            diag_dummy)
                 # accumulate k_stage and form the next stage's state
                 hn = 0.5 * h_step if stage < 2 else h_step
                 for j in range(3):
@@ -858,7 +867,8 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
 # functions: numba's on-disk cache keys on the qualified name and source line, so two
 # closures from one factory would share (and overwrite) one cache entry.
 @njit(cache=True)
-def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project, ws):
+def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+                     project, ws):
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
     with ``project`` each step ends with :func:`project_copy`.
 
@@ -867,17 +877,18 @@ def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extr
     Gymnasium's ``AsyncVectorEnv``)."""
     diag_dummy = np.zeros((1, 1))
     for b in range(X.shape[0]):
-        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
-                  ws, diag_dummy)
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+                  project, ws, diag_dummy)
 
 
 @njit(cache=True, parallel=True)
-def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project, ws):
+def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+                       project, ws):
     """As :func:`rk4_steps_serial`, with the copies spread over all cores."""
     diag_dummy = np.zeros((1, 1))
     for b in prange(X.shape[0]):
-        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, project,
-                  ws, diag_dummy)
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+                  project, ws, diag_dummy)
 
 
 @njit(cache=True)
@@ -908,7 +919,7 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
     return n_periods
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES)
+@njit(cache=True, **_REFERENCES)
 def project_one(b, t, X, V, q, qd, active, mode, P, ws):
     """:func:`project_copy` on copy ``b`` of the batch, in place (its scratch in ``ws``)."""
     w_nm, w_n3, w_n6 = ws[0], ws[1], ws[2]
@@ -925,7 +936,7 @@ def project_batch(copies, t, X, V, q, qd, active, mode, P, ws):
         project_one(b, t, X, V, q, qd, active, mode, P, ws)
 
 
-@njit(cache=True, _nrt=COUNT_REFERENCES, inline="always")
+@njit(cache=True, inline="always", **_REFERENCES)
 def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag, diag_mode):
     """Evaluate the dynamics of copy ``b`` at its current state, with diagnostics."""
@@ -934,10 +945,10 @@ def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_w
     Jx, Jy = w_nm[b, 6], w_nm[b, 7]
     cvec, lever = w_n3[b, 1], w_n3[b, 2]
     wsym = w_n6[b]
-    derivatives(t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight, start[b],
-                arrival[b], P, (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b], avoid_tau, pts, obst),
-                diag_mode,
-                out_diag[b])
+    derivatives(t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight,
+                start[b], arrival[b], P,
+                (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b], avoid_tau, pts, obst),
+                diag_mode, out_diag[b])
 
 
 @njit(cache=True)
