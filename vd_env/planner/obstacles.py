@@ -283,12 +283,12 @@ def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[s
         c = np.array([x, y])
         out["object"] = min(out["object"], _box_disc_np(task_pose, scenario.object_size, c) - r)
         for p in pts:
-            for a, b in zip(p[:-1], p[1:]):
+            for a, b in zip(p[:-1], p[1:], strict=True):
                 out["links"] = min(out["links"], _point_segment(c, a, b) - r - link_radius)
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
-            for a0, a1 in zip(pts[i][:-1], pts[i][1:]):
-                for b0, b1 in zip(pts[j][:-1], pts[j][1:]):
+            for a0, a1 in zip(pts[i][:-1], pts[i][1:], strict=True):
+                for b0, b1 in zip(pts[j][:-1], pts[j][1:], strict=True):
                     out["arms"] = min(out["arms"], _segment_segment(a0, a1, b0, b1) - 2 * link_radius)
     return out
 
@@ -306,13 +306,13 @@ def avoidance_potential(scenario, avoidance, task_pose, q, discs) -> float:
         c = np.array([x, y])
         total += spring(a.object_gain, a.object_range, _box_disc_np(task_pose, scenario.object_size, c) - r)
         for p in pts:
-            for s0, s1 in zip(p[:-1], p[1:]):
+            for s0, s1 in zip(p[:-1], p[1:], strict=True):
                 total += spring(a.link_gain, a.link_range, _point_segment(c, s0, s1) - r - a.link_radius)
     held = [arm.contact != "relative" for arm in scenario.arms]
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
-            for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:])):
-                for kk, (b0, b1) in enumerate(zip(pts[j][:-1], pts[j][1:])):
+            for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:], strict=True)):
+                for kk, (b0, b1) in enumerate(zip(pts[j][:-1], pts[j][1:], strict=True)):
                     if held[i] and held[j] and k == len(pts[i]) - 2 and kk == len(pts[j]) - 2:
                         continue  # two end links held by the object (every arm coupled)
                     total += spring(a.arm_gain, a.arm_range, _segment_segment(a0, a1, b0, b1) - 2 * a.link_radius)

@@ -55,9 +55,8 @@ Schema (angles in radians, lengths in metres)::
 
 from __future__ import annotations
 
-import dataclasses
-
 import ast
+import dataclasses
 import math
 import operator
 import re
