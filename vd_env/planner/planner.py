@@ -30,6 +30,11 @@ from .obstacles import MAX_OBSTACLES, avoidance_potential, copy_clearances, poly
 
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
+#: What every kernel entry point takes first, in order (:meth:`Planner._kernel_args`): the state's
+#: ``t, X, V, q, qd, target, active, mode``, the extra torque, the planner's weight (1 or 0),
+#: ``start``, ``arrival``, the parameters and the workspace
+KernelArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                   np.ndarray, float, np.ndarray, np.ndarray, kernel.PlannerParams, tuple]
 _CONTACT_CODE = {"rigid": kernel.RIGID, "point": kernel.POINT, "relative": kernel.RELATIVE}
 
 #: Coupling states of :attr:`PlannerState.mode` (design doc §12).
@@ -72,15 +77,15 @@ class PlannerState:
     def batch_size(self) -> int:
         return self.task_pose.shape[0]
 
-    def copy(self) -> "PlannerState":
+    def copy(self) -> PlannerState:
         return PlannerState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
-    def select(self, index) -> "PlannerState":
+    def select(self, index) -> PlannerState:
         """The copies at ``index`` (an int, slice or index array) as a new state."""
         idx = np.atleast_1d(np.arange(self.batch_size)[index])
         return PlannerState(**{f.name: getattr(self, f.name)[idx].copy() for f in fields(self)})
 
-    def assign(self, index, other: "PlannerState") -> None:
+    def assign(self, index, other: PlannerState) -> None:
         """Overwrite the copies at ``index`` with those of ``other`` (e.g. on reset)."""
         for name in _STATE_FIELDS:  # not dataclasses.fields(): this runs at every physics step
             getattr(self, name)[index] = getattr(other, name)
@@ -208,7 +213,8 @@ class Planner:
             )
         self.projection = bool(projection)
         self._free_gain = np.concatenate([np.broadcast_to(np.asarray(approach_gain, float), (3,)),
-                                          np.broadcast_to(np.asarray(approach_damping, float), (3,)), [float(retreat_gain)]])
+                                          np.broadcast_to(np.asarray(approach_damping, float), (3,)),
+                                          [float(retreat_gain)]])
         if not (np.isfinite(self._free_gain).all() and (self._free_gain >= 0).all()):
             raise ValueError("approach_gain, approach_damping and retreat_gain must be finite and >= 0")
         self.join_tolerance = tuple(float(v) for v in join_tolerance)
@@ -226,7 +232,7 @@ class Planner:
         self._holding_gain_per_arm = gains * holding[:, None]
 
     # ------------------------------------------------------------------ packing
-    def _pack(self, sc: Scenario) -> tuple:
+    def _pack(self, sc: Scenario) -> kernel.PlannerParams:
         n, M = sc.n_arms, sc.max_joints
         n_joints = np.array([a.n_joints for a in sc.arms], dtype=np.int64)
         links = np.zeros((n, M))
@@ -333,8 +339,8 @@ class Planner:
             active=active,
             start=pose.copy(),
             arrival=np.full(B, float(sc.arrival_time or 0.0)),
-            mode=np.broadcast_to(np.array([RELEASED if a.start == "free" else COUPLED for a in sc.arms], dtype=np.int64),
-                                 (B, n)).copy(),
+            mode=np.broadcast_to(
+                np.array([RELEASED if a.start == "free" else COUPLED for a in sc.arms], dtype=np.int64), (B, n)).copy(),
         )
 
     # ------------------------------------------------------------------ obstacles (design doc §13)
@@ -359,7 +365,7 @@ class Planner:
         if len(obstacles) != len(index):
             raise ValueError(f"set_obstacles: {len(index)} copies but {len(obstacles)} obstacle lists")
         table = self._params.obstacles
-        for b, items in zip(index.tolist(), obstacles):
+        for b, items in zip(index.tolist(), obstacles, strict=True):
             if not 0 <= b < table.shape[0] - 1:
                 raise ValueError(f"set_obstacles: copy {b} is beyond the {table.shape[0] - 1} copies of the largest "
                                  f"initial_state so far; call initial_state(batch_size) first")
@@ -386,7 +392,8 @@ class Planner:
         avoid = self.scenario.avoidance
         if avoid is None:
             return np.zeros(state.batch_size)
-        return np.array([avoidance_potential(self.scenario, avoid, state.task_pose[b], state.q[b], self.obstacle_discs(b))
+        return np.array([avoidance_potential(self.scenario, avoid, state.task_pose[b], state.q[b],
+                                             self.obstacle_discs(b))
                          for b in range(state.batch_size)])
 
     def clearances(self, state: PlannerState) -> dict[str, np.ndarray]:
@@ -517,7 +524,7 @@ class Planner:
             raise ValueError("torque_extra contains NaN or inf")
         return np.ascontiguousarray(extra)
 
-    def _kernel_args(self, state: PlannerState, torque_extra, planner_torque: bool) -> tuple:
+    def _kernel_args(self, state: PlannerState, torque_extra, planner_torque: bool) -> KernelArgs:
         """The state, torque and parameter arguments every kernel entry point takes, in order."""
         return (
             state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active, state.mode,
@@ -575,7 +582,7 @@ class Planner:
         return bool(np.hypot(d[0], d[1]) < position_tolerance and abs(wrap_angle(d[2])) < orientation_tolerance)
 
     # ------------------------------------------------------------------ sensing (fast path)
-    def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> "Sensing":
+    def sense(self, state: PlannerState, *, torque_extra=None, planner_torque: bool = True) -> Sensing:
         """The light subset of :meth:`diagnostics` an environment needs at every step:
         ``lambda^i``, ``tau^i``, end poses, closed-chain error and the energy function.
 
@@ -585,7 +592,8 @@ class Planner:
         B, n, M = state.batch_size, self.n_arms, self.max_joints
         buf = self._sense_buffers.get(B)
         if buf is None:
-            buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)), np.zeros((B, n, 12)))
+            buf = (np.zeros((B, 3)), np.zeros((B, n, M)), np.zeros((B, n, 3)), np.zeros((B, n, M)),
+                   np.zeros((B, n, 12)))
             self._sense_buffers = {B: buf}
         task_acc, qdd, lam, tau, diag = buf
         with threads.kernel_region(B, self.num_threads) as parallel:
@@ -596,7 +604,8 @@ class Planner:
         kinetic = 0.5 * (self._inertia * state.task_vel**2).sum(axis=1) + 0.5 * (state.qd**2).sum(axis=(1, 2))
         coupled = state.mode == COUPLED  # (B, n): free arms are in no spring and on no chain (§12)
         if self.law == "paper":
-            potential = 0.5 * ((self._holding_gain_per_arm[None] * coupled[..., None]).sum(axis=1) * pose_error**2).sum(axis=1)
+            potential = 0.5 * ((self._holding_gain_per_arm[None] * coupled[..., None]).sum(axis=1)
+                               * pose_error**2).sum(axis=1)
         else:
             potential = 0.5 * (self._holding_gain_per_arm * coupled[..., None] * diag[..., 6:9] ** 2).sum(axis=(1, 2))
         offset = (diag[..., 3:5] - diag[..., 0:2]) * coupled[..., None]
@@ -636,7 +645,8 @@ class Planner:
         K = np.array([a.K for a in sc.arms])  # (n, 3)
         pose_error = state.target - state.task_pose
         pose_error[:, 2] = wrap_angle(pose_error[:, 2])
-        kinetic = 0.5 * np.sum(np.asarray(sc.inertia) * state.task_vel**2, axis=1) + 0.5 * np.sum(state.qd**2, axis=(1, 2))
+        kinetic = (0.5 * np.sum(np.asarray(sc.inertia) * state.task_vel**2, axis=1)
+                   + 0.5 * np.sum(state.qd**2, axis=(1, 2)))
         paper_potential = 0.5 * np.sum(K[None] * holding[..., None] * pose_error[:, None, :] ** 2, axis=(1, 2))
         spring = diag[..., 6:9]
         spring_potential = 0.5 * np.sum(K * spring**2 * holding[..., None], axis=(1, 2))
@@ -680,7 +690,7 @@ def _internal_forces(lam: np.ndarray, lever: np.ndarray, sc: Scenario, coupled: 
     """
     B, n, _ = lam.shape
     out = np.zeros_like(lam)
-    rows = []
+    rows: list[tuple[int, int]] = []
     for i, arm in enumerate(sc.arms):
         if not arm.holds_object:
             continue

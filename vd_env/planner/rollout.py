@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Callable
+from typing import cast
 
 import numpy as np
 
 from ..first_use import compile_notice
-from .planner import Planner
 from ..scenario import Scenario
+from .planner import Law, Planner
 
 
 @dataclass
@@ -46,7 +47,7 @@ class Trajectory:
         np.savez_compressed(path, **arrays)
 
     @classmethod
-    def load(cls, path: str | Path) -> "Trajectory":
+    def load(cls, path: str | Path) -> Trajectory:
         with np.load(path) as data:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 
@@ -78,7 +79,7 @@ class ChainVerdict:
         return {arm: v for arm, v in self.sigma_min.items() if v[0] < self.floor}
 
 
-def chain_verdict(scenario: Scenario, traj: "Trajectory") -> ChainVerdict:
+def chain_verdict(scenario: Scenario, traj: Trajectory) -> ChainVerdict:
     """The closed-chain error and the singular postures of ``traj``, a run of ``scenario``."""
     k = int(np.argmax(traj.constraint_error))
     sigma = {}
@@ -106,7 +107,8 @@ def simulate(
 
     Raises :class:`~vd_env.planner.PlannerDivergence` if the run leaves the finite numbers.
     """
-    planner = Planner(scenario, law=law, dt=dt)
+    # law: a caller's string; the Planner refuses one it does not know, naming the laws
+    planner = Planner(scenario, law=cast(Law, law), dt=dt)
     duration = float(scenario.duration if duration is None else duration)
     if not np.isfinite(duration) or duration <= 0:
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
