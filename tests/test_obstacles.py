@@ -44,14 +44,16 @@ def _fd_gradient(sc, avoidance, pose, q, discs, i, m, h=1e-6):
     qp, qm = q.copy(), q.copy()
     qp[i, m] += h
     qm[i, m] -= h
-    return (avoidance_potential(sc, avoidance, pose, qp, discs) - avoidance_potential(sc, avoidance, pose, qm, discs)) / (2 * h)
+    return (avoidance_potential(sc, avoidance, pose, qp, discs)
+            - avoidance_potential(sc, avoidance, pose, qm, discs)) / (2 * h)
 
 
 def test_link_torques_are_minus_the_gradient_of_the_obstacle_potential():
     avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0)
     base = _planner(None).initial_state()
     # a disc beside arm 0's second link, far from the box
-    pts = np.array([-0.8, -0.4]) + np.cumsum(0.4 * np.stack([np.cos(np.cumsum(base.q[0, 0])), np.sin(np.cumsum(base.q[0, 0]))], 1), 0)
+    angles = np.cumsum(base.q[0, 0])
+    pts = np.array([-0.8, -0.4]) + np.cumsum(0.4 * np.stack([np.cos(angles), np.sin(angles)], 1), 0)
     mid = 0.5 * (pts[0] + pts[1])
     disc = (mid[0] + 0.08, mid[1] - 0.02, 0.04)
 

@@ -79,8 +79,8 @@ def _discover() -> tuple[tuple[str, ...], tuple[str, ...]]:
 #: The shipped tasks (``configs/tasks/*.yaml``).
 TASK_NAMES, PHYSICS_TASKS = _discover()
 
-_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world", "physics",
-         "arrival_time", "handover", "avoidance"}
+_KEYS = {"name", "description", "scenario", "timing", "randomise", "success", "reward", "action", "law", "world",
+         "physics", "arrival_time", "handover", "avoidance"}
 
 
 def _num(source: str, field_name: str, value: Any) -> float:
