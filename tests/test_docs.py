@@ -479,7 +479,7 @@ def test_env_keyword_table_is_complete_and_right():
         if group:
             actual = getattr(group, name)
         else:
-            actual = carry.scenario.inertia if name == "inertia" else getattr(carry, name)
+            actual = getattr(carry.scenario, name) if name in ("inertia", "avoidance") else getattr(carry, name)
         assert _literal(default) == actual, f"{name}: Carry-v1 has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()

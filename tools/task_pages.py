@@ -75,6 +75,8 @@ def _field_value(spec, name: str) -> Any:
             return getattr(group, name)
     if name == "inertia":
         return tuple(float(v) for v in spec.scenario.inertia)
+    if name == "avoidance":  # the planner's avoidance terms live on the scenario (design doc §13)
+        return spec.scenario.avoidance
     return getattr(spec, name)
 
 
