@@ -108,7 +108,9 @@ def make_workspace(batch: int, n_arms: int, max_joints: int) -> tuple:
 def obstacle_row(P, b):
     """Copy ``b``'s obstacle discs (MAX_OBSTACLES, 3)."""
     rows = P.obstacles.shape[0]
-    return P.obstacles[b if b < rows else rows - 1]
+    # np.int64: a prange index is unsigned, and numba unifies unsigned with signed ints as a float
+    row = np.int64(b)
+    return P.obstacles[row if row < rows else rows - 1]
 
 
 @njit(cache=True, inline="always")
