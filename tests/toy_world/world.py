@@ -30,16 +30,8 @@ class FineStepWorld(World):
         self._initial_mode = self.state.mode[0].copy()
 
     def reset(self, index, *, task_pose, q, target, active, rng=None) -> None:
-        s, index = self.state, np.asarray(index, dtype=np.int64)
-        s.t[index] = 0.0
-        s.task_pose[index] = task_pose
-        s.start[index] = task_pose
-        s.task_vel[index] = 0.0
-        s.q[index] = q
-        s.qd[index] = 0.0
-        s.target[index] = target
-        s.active[index] = active
-        s.mode[index] = self._initial_mode
+        self.state.restart(np.asarray(index, dtype=np.int64), task_pose=task_pose, q=q, target=target,
+                           active=active, mode=self._initial_mode)
 
     def step(self, torque, *, planner_torque: bool) -> None:
         self.planner.step(self.state, self.substeps, torque_extra=np.ascontiguousarray(torque, dtype=float),

@@ -85,6 +85,19 @@ class PlannerState:
         idx = np.atleast_1d(np.arange(self.batch_size)[index])
         return PlannerState(**{f.name: getattr(self, f.name)[idx].copy() for f in fields(self)})
 
+    def restart(self, index, *, task_pose, q, target, active, mode) -> None:
+        """Start the copies at ``index`` at rest at time 0: pose ``task_pose`` (also the arrival
+        reference's ``X_0``), joints ``q``, ``target``, ``active`` and the arms' coupling ``mode``."""
+        self.t[index] = 0.0
+        self.task_pose[index] = task_pose
+        self.start[index] = task_pose
+        self.task_vel[index] = 0.0
+        self.q[index] = q
+        self.qd[index] = 0.0
+        self.target[index] = target
+        self.active[index] = active
+        self.mode[index] = mode
+
     def assign(self, index, other: PlannerState) -> None:
         """Overwrite the copies at ``index`` with those of ``other`` (e.g. on reset)."""
         for name in _STATE_FIELDS:  # not dataclasses.fields(): this runs at every physics step

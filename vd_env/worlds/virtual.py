@@ -55,17 +55,8 @@ class VirtualWorld(World):
         self._planner_torque = True
 
     def reset(self, index, *, task_pose, q, target, active, rng=None) -> None:
-        s = self.state
         index = np.asarray(index, dtype=np.int64)
-        s.t[index] = 0.0
-        s.task_pose[index] = task_pose
-        s.start[index] = task_pose
-        s.task_vel[index] = 0.0
-        s.q[index] = q
-        s.qd[index] = 0.0
-        s.target[index] = target
-        s.active[index] = active
-        s.mode[index] = self._initial_mode
+        self.state.restart(index, task_pose=task_pose, q=q, target=target, active=active, mode=self._initial_mode)
         self._torque[index] = 0.0
 
     def step(self, torque, *, planner_torque: bool) -> None:
