@@ -59,25 +59,12 @@ from ..validation import copies_fit, mapping, whole
 from ..worlds import World, WorldSnapshot, world_class, world_names
 from .compiled import first_bad_action as _first_bad_action
 from .fast import CompiledStep
-from .layout import (
-    ANGULAR_VELOCITY_SCALE,
-    BASE_SCALE,
-    CONTACT_TYPES,
-    ERROR_SCALE,
-    FORCE_SCALE,
-    OFFSET_SCALE,
-    PER_ARM_INFO,
-    QD_SCALE,
-    STATE_LIMIT,
-    VELOCITY_SCALE,
-    observation_layout,
-    observation_size,
-)
+from .layout import CONTACT_TYPES, PER_ARM_INFO, STATE_LIMIT, observation_layout, observation_size
 
 ACTION_MODES = ("residual", "absolute")
-__all__ = ["ACTION_MODES", "ANGULAR_VELOCITY_SCALE", "BASE_SCALE", "CONTACT_TYPES", "ERROR_SCALE", "FORCE_SCALE",
-           "MultiArmCore", "OFFSET_SCALE", "PER_ARM_INFO", "QD_SCALE", "STATE_LIMIT", "StepResult", "VELOCITY_SCALE",
-           "action_array", "observation_layout", "observation_size"]
+# the observation's scales live in .layout alone; these names are the core's own or what users import from it
+__all__ = ["ACTION_MODES", "CONTACT_TYPES", "MultiArmCore", "PER_ARM_INFO", "STATE_LIMIT", "StepResult", "action_array",
+           "observation_layout", "observation_size"]
 
 
 def action_array(value, what: str, shape: tuple[int, ...]) -> np.ndarray:
