@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: What a build reads (and ``baselines/``, to show it stays out); a copy, because setuptools
 #: builds in the source's ``build/``, whose leftovers from an older layout would join the wheel.
-SOURCES = ["setup.py", "pyproject.toml", "README.md", "vd_env", "configs", "baselines"]
+SOURCES = ["setup.py", "pyproject.toml", "README.md", "_build", "vd_env", "configs", "baselines"]
 
 
 @pytest.fixture(scope="module")
@@ -35,11 +35,14 @@ def wheel(tmp_path_factory) -> Path:
     source = tmp_path_factory.mktemp("source")
     for name in SOURCES:
         if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__", "*.py[cod]"))
+            # numba's cache files stay (the build ships them); Python's bytecode does not
+            shutil.copytree(ROOT / name, source / name, ignore=shutil.ignore_patterns("*.py[cod]"))
         else:
             shutil.copy2(ROOT / name, source / name)
+    # the kernels are not compiled again here (the cache copied above is what a build ships)
+    env = {**os.environ, "VD_ENV_PRECOMPILE": "0"}
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
-                    str(source)], check=True, capture_output=True, text=True, timeout=600, cwd=source)
+                    str(source)], check=True, capture_output=True, text=True, timeout=600, cwd=source, env=env)
     (path,) = out.glob("vd_env-*.whl")
     return path
 
@@ -52,6 +55,16 @@ def test_wheel_holds_every_task_and_paper_config(wheel):
         assert f"vd_env/configs/{case}.yaml" in names
     assert "vd_env/configs/tasks/Carry.yaml" in names and "vd_env/configs/tasks/CarryPhysics.yaml" in names
     assert "vd_env/planner/kernel.py" in names and "vd_env/worlds/pymunk/world.py" in names
+
+
+def test_wheel_carries_the_kernels_compiled_at_build(wheel):
+    """The build backend (_build/backend.py) compiles the kernels before setuptools packs them;
+    numba's cache files found in the source go into the wheel beside their modules."""
+    names = set(zipfile.ZipFile(wheel).namelist())
+    cached = {p.relative_to(ROOT).as_posix() for p in (ROOT / "vd_env").rglob("__pycache__/*.nb[ic]")}
+    assert cached, "no compiled kernels in this checkout (the install compiles them; python -m vd_env.precompile)"
+    assert cached <= names, sorted(cached - names)[:5]
+    assert not [n for n in names if n.endswith(".pyc")]
 
 
 def test_wheel_holds_vd_env_alone_without_the_developer_tooling(wheel):

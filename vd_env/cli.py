@@ -274,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="for .png: which step's frame (default 40; past the end: the last)")
     ren.set_defaults(func=cmd_render)
     bench.add_argument("--suite", default="all",
-                       help="comma-separated: planner, env, physics, machine (default: all); the field's envs: "
+                       help="comma-separated: planner, env, physics, machine, start (default: all); the field's envs: "
                             "python -m baselines.peers")
     bench.set_defaults(func=cmd_bench)
     return parser

@@ -1,8 +1,9 @@
 """One line on stderr while numba compiles the kernels for the first time.
 
 numba compiles the planner's and the worlds' kernels for this CPU at their first call and
-caches them in ``__pycache__``; with an empty cache (a fresh install, a new CPU) that takes
-about a minute, silently. :func:`compile_notice` wraps a first call: if it is still running
+caches them in ``__pycache__``; the install does it ahead of time (:mod:`vd_env.precompile`), but
+with an empty cache (``VD_ENV_PRECOMPILE=0``, a new CPU, ``NUMBA_CACHE_DIR`` elsewhere) the first
+call takes about a minute, silently. :func:`compile_notice` wraps a first call: if it is still running
 after :data:`NOTICE_AFTER` seconds, one line says why, once per process. A warm start (about a
 second) says nothing.
 """
@@ -16,8 +17,9 @@ from collections.abc import Iterator
 
 #: Seconds a first call may take before the notice is printed (a warm start takes about one).
 NOTICE_AFTER = 3.0
-MESSAGE = ("vd-env: compiling the kernels for this CPU (the first use only: about a minute with an empty cache, "
-           "then cached; numba's cache: __pycache__ or $NUMBA_CACHE_DIR)")
+MESSAGE = ("vd-env: compiling the kernels for this CPU (about a minute, then cached in numba's cache: __pycache__ "
+           "or $NUMBA_CACHE_DIR); the install compiles them ahead of time, and python -m vd_env.precompile "
+           "refills an empty cache")
 
 _said = threading.Event()
 

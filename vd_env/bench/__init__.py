@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 #: suite name -> module (under vd_env.bench) with ``run_<suite>_bench`` and ``markdown``
-SUITES: tuple[str, ...] = ("planner", "env", "physics", "machine")
+SUITES: tuple[str, ...] = ("planner", "env", "physics", "machine", "start")
 #: What ``--suite peers`` says: the peer bench is not part of the library.
 PEERS_MOVED = ("--suite peers: the peer bench runs from a clone of the repository: "
                "python -m baselines.peers --out <the bench JSON>")

@@ -1,11 +1,8 @@
-"""How the envs use the machine: time to the first step, cost against batch size, and the
-vector env beside a busy core.
+"""How the envs use the machine: cost against batch size, and the vector env beside a busy core.
 
-Part of ``vd-env bench`` (suite ``machine``).
+Part of ``vd-env bench`` (suite ``machine``; the time to a first step is suite ``start``,
+:mod:`vd_env.bench.start`).
 
-* **Time to first step**: a fresh interpreter imports vd_env, makes the PettingZoo env on
-  ``Carry``, resets it and takes one step; each phase timed, with numba's on-disk cache warm
-  (a first run fills it and is reported apart).
 * **Batch sweep**: the native vector env (``gymnasium.make_vec``, expert) at 1 ... 4096 copies,
   env-steps/s and microseconds per copy-step, with the thread policy of :mod:`vd_env.threads`.
 * **Contention**: the vector env at 64 and 1024 copies idle, then beside a process that keeps
@@ -15,7 +12,6 @@ Part of ``vd-env bench`` (suite ``machine``).
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -26,36 +22,7 @@ from ..env.registration import env_id
 from .env import zero_action
 from .timing import best_rate
 
-_FIRST_STEP = r"""
-import json, time
-t0 = time.perf_counter()
-import numpy as np
-from vd_env import multi_arm_v0
-t1 = time.perf_counter()
-env = multi_arm_v0.parallel_env(task="Carry")
-t2 = time.perf_counter()
-env.reset(seed=0)
-t3 = time.perf_counter()
-env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
-t4 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "make_s": t2 - t1, "reset_s": t3 - t2, "first_step_s": t4 - t3,
-                  "total_s": t4 - t0}))
-"""
-
 _BUSY = "import time\nt = time.time()\nwhile time.time() - t < {seconds}: pass\n"
-
-
-def time_to_first_step(repeats: int = 3) -> dict:
-    """Phases of a fresh interpreter's first step (warm cache: the best of ``repeats`` runs after one warm-up)."""
-    env = {**os.environ, "NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS", "1")}
-
-    def once() -> dict:
-        out = subprocess.run([sys.executable, "-c", _FIRST_STEP], capture_output=True, text=True, check=True, env=env)
-        return json.loads(out.stdout.strip().splitlines()[-1])
-
-    first = once()  # fills numba's cache if it was cold
-    warm = min((once() for _ in range(repeats)), key=lambda r: r["total_s"])
-    return {"first_run": first, "warm": warm}
 
 
 def vector_rate(
@@ -111,13 +78,6 @@ def run_machine_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
         seconds = min(seconds, 0.2)
     log(f"machine: {os.cpu_count()} cores, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads, "
         f"layer {numba.config.THREADING_LAYER})")
-    start = time_to_first_step(1 if quick else 3)
-    w = start["warm"]
-    log(
-        f"  first step, warm cache: import {w['import_s']:.2f} s, make {w['make_s']:.2f} s, "
-        f"reset {w['reset_s']:.2f} s, "
-        f"step {w['first_step_s']:.3f} s, total {w['total_s']:.2f} s"
-    )
     sweep = []
     for n in ((1, 64, 1024) if quick else (1, 4, 16, 64, 256, 1024, 4096)):
         rate = vector_rate(n, seconds)
@@ -130,7 +90,7 @@ def run_machine_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
             log(f"  x{copies} {row['policy']:34s} idle {row['idle_steps_per_s']:>10,.0f}  beside a busy core "
                 f"{row['busy_steps_per_s']:>10,.0f}  ratio {row['ratio']:.2f}")
     return {"machine": {"cores": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
-                        "threading_layer": str(numba.config.THREADING_LAYER), "first_step": start,
+                        "threading_layer": str(numba.config.THREADING_LAYER),
                         "batch_sweep": sweep, "contention": shared}}
 
 
@@ -138,12 +98,7 @@ def markdown(results: dict) -> str:
     m = results.get("machine", {})
     if not m:
         return ""
-    w = m["first_step"]["warm"]
-    lines = ["| time to first step (fresh interpreter, warm cache) | s |", "|---|---:|"]
-    for key, label in (("import_s", "import vd_env"), ("make_s", "make the env"), ("reset_s", "reset"),
-                       ("first_step_s", "first step"), ("total_s", "total")):
-        lines.append(f"| {label} | {w[key]:.3f} |")
-    lines += ["", "| vector env copies | env-steps/s | us per copy-step |", "|---:|---:|---:|"]
+    lines = ["| vector env copies | env-steps/s | us per copy-step |", "|---:|---:|---:|"]
     lines += [
         f"| {r['copies']} | {r['env_steps_per_s']:,.0f} | {r['us_per_copy_step']:.2f} |" for r in m["batch_sweep"]
     ]

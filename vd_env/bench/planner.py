@@ -20,6 +20,11 @@ from ..scenario import load_scenario
 from ..scenario.generators import ring_scenario
 from .timing import best_rate
 
+#: The sweeps of a full run (``--quick`` keeps batches 1, 64, 1024 and arms 2, 3, 6, 12); the
+#: charts of docs/speed.md are drawn from them (tools/bench_charts.py).
+BATCHES = (1, 4, 16, 64, 256, 1024, 4096)
+ARMS = (2, 3, 4, 6, 8, 10, 12)
+
 
 def steps_per_second(planner: Planner, batch: int, steps_per_call: int, seconds: float, repeats: int = 3) -> float:
     """Best-of-``repeats`` scenario-steps/s for ``batch`` copies advanced ``steps_per_call`` at a time."""
@@ -53,7 +58,7 @@ def run_planner_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
     """Time the planner and measure its accuracy against dt; returns everything as a JSON-ready dict."""
     if quick:
         seconds = min(seconds, 0.2)
-    batches = (1, 64, 1024)
+    batches = (1, 64, 1024) if quick else BATCHES
     paper = load_scenario(config_path("paper_fig5"))
     results: dict = {
         "machine": {
@@ -81,7 +86,7 @@ def run_planner_bench(*, seconds: float = 1.0, quick: bool = False, log: Callabl
             f"{row['steps_per_s_50_per_call']:>12,.0f} (50 steps/call)"
         )
     log("cost against arms (ring scenarios, 4 joints each, 50 steps/call)")
-    for n_arms in (2, 3, 6, 12):
+    for n_arms in (2, 3, 6, 12) if quick else ARMS:
         planner = Planner(ring_scenario(n_arms))
         for batch in (1, 1024):
             rate = steps_per_second(planner, batch, 50, seconds)
