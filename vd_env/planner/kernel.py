@@ -901,8 +901,10 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
     ``path_pose[k]``; it stops after a period ``k + 1 >= rest_from`` that leaves it at rest (every
     task-point speed below :data:`REST_SPEED`, within the tolerances of its target).  Returns the periods run."""
     diag_dummy = np.zeros((1, 1))
+    # np.int64: a literal 0 would make numba compile a second _rk4_copy specialised on it (41 s at install)
+    first = np.int64(0)
     for k in range(n_periods):
-        _rk4_copy(0, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival,
+        _rk4_copy(first, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival,
                   P, project, ws, diag_dummy)
         path_q[k] = q[0]
         path_pose[k] = X[0]
