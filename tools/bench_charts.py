@@ -1,6 +1,6 @@
 """Charts of the bench's cost against arms and batch, for docs/speed.md.
 
-    vd-env bench --suite planner,env --out docs/bench.json
+    vd-env bench --suite planner,machine --out docs/bench.json
     python tools/bench_charts.py docs/bench.json --out docs/figures/bench
 
 reads the sweeps of a full (not ``--quick``) bench run and draws, in microseconds of one core's
@@ -10,8 +10,9 @@ wall time per unit of work (lower is better):
   (``vd_env.scenario.generators.ring_scenario``), n = 2 ... 12, per step and per arm-step, at
   batch 1 and 1024;
 * ``cost_vs_batch.png``: one copy-step against the batch size, 1 ... 4096: the planner's RK4 step
-  of the paper's 3 x 4 arms (1 and 50 steps per call) and the Gymnasium vector env's whole
-  control step on ``Carry`` (sensing, observation, reward and resets included).
+  of the paper's 3 x 4 arms (1 and 50 steps per call; suite ``planner``) and the Gymnasium
+  vector env's whole control step on ``Carry`` (sensing, observation, reward and resets included;
+  suite ``machine``'s batch sweep).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 def _need(data: dict, key: str, path: Path) -> list:
     rows = data.get(key)
     if not rows:
-        raise SystemExit(f"{path}: no '{key}' rows; run vd-env bench --suite planner,env --out {path} first")
+        raise SystemExit(f"{path}: no '{key}' rows; run vd-env bench --suite planner,machine --out {path} first")
     return rows
 
 
@@ -57,8 +58,7 @@ def cost_vs_arms(data: dict, path: Path, out: Path) -> Path:
 
 def cost_vs_batch(data: dict, path: Path, out: Path) -> Path:
     planner = sorted(_need(data, "paper_3x4", path), key=lambda r: r["batch"])
-    vector = sorted((r for r in _need(data, "env", path) if r["interface"].startswith("gymnasium.make_vec")),
-                    key=lambda r: r["copies"])
+    vector = sorted(_need(data.get("machine", {}), "batch_sweep", path), key=lambda r: r["copies"])
     fig, ax = plt.subplots(figsize=(6.4, 4))
     batches = [r["batch"] for r in planner]
     ax.plot(batches, [1e6 / r["steps_per_s_1_per_call"] for r in planner], "o-",
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     path = Path(args.bench)
     if not path.is_file():
-        parser.error(f"{path}: no such bench JSON (vd-env bench --suite planner,env --out {path})")
+        parser.error(f"{path}: no such bench JSON (vd-env bench --suite planner,machine --out {path})")
     data = json.loads(path.read_text())
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
