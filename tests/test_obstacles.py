@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from vd_env import Planner, load_scenario
-from vd_env.planner.obstacles import avoidance_potential
+from vd_env.planner.obstacles import avoidance_potential, detour_reference
 from vd_env.resources import config_path
 from vd_env.scenario import Avoidance, ConfigError, scenario_from_dict
 
@@ -49,7 +49,7 @@ def _fd_gradient(sc, avoidance, pose, q, discs, i, m, h=1e-6):
 
 
 def test_link_torques_are_minus_the_gradient_of_the_obstacle_potential():
-    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0)
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0, link_range=0.07)
     base = _planner(None).initial_state()
     # a disc beside arm 0's second link, far from the box
     angles = np.cumsum(base.q[0, 0])
@@ -98,7 +98,7 @@ def test_arm_torques_share_one_potential_per_pair():
 
 
 def test_object_share_does_the_power_of_minus_dU_and_the_gyroscopic_force_none():
-    avoid = Avoidance(link_gain=0.0, arm_gain=0.0)
+    avoid = Avoidance(link_gain=0.0, arm_gain=0.0, object_range=0.05)
     disc = (0.0, -0.17, 0.04)  # 3 cm below the box: in the object's range and the gyroscopic shell
     xdot = np.array([0.05, -0.08, 0.2])
 
@@ -132,7 +132,9 @@ def test_energy_never_rises_and_the_chain_stays_shut_round_a_post_on_the_straigh
     disc = (0.15, 0.175, 0.0424)  # half-way along the straight path
     results = {}
     for gyro in (0.0, 1000.0):
-        p = _planner(Avoidance(gyro_gain=gyro), target=target)
+        # no detour (it moves the reference, eq. 13.11) and the ranges under which the potentials
+        # alone let the box into the post
+        p = _planner(Avoidance(gyro_gain=gyro, detour_margin=0.0, object_range=0.05, link_range=0.07), target=target)
         s = p.initial_state()
         p.set_obstacles([0], [[disc]])
         energy, clear = [], []
@@ -146,6 +148,34 @@ def test_energy_never_rises_and_the_chain_stays_shut_round_a_post_on_the_straigh
         results[gyro] = min(clear)
     # the potentials alone let the box into the post; the gyroscopic force takes it round
     assert results[0.0] < 0.0 < results[1000.0]
+
+
+def test_the_detour_keeps_the_box_clear_and_arrives_and_the_energy_falls_once_it_ends():
+    target = np.array([0.3, 0.35, np.pi / 6])
+    disc = (0.15, 0.175, 0.0424)  # on the straight path
+    avoid = Avoidance(gyro_gain=0.0, arm_gain=0.0)  # the detour alone (eq. 13.11), the arms unsprung
+    p = _planner(avoid, target=tuple(target))
+    s = p.initial_state()
+    p.set_obstacles([0], [[disc]])
+    discs = np.zeros((4, 3))
+    discs[0] = disc
+    half = 0.5 * np.array(FIG5.object_size)
+    energy, clear, detour = [], [], []
+    for _ in range(300):  # 15 s
+        p.step(s, 1)
+        d = p.diagnostics(s)
+        energy.append(d.energy[0])
+        clear.append(p.clearances(s)["object"][0])
+        ref = detour_reference(s.task_pose[0], target[0], target[1], half[0], half[1],
+                               np.array(avoid.as_array()), discs)
+        detour.append(not np.allclose(ref, target[:2]))
+        assert d.constraint_error[0] < 1e-9
+    detour = np.array(detour)
+    assert detour[:5].all() and not detour[-50:].any()  # the post blocks the straight way, then not
+    last = np.flatnonzero(detour).max()
+    assert np.diff(energy[last + 1:]).max() <= 1e-9 * energy[0]  # H + U never rises once the detour ends
+    assert min(clear) > 0.02  # the box keeps clear by about the margin
+    assert np.hypot(*(s.task_pose[0, :2] - target[:2])) < 0.01  # and arrives (the target is free)
 
 
 def test_avoidance_on_with_nothing_near_gives_the_papers_bits():

@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import sym3_cofactors, wrap_angle_compiled
-from .obstacles import joint_points, link_torques, object_force
+from .obstacles import detour_reference, joint_points, link_torques, object_force
 
 RIGID, POINT, RELATIVE = 0, 1, 2
 LAW_PAPER, LAW_CONTACT_SPRING = 0, 1
@@ -283,6 +283,8 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
             xr0, xr1, xr2 = start[0] + sr * d0, start[1] + sr * d1, start[2] + sr * d2
             vr0, vr1, vr2, ar0, ar1, ar2 = srd * d0, srd * d1, srd * d2, srdd * d0, srdd * d1, srdd * d2
             ff = 1.0 if t_branch < arrival else 0.0
+    if avoiding:  # eq. 13.11: the reference goes round the obstacles (a no-op without a detour margin)
+        xr0, xr1 = detour_reference(X, xr0, xr1, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
     e0 = xr0 - X[0]
     e1 = xr1 - X[1]
     e2 = _wrap(xr2 - X[2])

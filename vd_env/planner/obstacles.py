@@ -39,8 +39,8 @@ from numba import njit
 MAX_OBSTACLES = 4
 #: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
-                "gyro_range", "link_radius")
-(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL) = range(len(AVOID_FIELDS))
+                "gyro_range", "link_radius", "detour_margin")
+(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM) = range(len(AVOID_FIELDS))
 #: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
 RELATIVE_CODE, COUPLED_CODE = 2, 0
 
@@ -236,6 +236,64 @@ def object_force(X, V, target, half_w, half_h, avoid, obst):
             f0 -= g * V[1]  # g J2 pdot = g (-pdot_y, pdot_x)
             f1 += g * V[0]
     return f0, f1, f2
+
+
+@njit(cache=True, inline="always")
+def detour_reference(X, xr0, xr1, half_w, half_h, avoid, obst):
+    """The task point's position reference ``p_r`` with a detour round the obstacle discs
+    (eq. 13.11): while the straight segment from ``p_c`` to the reference ``x_r`` passes a disc
+    closer than ``R = r_o + |h| + m`` (the box's circumscribed disc plus ``detour_margin`` m, at
+    most the target's own distance to the disc), ``p_r = p_c + |x_r - p_c| t`` with ``t`` the
+    unit tangent from ``p_c`` to the circle ``R`` round the nearest such disc on the side of the
+    straight line away from it (the side with room); else ``x_r`` itself.  ``p_r`` is
+    continuous: where the segment grazes the circle the tangent is the straight direction."""
+    margin = avoid[A_DM]
+    if margin <= 0.0:
+        return xr0, xr1
+    px = X[0]
+    py = X[1]
+    ex = xr0 - px
+    ey = xr1 - py
+    l2 = ex * ex + ey * ey
+    if l2 <= 1e-18:
+        return xr0, xr1
+    box_r = math.sqrt(half_w * half_w + half_h * half_h)
+    best_s = math.inf
+    cx = cy = rc = 0.0
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        ox = obst[o, 0]
+        oy = obst[o, 1]
+        big = min(r + box_r + margin, math.hypot(xr0 - ox, xr1 - oy))  # the target stays outside the circle
+        s = ((ox - px) * ex + (oy - py) * ey) / l2
+        if s <= 0.0 or s >= 1.0:  # the disc is behind the task point or beyond the reference
+            continue
+        qx = px + s * ex - ox
+        qy = py + s * ey - oy
+        if qx * qx + qy * qy >= big * big or s >= best_s:
+            continue
+        best_s = s
+        cx = ox
+        cy = oy
+        rc = big
+    if best_s == math.inf:
+        return xr0, xr1
+    wx = cx - px
+    wy = cy - py
+    dc = math.sqrt(wx * wx + wy * wy)
+    if dc <= 1e-12:
+        return xr0, xr1
+    # the disc left of the line (cross > 0): pass on its right, turning (c - p) clockwise
+    sig = -1.0 if ex * wy - ey * wx > 0.0 else 1.0
+    beta = math.asin(rc / dc) if dc > rc else 0.5 * math.pi
+    cb = math.cos(sig * beta)
+    sb = math.sin(sig * beta)
+    ux = wx / dc
+    uy = wy / dc
+    length = math.sqrt(l2)
+    return px + length * (cb * ux - sb * uy), py + length * (sb * ux + cb * uy)
 
 
 # ---------------------------------------------------------------------------- numpy: U and clearances

@@ -26,7 +26,7 @@ from ..geometry import wrap_angle
 from ..scenario import PROFILES, Scenario, check_times, stable_dt
 from ..validation import MIN_STEP, seconds
 from . import kernel
-from .obstacles import MAX_OBSTACLES, avoidance_potential, copy_clearances, polygon_disc
+from .obstacles import AVOID_FIELDS, MAX_OBSTACLES, avoidance_potential, copy_clearances, polygon_disc
 
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
@@ -294,7 +294,7 @@ class Planner:
             np.tile(self._free_gain, (n, 1)),
             0.5 * np.array(sc.object_size, dtype=float),
             0 if avoid is None else 1,
-            np.zeros(9) if avoid is None else np.array(avoid.as_array(), dtype=float),
+            np.zeros(len(AVOID_FIELDS)) if avoid is None else np.array(avoid.as_array(), dtype=float),
             np.zeros((1, MAX_OBSTACLES, 3)),  # rows for the copies come with initial_state (set_obstacles)
         )
 

@@ -144,22 +144,26 @@ class Avoidance:
             ``F_g = g_0 (1 - d/d_g)^2 sigma J2 pdot_c`` on the task point (eq. 13.9): it turns the
             object around a post without doing work (``sigma``: the short way round).
         link_radius: half the physical thickness of a link (m): clearances are surfaces apart.
+        detour_margin: ``m`` (m) of the reference's detour (eq. 13.11): while the straight way to
+            the target passes an obstacle disc closer than the box's circumscribed disc plus ``m``,
+            the springs pull along the tangent to that circle instead; 0 = no detour.
     """
 
     object_gain: float = 3000.0
-    object_range: float = 0.05
+    object_range: float = 0.015
     link_gain: float = 300.0
-    link_range: float = 0.07
+    link_range: float = 0.03
     arm_gain: float = 300.0
     arm_range: float = 0.08
     gyro_gain: float = 400.0
     gyro_range: float = 0.15
     link_radius: float = 0.02
+    detour_margin: float = 0.03
 
     def as_array(self) -> tuple[float, ...]:
         """The kernel's order (:data:`vd_env.planner.obstacles.AVOID_FIELDS`)."""
         return (self.object_gain, self.object_range, self.link_gain, self.link_range, self.arm_gain, self.arm_range,
-                self.gyro_gain, self.gyro_range, self.link_radius)
+                self.gyro_gain, self.gyro_range, self.link_radius, self.detour_margin)
 
 
 @dataclass(frozen=True)
