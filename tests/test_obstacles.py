@@ -178,6 +178,20 @@ def test_the_detour_keeps_the_box_clear_and_arrives_and_the_energy_falls_once_it
     assert np.hypot(*(s.task_pose[0, :2] - target[:2])) < 0.01  # and arrives (the target is free)
 
 
+def test_the_compiled_clearance_is_the_numpy_one():
+    # the env's min_clearance info (compiled) against Planner.clearances (numpy, written apart)
+    rng = np.random.default_rng(7)
+    p = _planner(None)
+    s = p.initial_state(8)
+    s.q[:] += rng.normal(0.0, 0.5, s.q.shape)  # postures whose links come close or cross
+    s.task_pose[:] += rng.normal(0.0, 0.05, s.task_pose.shape)
+    p.set_obstacles(np.arange(8), [[(rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.4), 0.04)] for _ in range(8)])
+    compiled = p.smallest_clearance(s)
+    numpy = p.clearances(s)["min"]
+    assert np.all(np.isfinite(compiled)) and (compiled < 0.0).any() and (compiled > 0.0).any()
+    np.testing.assert_allclose(compiled, numpy, rtol=0, atol=1e-12)
+
+
 def test_avoidance_on_with_nothing_near_gives_the_papers_bits():
     runs = []
     for avoid in (None, Avoidance(arm_range=0.01)):

@@ -54,6 +54,7 @@ class NumpyStepCore(MultiArmCore):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.fast = None  # every rule below, none compiled
+        self._min_clearance = np.full(self.batch_size, np.inf)
 
     @property
     def snap(self) -> WorldSnapshot | None:
@@ -70,6 +71,8 @@ class NumpyStepCore(MultiArmCore):
         self._errors = pos, ori = pose_errors(self.snap.target, self.snap.task_pose)
         self.prev_error[index] = self._error(pos[index], ori[index])
         self.initial_error[index] = self.prev_error[index]
+        # the clearance is the planner's geometry (as the snapshot's energy is): its running minimum
+        self._min_clearance[index] = self.world.planner.smallest_clearance(self.world.state)[index]
 
     def _error(self, pos: np.ndarray, ori: np.ndarray) -> np.ndarray:
         r = self.task.reward
@@ -95,6 +98,7 @@ class NumpyStepCore(MultiArmCore):
             for name in OBSERVED:
                 getattr(snap, name)[diverged] = 0.0
         self.snap = snap
+        self._min_clearance = np.minimum(self._min_clearance, self.world.planner.smallest_clearance(self.world.state))
         self._errors = pos, ori = pose_errors(snap.target, snap.task_pose)
         error = self._error(pos, ori)
         s = self.task.success
@@ -200,6 +204,7 @@ class NumpyStepCore(MultiArmCore):
             "grasp_slipped": slipped,
             "coupled": self.coupled.copy(),
             "object_lost": lost,
+            "min_clearance": self._min_clearance.copy(),
         }
 
     def infos(self, b: int) -> dict:

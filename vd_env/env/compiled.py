@@ -40,8 +40,10 @@ from ..planner.kernel import (
     POINT,
     _evaluate_copy,
     _rk4_copy,
+    obstacle_row,
     project_one,
 )
+from ..planner.obstacles import A_RL, PHYSICAL_LINK_RADIUS, smallest_clearance
 from .layout import (
     ANGULAR_VELOCITY_SCALE,
     BASE_SCALE,
@@ -129,6 +131,7 @@ class Episodes(NamedTuple):
     joined: np.ndarray  # (B,) bool
     left: np.ndarray  # (B,) bool
     world_failed: np.ndarray  # (B,) bool
+    min_clearance: np.ndarray  # (B,) m: the smallest clearance since reset (design doc §13)
 
 
 class Outputs(NamedTuple):
@@ -442,6 +445,15 @@ def _loads_out_of_range(b, grasps):
 
 
 @njit(cache=True, **_REFERENCES)
+def _clearance(b, state, P, ws):
+    """Copy ``b``'s smallest clearance now (:func:`~vd_env.planner.obstacles.smallest_clearance`):
+    links ``avoidance.link_radius`` thick, 0.02 m (the physics world's) without avoidance."""
+    radius = P.avoid_gain[A_RL] if P.avoid != 0 else PHYSICAL_LINK_RADIUS
+    return smallest_clearance(state.task_pose[b], state.q[b], P.n_joints, P.base, P.links, P.contact, P.object_half[0],
+                              P.object_half[1], radius, obstacle_row(P, b), ws[4][b])
+
+
+@njit(cache=True, **_REFERENCES)
 def _write_infos(b, sensed, book, grasps, out):
     """The info tables of copy ``b`` (:meth:`MultiArmCore.info_arrays`, columns
     :data:`~vd_env.env.layout.INFO_FLOAT` and ``INFO_BOOL``) from the sensing ``sensed``, the
@@ -453,6 +465,7 @@ def _write_infos(b, sensed, book, grasps, out):
     info_f[b, 3] = sensed.energy[b]
     ttt = book.time_to_target[b]
     info_f[b, 4] = np.inf if ttt != ttt else ttt  # "not yet": inf in every env (a NaN never equals itself)
+    info_f[b, 5] = book.min_clearance[b]
     info_b[b, 0] = book.success[b]
     info_b[b, 1] = book.world_failed[b] or book.diverged[b] or book.chain_broken[b] or book.overspeed[b]
     info_b[b, 2] = book.chain_broken[b]
@@ -594,6 +607,7 @@ def _finish_copy(b, effort, state, P, cf, ci, ws, sensed, book, grasps, static, 
     out.truncated[b] = steps[b] >= ci[CI_MAX_CYCLES] and not (ok or failed)
     if not _observe_copy(b, sensed, ci, cf, static, book.coupled, out.obs):
         diverged[b] = True  # the last net (unreachable with the bounds above)
+    book.min_clearance[b] = min(book.min_clearance[b], _clearance(b, state, P, ws))
     _write_infos(b, sensed, book, grasps, out)
 
 
@@ -680,6 +694,7 @@ def reset_batch(index, state, P, cf, ci, ws, sensed, book, grasps, static, out, 
         e = _errors_copy(b, sensed, cf, out.position_error, out.orientation_error)
         book.prev_error[b] = e
         book.initial_error[b] = e
+        book.min_clearance[b] = _clearance(b, state, P, ws)
         if not _observe_copy(b, sensed, ci, cf, static, book.coupled, out.obs):
             book.diverged[b] = True
         _write_infos(b, sensed, book, grasps, out)

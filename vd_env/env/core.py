@@ -173,6 +173,7 @@ class MultiArmCore:
         self.failure_step = np.full(B, -1, dtype=np.int64)
         self.failure_joint = np.full((B, 2), -1, dtype=np.int64)
         self.time_to_target = np.full(B, np.nan)
+        self.min_clearance = np.full(B, np.inf)  # smallest clearance so far (design doc §13): the info
         self.clipped_total = np.zeros((B, n), dtype=np.int64)
         self.episodes: list[Episode | None] = [None] * B
         self._snap: WorldSnapshot | None = None
@@ -243,6 +244,7 @@ class MultiArmCore:
         self.within[index] = 0
         self.success[index] = False
         self.time_to_target[index] = np.nan
+        self.min_clearance[index] = np.inf
         self.clipped_total[index] = 0
         self._diverged[index] = False
         self._chain_broken[index] = False

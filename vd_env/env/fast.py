@@ -104,7 +104,8 @@ class CompiledStep:
                           failure_step=c.failure_step, failure_joint=c.failure_joint, clipped_total=c.clipped_total,
                           diverged=c._diverged, chain_broken=c._chain_broken, overspeed=c._overspeed,
                           prev_error=c.prev_error, initial_error=c.initial_error, coupled=c.coupled,
-                          joined=c._joined, left=c._left, world_failed=self.world_failed)
+                          joined=c._joined, left=c._left, world_failed=self.world_failed,
+                          min_clearance=c.min_clearance)
 
     def set_obstacles(self, index, obstacles) -> None:
         for b, obs in zip(index, obstacles, strict=True):
@@ -194,20 +195,21 @@ class CompiledStep:
         out["joint_failed"] = bo[:, 4].copy()
         out.update((key, arm[:, :, j].copy()) for j, key in enumerate(PER_ARM_INFO))
         out["object_lost"] = bo[:, 5].copy()
+        out["min_clearance"] = f[:, 5].copy()
         return out
 
     def _shared(self, b: int) -> tuple[list, bool]:
         f, bo = self.out.info_float[b].tolist(), self.out.info_bool[b].tolist()
-        return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], bo[5]
+        return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], [bo[5], f[5]]
 
     def infos(self, b: int) -> dict:
-        head, lost = self._shared(b)
+        head, tail = self._shared(b)
         arm = self.out.info_arm[b]
         # every key but the last, "clipped" (the Gymnasium env adds its own total)
-        return dict(zip(AGENT_INFO_KEYS[:-1], head + [arm[:, j].copy() for j in range(4)] + [lost], strict=True))
+        return dict(zip(AGENT_INFO_KEYS[:-1], head + [arm[:, j].copy() for j in range(4)] + tail, strict=True))
 
     def agent_infos(self, b: int, clipped) -> list[dict]:
-        head, lost = self._shared(b)
+        head, tail = self._shared(b)
         rows = self.out.info_arm[b].tolist()
         counts = np.asarray(clipped).tolist()
-        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + [lost, counts[i]], strict=True)) for i in range(len(rows))]
+        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + tail + [counts[i]], strict=True)) for i in range(len(rows))]

@@ -21,12 +21,13 @@ STATE_LIMIT = 1e12
 AGENT_INFO_KEYS: tuple[str, ...] = (
     "position_error", "orientation_error", "constraint_error", "energy", "success", "failed", "chain_broken",
     "overspeed", "time_to_target", "steps", "joint_failed", "grasp_ok", "grasp_broke", "grasp_slipped", "coupled",
-    "object_lost", "clipped")
+    "object_lost", "min_clearance", "clipped")
 #: info keys with one entry per arm: (B, n) in :meth:`MultiArmCore.info_arrays`, the agent's
 #: own entry in the parallel env's ``infos[agent]``
 PER_ARM_INFO: tuple[str, ...] = ("grasp_ok", "grasp_broke", "grasp_slipped", "coupled")
 #: Columns of the compiled step's float and bool info tables, in this order.
-INFO_FLOAT: tuple[str, ...] = ("position_error", "orientation_error", "constraint_error", "energy", "time_to_target")
+INFO_FLOAT: tuple[str, ...] = ("position_error", "orientation_error", "constraint_error", "energy", "time_to_target",
+                                "min_clearance")
 INFO_BOOL: tuple[str, ...] = ("success", "failed", "chain_broken", "overspeed", "joint_failed", "object_lost")
 
 

@@ -62,7 +62,9 @@ Shared by every agent: ``position_error``, ``orientation_error``, ``constraint_e
 ``energy`` (float), ``success``, ``failed``, ``chain_broken``, ``overspeed``,
 ``joint_failed``, ``object_lost`` (bool), ``steps`` (int), ``time_to_target`` (float,
 seconds; ``inf`` until success: not NaN, which Gymnasium's ``check_env`` and PettingZoo's seed
-tests would never find equal to itself).  The agent's own: ``grasp_ok`` (bool, False once
+tests would never find equal to itself), ``min_clearance`` (float, m: the smallest clearance
+since reset between the obstacles and the box or any link, and between links of different arms;
+``inf`` while there is nothing to measure; design doc §13).  The agent's own: ``grasp_ok`` (bool, False once
 its grasp broke or slipped off), ``coupled`` (bool, the arm holds the object: False for a
 free arm of a task whose arms leave and join), ``clipped`` (int, action entries clipped this step).  Grasp
 events are flags *on the step they happen*: ``grasp_broke`` and ``grasp_slipped`` (the agent's own grasp) and

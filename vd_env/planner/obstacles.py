@@ -41,6 +41,8 @@ MAX_OBSTACLES = 4
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
                 "gyro_range", "link_radius", "detour_margin")
 (A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM) = range(len(AVOID_FIELDS))
+#: Half a link's thickness (m) in the physics world: the clearances' where a scenario has no avoidance.
+PHYSICAL_LINK_RADIUS = 0.02
 #: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
 RELATIVE_CODE, COUPLED_CODE = 2, 0
 
@@ -296,6 +298,70 @@ def detour_reference(X, xr0, xr1, half_w, half_h, avoid, obst):
     return px + length * (cb * ux - sb * uy), py + length * (sb * ux + cb * uy)
 
 
+@njit(cache=True, inline="always")
+def _segment_distance(px, py, ax, ay, bx, by):
+    """``|p - x|`` for ``x`` the point of segment ``a b`` nearest ``p`` (:func:`_point_segment`'s
+    arithmetic, operation for operation)."""
+    abx = bx - ax
+    aby = by - ay
+    l2 = abx * abx + aby * aby
+    s = 0.0
+    if l2 != 0.0:
+        s = min(1.0, max(0.0, ((px - ax) * abx + (py - ay) * aby) / l2))
+    return math.hypot(ax + s * abx - px, ay + s * aby - py)
+
+
+@njit(cache=True, inline="always")
+def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, link_radius, obst, pts):
+    """The smallest clearance of one copy (m, surfaces apart): the box and every link against the
+    obstacle discs, every pair of links of different arms but two grasping end links (the env's
+    ``min_clearance`` info, per step; :func:`copy_clearances` in numpy, the same bits); ``inf``
+    where there is nothing to measure.  ``pts`` (n, M + 1, 2) is scratch."""
+    n = n_joints.shape[0]
+    for i in range(n):
+        joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
+    best = math.inf
+    c = math.cos(X[2])
+    s = math.sin(X[2])
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        rx = obst[o, 0] - X[0]
+        ry = obst[o, 1] - X[1]
+        lx = c * rx + s * ry
+        ly = -s * rx + c * ry
+        ox = max(abs(lx) - half_w, 0.0)
+        oy = max(abs(ly) - half_h, 0.0)
+        d = math.hypot(ox, oy) if ox > 0.0 or oy > 0.0 else -min(half_w - abs(lx), half_h - abs(ly))
+        best = min(best, d - r)
+        for i in range(n):
+            for k in range(n_joints[i]):
+                d = _segment_distance(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0],
+                                      pts[i, k + 1, 1])
+                best = min(best, d - r - link_radius)
+    for i in range(n):
+        for j in range(i + 1, n):
+            for k in range(n_joints[i]):
+                a0x, a0y, a1x, a1y = pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0], pts[i, k + 1, 1]
+                for kk in range(n_joints[j]):
+                    if (contact[i] != RELATIVE_CODE and contact[j] != RELATIVE_CODE and k == n_joints[i] - 1
+                            and kk == n_joints[j] - 1):
+                        continue  # two grasping end links: their gap is the grasps'
+                    b0x, b0y, b1x, b1y = pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1]
+                    # no pair of points is nearer than the midpoints' distance less the half lengths:
+                    # a pair that cannot lower ``best`` is skipped (the result is the same number)
+                    gap = math.hypot(0.5 * (b0x + b1x - a0x - a1x), 0.5 * (b0y + b1y - a0y - a1y))
+                    if gap - 0.5 * (links[i, k] + links[j, kk]) - 2.0 * link_radius >= best:
+                        continue
+                    d = min(min(min(_segment_distance(a0x, a0y, b0x, b0y, b1x, b1y),
+                                    _segment_distance(a1x, a1y, b0x, b0y, b1x, b1y)),
+                                _segment_distance(b0x, b0y, a0x, a0y, a1x, a1y)),
+                            _segment_distance(b1x, b1y, a0x, a0y, a1x, a1y))
+                    best = min(best, d - 2.0 * link_radius)
+    return best
+
+
 # ---------------------------------------------------------------------------- numpy: U and clearances
 def _joint_points_np(arm, q) -> np.ndarray:
     th = arm.base[2] + np.cumsum(np.asarray(q, dtype=float)[: arm.n_joints])
@@ -304,10 +370,11 @@ def _joint_points_np(arm, q) -> np.ndarray:
 
 
 def _point_segment(p, a, b) -> float:
-    ab = b - a
-    l2 = float(ab @ ab)
-    s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / l2))
-    return float(np.hypot(*(a + s * ab - p)))
+    # scalar arithmetic in the order of :func:`_segment_distance` (the env's compiled info): the same bits
+    abx, aby = float(b[0] - a[0]), float(b[1] - a[1])
+    l2 = abx * abx + aby * aby
+    s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, ((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / l2))
+    return float(np.hypot(a[0] + s * abx - p[0], a[1] + s * aby - p[1]))
 
 
 def _segment_segment(a0, a1, b0, b1) -> float:
@@ -320,21 +387,23 @@ def _segment_segment(a0, a1, b0, b1) -> float:
 def _box_disc_np(pose, size, centre) -> float:
     """Signed distance from the box (pose, size) to a point (negative inside)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    rel = np.asarray(centre, dtype=float) - np.asarray(pose[:2], dtype=float)
-    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
-    half = 0.5 * np.asarray(size, dtype=float)
-    outside = np.maximum(np.abs(local) - half, 0.0)
-    if outside.any():
-        return float(np.hypot(*outside))
-    return -float(np.min(half - np.abs(local)))
+    rx, ry = float(centre[0] - pose[0]), float(centre[1] - pose[1])
+    lx, ly = c * rx + s * ry, -s * rx + c * ry
+    hw, hh = 0.5 * float(size[0]), 0.5 * float(size[1])
+    ox, oy = max(abs(lx) - hw, 0.0), max(abs(ly) - hh, 0.0)
+    if ox > 0.0 or oy > 0.0:
+        return float(np.hypot(ox, oy))
+    return -min(hw - abs(lx), hh - abs(ly))
 
 
 def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[str, float]:
     """One copy's clearances (m, surfaces apart): ``object`` (box to the nearest disc), ``links``
-    (any link to the nearest disc), ``arms`` (any two links of different arms); ``inf`` where
-    there is nothing to measure."""
+    (any link to the nearest disc), ``arms`` (any two links of different arms but the pairs of
+    end links of two grasping arms, whose gap is the grasps'); ``inf`` where there is nothing to
+    measure.  The env's ``min_clearance`` info is the smallest of the three over an episode."""
     out = {"object": math.inf, "links": math.inf, "arms": math.inf}
     pts = [_joint_points_np(arm, q[i]) for i, arm in enumerate(scenario.arms)]
+    held = [arm.contact != "relative" for arm in scenario.arms]
     for x, y, r in discs:
         if r <= 0:
             continue
@@ -345,8 +414,10 @@ def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[s
                 out["links"] = min(out["links"], _point_segment(c, a, b) - r - link_radius)
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
-            for a0, a1 in zip(pts[i][:-1], pts[i][1:], strict=True):
-                for b0, b1 in zip(pts[j][:-1], pts[j][1:], strict=True):
+            for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:], strict=True)):
+                for kk, (b0, b1) in enumerate(zip(pts[j][:-1], pts[j][1:], strict=True)):
+                    if held[i] and held[j] and k == len(pts[i]) - 2 and kk == len(pts[j]) - 2:
+                        continue
                     out["arms"] = min(out["arms"], _segment_segment(a0, a1, b0, b1) - 2 * link_radius)
     return out
 

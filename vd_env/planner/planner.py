@@ -26,7 +26,15 @@ from ..geometry import wrap_angle
 from ..scenario import PROFILES, Scenario, check_times, stable_dt
 from ..validation import MIN_STEP, seconds
 from . import kernel
-from .obstacles import AVOID_FIELDS, MAX_OBSTACLES, avoidance_potential, copy_clearances, polygon_disc
+from .obstacles import (
+    AVOID_FIELDS,
+    MAX_OBSTACLES,
+    PHYSICAL_LINK_RADIUS,
+    avoidance_potential,
+    copy_clearances,
+    polygon_disc,
+    smallest_clearance,
+)
 
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
@@ -412,15 +420,32 @@ class Planner:
     def clearances(self, state: PlannerState) -> dict[str, np.ndarray]:
         """Each copy's clearances (m, surfaces apart; ``inf`` where nothing is measured), (B,)
         each: ``object`` (the box to the nearest obstacle), ``links`` (any link to an obstacle),
-        ``arms`` (two links of different arms), and ``min`` of the three.  Links are
-        ``avoidance.link_radius`` thick (0.02 m without avoidance, the physics world's links)."""
+        ``arms`` (two links of different arms but two grasping end links), and ``min`` of the
+        three.  Links are ``avoidance.link_radius`` thick (0.02 m without avoidance, the physics
+        world's links).  In numpy, written apart from the compiled :meth:`smallest_clearance`."""
         avoid = self.scenario.avoidance
-        radius = 0.02 if avoid is None else avoid.link_radius
+        radius = PHYSICAL_LINK_RADIUS if avoid is None else avoid.link_radius
         rows = [copy_clearances(self.scenario, state.task_pose[b], state.q[b], self.obstacle_discs(b), radius)
                 for b in range(state.batch_size)]
         out = {key: np.array([r[key] for r in rows]) for key in ("object", "links", "arms")}
         out["min"] = np.minimum(np.minimum(out["object"], out["links"]), out["arms"])
         return out
+
+    def smallest_clearance(self, state: PlannerState) -> np.ndarray:
+        """Each copy's smallest clearance now (B,), m: what the env's ``min_clearance`` info takes
+        the minimum of over an episode (compiled; :meth:`clearances`' ``min`` to rounding)."""
+        P = self._params
+        avoid = self.scenario.avoidance
+        radius = PHYSICAL_LINK_RADIUS if avoid is None else avoid.link_radius
+        pts = np.zeros((self.n_arms, self.max_joints + 1, 2))
+        return np.array([smallest_clearance(state.task_pose[b], state.q[b], P.n_joints, P.base, P.links, P.contact,
+                                            P.object_half[0], P.object_half[1], radius, self.obstacle_discs_row(b), pts)
+                         for b in range(state.batch_size)])
+
+    def obstacle_discs_row(self, b: int) -> np.ndarray:
+        """Copy ``b``'s row of the obstacle table (MAX_OBSTACLES, 3), empty discs included."""
+        table = self._params.obstacles
+        return table[min(int(b), table.shape[0] - 1)]
 
     def lock_joints(self, state: PlannerState, mask) -> None:
         """Lock joints (``mask`` True, shape (B, n, M) or (n, M)) from now on: their
