@@ -290,6 +290,25 @@ def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bo
     return bool(np.any((np.abs(x) < w / 2 + half) & (np.abs(y) < h / 2 + half)))
 
 
+def arm_loop_windings(scenario, q: np.ndarray, pose: np.ndarray, point) -> tuple[int, ...]:
+    """The winding number of ``point`` about the loop of each pair of arms ``i < j`` (design doc
+    §13, eq. 13.13): base ``i``, along arm ``i``'s links to its end point, through the task point
+    to arm ``j``'s end point, back along arm ``j``'s links to base ``j``, straight to base ``i``.
+    A motion in which no link and not the box touches a post at ``point`` keeps every entry; a
+    post whose entries differ between the start and the target postures cannot be passed."""
+    p = np.asarray(point, dtype=float)
+    chains = [joint_positions(arm.base, np.asarray(arm.links), np.asarray(q[i, : arm.n_joints], dtype=float))
+              for i, arm in enumerate(scenario.arms)]
+    out = []
+    for i in range(len(chains)):
+        for j in range(i + 1, len(chains)):
+            loop = np.vstack([chains[i], np.asarray(pose[:2], dtype=float)[None], chains[j][::-1], chains[i][:1]])
+            v = loop - p
+            turn = np.diff(np.arctan2(v[:, 1], v[:, 0]))
+            out.append(int(round(float(np.sum((turn + np.pi) % (2 * np.pi) - np.pi)) / (2 * np.pi))))
+    return tuple(out)
+
+
 def joint_mask(batch: int, n_arms: int, max_joints: int, entries) -> np.ndarray:
     """A (batch, n, M) joint mask, True at each ``(copy, arm, joint)`` of ``entries``."""
     mask = np.zeros((batch, n_arms, max_joints), dtype=bool)
