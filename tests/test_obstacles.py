@@ -97,6 +97,36 @@ def test_arm_torques_share_one_potential_per_pair():
             assert torque[i, m] == pytest.approx(expected, rel=1e-5, abs=1e-6)
 
 
+def test_the_arms_term_in_the_self_motion_moves_no_end_point():
+    # eq. 13.14: with arm_null_space the arms' potential acts in each holding arm's null space
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3, arm_null_space=1.0)
+    full = dataclasses.replace(avoid, arm_null_space=0.0)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        qs = np.array([np.asarray(a.q0) + rng.normal(0, 0.4, 4) for a in FIG5.arms])
+        if avoidance_potential(FIG5, avoid, np.zeros(3), qs, []) > 1.0:
+            break
+
+    def state(p):
+        s = p.initial_state()
+        s.q[0] = qs
+        s.target[:] = s.task_pose
+        return s
+
+    projected, p = _avoidance_torque(avoid, state, [])
+    unprojected, _ = _avoidance_torque(full, state, [])
+    for i, arm in enumerate(FIG5.arms):
+        th = arm.base[2] + np.cumsum(qs[i])
+        L = np.asarray(arm.links)
+        A = np.array([[-(L[j:] * np.sin(th[j:])).sum() for j in range(4)],
+                      [(L[j:] * np.cos(th[j:])).sum() for j in range(4)], [1.0] * 4])
+        assert np.abs(A @ projected[i]).max() < 1e-9 * max(np.abs(unprojected[i]).max(), 1.0)
+        # what is left is the potential's torque less its end-point part: N (-dU/dq)
+        N = np.eye(4) - A.T @ np.linalg.solve(A @ A.T, A)
+        np.testing.assert_allclose(projected[i], N @ unprojected[i], atol=1e-6)
+    assert np.abs(projected).max() > 0.1  # the arms are in range and the self-motion is pushed
+
+
 def test_object_share_does_the_power_of_minus_dU_and_the_gyroscopic_force_none():
     avoid = Avoidance(link_gain=0.0, arm_gain=0.0, object_range=0.05)
     disc = (0.0, -0.17, 0.04)  # 3 cm below the box: in the object's range and the gyroscopic shell

@@ -258,7 +258,7 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
         for i in range(n):
             joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
         for i in range(n):
-            link_torques(i, n, n_joints, links, contact, mode, P.avoid_gain, obst, pts, avoid_tau[i])
+            link_torques(i, n, n_joints, links, contact, mode, active[i], P.avoid_gain, obst, pts, avoid_tau[i])
         fo0, fo1, fo2 = object_force(X, V, target, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
         holding = 0
         for i in range(n):

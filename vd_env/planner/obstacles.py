@@ -39,12 +39,12 @@ from numba import njit
 MAX_OBSTACLES = 4
 #: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
-                "gyro_range", "link_radius", "detour_margin")
-(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM) = range(len(AVOID_FIELDS))
+                "gyro_range", "link_radius", "detour_margin", "arm_null_space")
+(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM, A_AN) = range(len(AVOID_FIELDS))
 #: Half a link's thickness (m) in the physics world: the clearances' where a scenario has no avoidance.
 PHYSICAL_LINK_RADIUS = 0.02
 #: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
-RELATIVE_CODE, COUPLED_CODE = 2, 0
+RELATIVE_CODE, COUPLED_CODE, POINT_CODE = 2, 0, 1
 
 
 def polygon_disc(poly) -> tuple[float, float, float]:
@@ -128,11 +128,12 @@ def _push_link(pts, k, xx, xy, ux, uy, f, torque):
 
 
 @njit(cache=True, inline="always")
-def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque):
+def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts, torque):
     """Arm ``i``'s avoidance torque ``-dU/dq^i`` into ``torque`` (M,) (zeroed here): its links
     against the obstacle discs ``obst`` (K, 3) and against the links of every other arm but the
     pairs of end links of two holding arms (eq. 13.5).  ``pts`` (n, M + 1, 2) holds every arm's
-    joint positions (:func:`joint_points`)."""
+    joint positions (:func:`joint_points`).  With ``arm_null_space`` the arms' part acts in the
+    arm's self-motion only (eq. 13.14; a holding arm: ``active`` (M,) its free joints)."""
     m = n_joints[i]
     for k in range(torque.shape[0]):
         torque[k] = 0.0
@@ -146,21 +147,8 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
         ay = pts[i, k, 1]
         bx = pts[i, k + 1, 0]
         by = pts[i, k + 1, 1]
-        if kl > 0.0:
-            for o in range(obst.shape[0]):
-                r = obst[o, 2]
-                if r <= 0.0:
-                    continue
-                xx, xy = _closest_on_segment(obst[o, 0], obst[o, 1], ax, ay, bx, by)
-                ux = xx - obst[o, 0]
-                uy = xy - obst[o, 1]
-                dc = math.sqrt(ux * ux + uy * uy)
-                d = dc - r - rl
-                if d >= dl or dc <= 1e-12:
-                    continue
-                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
         if ka <= 0.0:
-            continue
+            break
         half = 0.5 * links[i, k]
         mx = 0.5 * (ax + bx)
         my = 0.5 * (ay + by)
@@ -205,6 +193,73 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
                 if d >= da or dc <= 1e-12:
                     continue
                 _push_link(pts[i], k, px, py, (px - ox) / dc, (py - oy) / dc, ka * (da - d), torque)
+    if ka > 0.0 and avoid[A_AN] > 0.0 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
+        _self_motion(pts[i], m, active, contact[i] == POINT_CODE, torque)
+    if kl > 0.0:
+        for k in range(m):
+            ax = pts[i, k, 0]
+            ay = pts[i, k, 1]
+            bx = pts[i, k + 1, 0]
+            by = pts[i, k + 1, 1]
+            for o in range(obst.shape[0]):
+                r = obst[o, 2]
+                if r <= 0.0:
+                    continue
+                xx, xy = _closest_on_segment(obst[o, 0], obst[o, 1], ax, ay, bx, by)
+                ux = xx - obst[o, 0]
+                uy = xy - obst[o, 1]
+                dc = math.sqrt(ux * ux + uy * uy)
+                d = dc - r - rl
+                if d >= dl or dc <= 1e-12:
+                    continue
+                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
+
+
+@njit(cache=True, inline="always")
+def _self_motion(p, m, active, point, torque):
+    """``torque <- N torque`` with ``N = I - A^T (A A^T)^-1 A`` (eq. 13.14): the part of a holding
+    arm's torque that moves no end point (``A tau = 0``), so it never reaches ``lambda`` nor the
+    object.  ``A``'s rows: ``J`` at the end point ``p[m]`` and, for a rigid grasp, the angle's row
+    ``active``; a tiny ``(A A^T)`` regularisation keeps it finite at singular postures."""
+    ex = p[m, 0]
+    ey = p[m, 1]
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    b0 = b1 = b2 = 0.0
+    for k in range(m):
+        a = active[k]
+        jx = -(ey - p[k, 1]) * a
+        jy = (ex - p[k, 0]) * a
+        jr = 0.0 if point else a
+        a00 += jx * jx
+        a01 += jx * jy
+        a02 += jx * jr
+        a11 += jy * jy
+        a12 += jy * jr
+        a22 += jr * jr
+        b0 += jx * torque[k]
+        b1 += jy * torque[k]
+        b2 += jr * torque[k]
+    eps = 1e-9
+    if point:
+        a22 = 1.0  # one row fewer: the 3x3 solve with the angle's row and column the identity's
+        b2 = 0.0
+    a00 += eps
+    a11 += eps
+    a22 += eps
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    y0 = (c00 * b0 + c01 * b1 + c02 * b2) / det
+    y1 = (c01 * b0 + c11 * b1 + c12 * b2) / det
+    y2 = (c02 * b0 + c12 * b1 + c22 * b2) / det
+    for k in range(m):
+        a = active[k]
+        jr = 0.0 if point else a
+        torque[k] -= -(ey - p[k, 1]) * a * y0 + (ex - p[k, 0]) * a * y1 + jr * y2
 
 
 @njit(cache=True, inline="always")

@@ -365,7 +365,7 @@ def avoidance_from_raw(ctx: _Ctx, raw: Any) -> Avoidance | None:
     raw = _mapping(ctx, "avoidance", raw, _AVOID_KEYS)
     values = {}
     for key, value in raw.items():
-        if key.endswith("_gain") or key == "detour_margin":  # 0 switches the term off
+        if key.endswith("_gain") or key in ("detour_margin", "arm_null_space"):  # 0 switches the term off
             values[key] = _number(ctx, f"avoidance.{key}", value)
             if values[key] < 0:
                 raise ctx.fail(f"avoidance.{key}", f"must be >= 0, got {value}")

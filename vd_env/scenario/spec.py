@@ -147,6 +147,9 @@ class Avoidance:
         detour_margin: ``m`` (m) of the reference's detour (eq. 13.11): while the straight way to
             the target passes an obstacle disc closer than the box's circumscribed disc plus ``m``,
             the springs pull along the tangent to that circle instead; 0 = no detour.
+        arm_null_space: 1 = the arms' potential (eq. 13.7) acts in each holding arm's self-motion
+            only (eq. 13.14: projected off its end point's motion, so it never pushes the object
+            nor moves its rest pose), 0 = in full.
     """
 
     object_gain: float = 3000.0
@@ -159,11 +162,13 @@ class Avoidance:
     gyro_range: float = 0.15
     link_radius: float = 0.02
     detour_margin: float = 0.03
+    arm_null_space: float = 0.0
 
     def as_array(self) -> tuple[float, ...]:
         """The kernel's order (:data:`vd_env.planner.obstacles.AVOID_FIELDS`)."""
         return (self.object_gain, self.object_range, self.link_gain, self.link_range, self.arm_gain, self.arm_range,
-                self.gyro_gain, self.gyro_range, self.link_radius, self.detour_margin)
+                self.gyro_gain, self.gyro_range, self.link_radius, self.detour_margin,
+                self.arm_null_space)
 
 
 @dataclass(frozen=True)
