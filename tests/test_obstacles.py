@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from vd_env import Planner, load_scenario
-from vd_env.planner.obstacles import avoidance_potential
+from vd_env.planner.obstacles import avoidance_potential, detour_reference
 from vd_env.resources import config_path
 from vd_env.scenario import Avoidance, ConfigError, scenario_from_dict
 
@@ -49,7 +49,7 @@ def _fd_gradient(sc, avoidance, pose, q, discs, i, m, h=1e-6):
 
 
 def test_link_torques_are_minus_the_gradient_of_the_obstacle_potential():
-    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0)
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, arm_gain=0.0, link_range=0.07)
     base = _planner(None).initial_state()
     # a disc beside arm 0's second link, far from the box
     angles = np.cumsum(base.q[0, 0])
@@ -97,8 +97,38 @@ def test_arm_torques_share_one_potential_per_pair():
             assert torque[i, m] == pytest.approx(expected, rel=1e-5, abs=1e-6)
 
 
+def test_the_arms_term_in_the_self_motion_moves_no_end_point():
+    # eq. 13.14: with arm_null_space the arms' potential acts in each holding arm's null space
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3, arm_null_space=1.0)
+    full = dataclasses.replace(avoid, arm_null_space=0.0)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        qs = np.array([np.asarray(a.q0) + rng.normal(0, 0.4, 4) for a in FIG5.arms])
+        if avoidance_potential(FIG5, avoid, np.zeros(3), qs, []) > 1.0:
+            break
+
+    def state(p):
+        s = p.initial_state()
+        s.q[0] = qs
+        s.target[:] = s.task_pose
+        return s
+
+    projected, p = _avoidance_torque(avoid, state, [])
+    unprojected, _ = _avoidance_torque(full, state, [])
+    for i, arm in enumerate(FIG5.arms):
+        th = arm.base[2] + np.cumsum(qs[i])
+        L = np.asarray(arm.links)
+        A = np.array([[-(L[j:] * np.sin(th[j:])).sum() for j in range(4)],
+                      [(L[j:] * np.cos(th[j:])).sum() for j in range(4)], [1.0] * 4])
+        assert np.abs(A @ projected[i]).max() < 1e-9 * max(np.abs(unprojected[i]).max(), 1.0)
+        # what is left is the potential's torque less its end-point part: N (-dU/dq)
+        N = np.eye(4) - A.T @ np.linalg.solve(A @ A.T, A)
+        np.testing.assert_allclose(projected[i], N @ unprojected[i], atol=1e-6)
+    assert np.abs(projected).max() > 0.1  # the arms are in range and the self-motion is pushed
+
+
 def test_object_share_does_the_power_of_minus_dU_and_the_gyroscopic_force_none():
-    avoid = Avoidance(link_gain=0.0, arm_gain=0.0)
+    avoid = Avoidance(link_gain=0.0, arm_gain=0.0, object_range=0.05)
     disc = (0.0, -0.17, 0.04)  # 3 cm below the box: in the object's range and the gyroscopic shell
     xdot = np.array([0.05, -0.08, 0.2])
 
@@ -132,7 +162,9 @@ def test_energy_never_rises_and_the_chain_stays_shut_round_a_post_on_the_straigh
     disc = (0.15, 0.175, 0.0424)  # half-way along the straight path
     results = {}
     for gyro in (0.0, 1000.0):
-        p = _planner(Avoidance(gyro_gain=gyro), target=target)
+        # no detour (it moves the reference, eq. 13.11) and the ranges under which the potentials
+        # alone let the box into the post
+        p = _planner(Avoidance(gyro_gain=gyro, detour_margin=0.0, object_range=0.05, link_range=0.07), target=target)
         s = p.initial_state()
         p.set_obstacles([0], [[disc]])
         energy, clear = [], []
@@ -146,6 +178,48 @@ def test_energy_never_rises_and_the_chain_stays_shut_round_a_post_on_the_straigh
         results[gyro] = min(clear)
     # the potentials alone let the box into the post; the gyroscopic force takes it round
     assert results[0.0] < 0.0 < results[1000.0]
+
+
+def test_the_detour_keeps_the_box_clear_and_arrives_and_the_energy_falls_once_it_ends():
+    target = np.array([0.3, 0.35, np.pi / 6])
+    disc = (0.15, 0.175, 0.0424)  # on the straight path
+    avoid = Avoidance(gyro_gain=0.0, arm_gain=0.0)  # the detour alone (eq. 13.11), the arms unsprung
+    p = _planner(avoid, target=tuple(target))
+    s = p.initial_state()
+    p.set_obstacles([0], [[disc]])
+    discs = np.zeros((4, 3))
+    discs[0] = disc
+    half = 0.5 * np.array(FIG5.object_size)
+    energy, clear, detour = [], [], []
+    for _ in range(300):  # 15 s
+        p.step(s, 1)
+        d = p.diagnostics(s)
+        energy.append(d.energy[0])
+        clear.append(p.clearances(s)["object"][0])
+        ref = detour_reference(s.task_pose[0], target[0], target[1], half[0], half[1],
+                               np.array(avoid.as_array()), discs)
+        detour.append(not np.allclose(ref, target[:2]))
+        assert d.constraint_error[0] < 1e-9
+    detour = np.array(detour)
+    assert detour[:5].all() and not detour[-50:].any()  # the post blocks the straight way, then not
+    last = np.flatnonzero(detour).max()
+    assert np.diff(energy[last + 1:]).max() <= 1e-9 * energy[0]  # H + U never rises once the detour ends
+    assert min(clear) > 0.02  # the box keeps clear by about the margin
+    assert np.hypot(*(s.task_pose[0, :2] - target[:2])) < 0.01  # and arrives (the target is free)
+
+
+def test_the_compiled_clearance_is_the_numpy_one():
+    # the env's min_clearance info (compiled) against Planner.clearances (numpy, written apart)
+    rng = np.random.default_rng(7)
+    p = _planner(None)
+    s = p.initial_state(8)
+    s.q[:] += rng.normal(0.0, 0.5, s.q.shape)  # postures whose links come close or cross
+    s.task_pose[:] += rng.normal(0.0, 0.05, s.task_pose.shape)
+    p.set_obstacles(np.arange(8), [[(rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.4), 0.04)] for _ in range(8)])
+    compiled = p.smallest_clearance(s)
+    numpy = p.clearances(s)["min"]
+    assert np.all(np.isfinite(compiled)) and (compiled < 0.0).any() and (compiled > 0.0).any()
+    np.testing.assert_allclose(compiled, numpy, rtol=0, atol=1e-12)
 
 
 def test_avoidance_on_with_nothing_near_gives_the_papers_bits():

@@ -39,10 +39,12 @@ from numba import njit
 MAX_OBSTACLES = 4
 #: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
-                "gyro_range", "link_radius")
-(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL) = range(len(AVOID_FIELDS))
+                "gyro_range", "link_radius", "detour_margin", "arm_null_space")
+(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM, A_AN) = range(len(AVOID_FIELDS))
+#: Half a link's thickness (m) in the physics world: the clearances' where a scenario has no avoidance.
+PHYSICAL_LINK_RADIUS = 0.02
 #: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
-RELATIVE_CODE, COUPLED_CODE = 2, 0
+RELATIVE_CODE, COUPLED_CODE, POINT_CODE = 2, 0, 1
 
 
 def polygon_disc(poly) -> tuple[float, float, float]:
@@ -126,11 +128,12 @@ def _push_link(pts, k, xx, xy, ux, uy, f, torque):
 
 
 @njit(cache=True, inline="always")
-def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque):
+def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts, torque):
     """Arm ``i``'s avoidance torque ``-dU/dq^i`` into ``torque`` (M,) (zeroed here): its links
     against the obstacle discs ``obst`` (K, 3) and against the links of every other arm but the
     pairs of end links of two holding arms (eq. 13.5).  ``pts`` (n, M + 1, 2) holds every arm's
-    joint positions (:func:`joint_points`)."""
+    joint positions (:func:`joint_points`).  With ``arm_null_space`` the arms' part acts in the
+    arm's self-motion only (eq. 13.14; a holding arm: ``active`` (M,) its free joints)."""
     m = n_joints[i]
     for k in range(torque.shape[0]):
         torque[k] = 0.0
@@ -144,21 +147,8 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
         ay = pts[i, k, 1]
         bx = pts[i, k + 1, 0]
         by = pts[i, k + 1, 1]
-        if kl > 0.0:
-            for o in range(obst.shape[0]):
-                r = obst[o, 2]
-                if r <= 0.0:
-                    continue
-                xx, xy = _closest_on_segment(obst[o, 0], obst[o, 1], ax, ay, bx, by)
-                ux = xx - obst[o, 0]
-                uy = xy - obst[o, 1]
-                dc = math.sqrt(ux * ux + uy * uy)
-                d = dc - r - rl
-                if d >= dl or dc <= 1e-12:
-                    continue
-                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
         if ka <= 0.0:
-            continue
+            break
         half = 0.5 * links[i, k]
         mx = 0.5 * (ax + bx)
         my = 0.5 * (ay + by)
@@ -203,6 +193,73 @@ def link_torques(i, n, n_joints, links, contact, mode, avoid, obst, pts, torque)
                 if d >= da or dc <= 1e-12:
                     continue
                 _push_link(pts[i], k, px, py, (px - ox) / dc, (py - oy) / dc, ka * (da - d), torque)
+    if ka > 0.0 and avoid[A_AN] > 0.0 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
+        _self_motion(pts[i], m, active, contact[i] == POINT_CODE, torque)
+    if kl > 0.0:
+        for k in range(m):
+            ax = pts[i, k, 0]
+            ay = pts[i, k, 1]
+            bx = pts[i, k + 1, 0]
+            by = pts[i, k + 1, 1]
+            for o in range(obst.shape[0]):
+                r = obst[o, 2]
+                if r <= 0.0:
+                    continue
+                xx, xy = _closest_on_segment(obst[o, 0], obst[o, 1], ax, ay, bx, by)
+                ux = xx - obst[o, 0]
+                uy = xy - obst[o, 1]
+                dc = math.sqrt(ux * ux + uy * uy)
+                d = dc - r - rl
+                if d >= dl or dc <= 1e-12:
+                    continue
+                _push_link(pts[i], k, xx, xy, ux / dc, uy / dc, kl * (dl - d), torque)
+
+
+@njit(cache=True, inline="always")
+def _self_motion(p, m, active, point, torque):
+    """``torque <- N torque`` with ``N = I - A^T (A A^T)^-1 A`` (eq. 13.14): the part of a holding
+    arm's torque that moves no end point (``A tau = 0``), so it never reaches ``lambda`` nor the
+    object.  ``A``'s rows: ``J`` at the end point ``p[m]`` and, for a rigid grasp, the angle's row
+    ``active``; a tiny ``(A A^T)`` regularisation keeps it finite at singular postures."""
+    ex = p[m, 0]
+    ey = p[m, 1]
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    b0 = b1 = b2 = 0.0
+    for k in range(m):
+        a = active[k]
+        jx = -(ey - p[k, 1]) * a
+        jy = (ex - p[k, 0]) * a
+        jr = 0.0 if point else a
+        a00 += jx * jx
+        a01 += jx * jy
+        a02 += jx * jr
+        a11 += jy * jy
+        a12 += jy * jr
+        a22 += jr * jr
+        b0 += jx * torque[k]
+        b1 += jy * torque[k]
+        b2 += jr * torque[k]
+    eps = 1e-9
+    if point:
+        a22 = 1.0  # one row fewer: the 3x3 solve with the angle's row and column the identity's
+        b2 = 0.0
+    a00 += eps
+    a11 += eps
+    a22 += eps
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    y0 = (c00 * b0 + c01 * b1 + c02 * b2) / det
+    y1 = (c01 * b0 + c11 * b1 + c12 * b2) / det
+    y2 = (c02 * b0 + c12 * b1 + c22 * b2) / det
+    for k in range(m):
+        a = active[k]
+        jr = 0.0 if point else a
+        torque[k] -= -(ey - p[k, 1]) * a * y0 + (ex - p[k, 0]) * a * y1 + jr * y2
 
 
 @njit(cache=True, inline="always")
@@ -238,6 +295,128 @@ def object_force(X, V, target, half_w, half_h, avoid, obst):
     return f0, f1, f2
 
 
+@njit(cache=True, inline="always")
+def detour_reference(X, xr0, xr1, half_w, half_h, avoid, obst):
+    """The task point's position reference ``p_r`` with a detour round the obstacle discs
+    (eq. 13.11): while the straight segment from ``p_c`` to the reference ``x_r`` passes a disc
+    closer than ``R = r_o + |h| + m`` (the box's circumscribed disc plus ``detour_margin`` m, at
+    most the target's own distance to the disc), ``p_r = p_c + |x_r - p_c| t`` with ``t`` the
+    unit tangent from ``p_c`` to the circle ``R`` round the nearest such disc on the side of the
+    straight line away from it (the side with room); else ``x_r`` itself.  ``p_r`` is
+    continuous: where the segment grazes the circle the tangent is the straight direction."""
+    margin = avoid[A_DM]
+    if margin <= 0.0:
+        return xr0, xr1
+    px = X[0]
+    py = X[1]
+    ex = xr0 - px
+    ey = xr1 - py
+    l2 = ex * ex + ey * ey
+    if l2 <= 1e-18:
+        return xr0, xr1
+    box_r = math.sqrt(half_w * half_w + half_h * half_h)
+    best_s = math.inf
+    cx = cy = rc = 0.0
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        ox = obst[o, 0]
+        oy = obst[o, 1]
+        big = min(r + box_r + margin, math.hypot(xr0 - ox, xr1 - oy))  # the target stays outside the circle
+        s = ((ox - px) * ex + (oy - py) * ey) / l2
+        if s <= 0.0 or s >= 1.0:  # the disc is behind the task point or beyond the reference
+            continue
+        qx = px + s * ex - ox
+        qy = py + s * ey - oy
+        if qx * qx + qy * qy >= big * big or s >= best_s:
+            continue
+        best_s = s
+        cx = ox
+        cy = oy
+        rc = big
+    if best_s == math.inf:
+        return xr0, xr1
+    wx = cx - px
+    wy = cy - py
+    dc = math.sqrt(wx * wx + wy * wy)
+    if dc <= 1e-12:
+        return xr0, xr1
+    # the disc left of the line (cross > 0): pass on its right, turning (c - p) clockwise
+    sig = -1.0 if ex * wy - ey * wx > 0.0 else 1.0
+    beta = math.asin(rc / dc) if dc > rc else 0.5 * math.pi
+    cb = math.cos(sig * beta)
+    sb = math.sin(sig * beta)
+    ux = wx / dc
+    uy = wy / dc
+    length = math.sqrt(l2)
+    return px + length * (cb * ux - sb * uy), py + length * (sb * ux + cb * uy)
+
+
+@njit(cache=True, inline="always")
+def _segment_distance(px, py, ax, ay, bx, by):
+    """``|p - x|`` for ``x`` the point of segment ``a b`` nearest ``p`` (:func:`_point_segment`'s
+    arithmetic, operation for operation)."""
+    abx = bx - ax
+    aby = by - ay
+    l2 = abx * abx + aby * aby
+    s = 0.0
+    if l2 != 0.0:
+        s = min(1.0, max(0.0, ((px - ax) * abx + (py - ay) * aby) / l2))
+    return math.hypot(ax + s * abx - px, ay + s * aby - py)
+
+
+@njit(cache=True, inline="always")
+def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, link_radius, obst, pts):
+    """The smallest clearance of one copy (m, surfaces apart): the box and every link against the
+    obstacle discs, every pair of links of different arms but two grasping end links (the env's
+    ``min_clearance`` info, per step; :func:`copy_clearances` in numpy, the same bits); ``inf``
+    where there is nothing to measure.  ``pts`` (n, M + 1, 2) is scratch."""
+    n = n_joints.shape[0]
+    for i in range(n):
+        joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
+    best = math.inf
+    c = math.cos(X[2])
+    s = math.sin(X[2])
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        rx = obst[o, 0] - X[0]
+        ry = obst[o, 1] - X[1]
+        lx = c * rx + s * ry
+        ly = -s * rx + c * ry
+        ox = max(abs(lx) - half_w, 0.0)
+        oy = max(abs(ly) - half_h, 0.0)
+        d = math.hypot(ox, oy) if ox > 0.0 or oy > 0.0 else -min(half_w - abs(lx), half_h - abs(ly))
+        best = min(best, d - r)
+        for i in range(n):
+            for k in range(n_joints[i]):
+                d = _segment_distance(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0],
+                                      pts[i, k + 1, 1])
+                best = min(best, d - r - link_radius)
+    for i in range(n):
+        for j in range(i + 1, n):
+            for k in range(n_joints[i]):
+                a0x, a0y, a1x, a1y = pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0], pts[i, k + 1, 1]
+                for kk in range(n_joints[j]):
+                    if (contact[i] != RELATIVE_CODE and contact[j] != RELATIVE_CODE and k == n_joints[i] - 1
+                            and kk == n_joints[j] - 1):
+                        continue  # two grasping end links: their gap is the grasps'
+                    b0x, b0y, b1x, b1y = pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1]
+                    # no pair of points is nearer than the midpoints' distance less the half lengths:
+                    # a pair that cannot lower ``best`` is skipped (the result is the same number)
+                    gap = math.hypot(0.5 * (b0x + b1x - a0x - a1x), 0.5 * (b0y + b1y - a0y - a1y))
+                    if gap - 0.5 * (links[i, k] + links[j, kk]) - 2.0 * link_radius >= best:
+                        continue
+                    d = min(min(min(_segment_distance(a0x, a0y, b0x, b0y, b1x, b1y),
+                                    _segment_distance(a1x, a1y, b0x, b0y, b1x, b1y)),
+                                _segment_distance(b0x, b0y, a0x, a0y, a1x, a1y)),
+                            _segment_distance(b1x, b1y, a0x, a0y, a1x, a1y))
+                    best = min(best, d - 2.0 * link_radius)
+    return best
+
+
 # ---------------------------------------------------------------------------- numpy: U and clearances
 def _joint_points_np(arm, q) -> np.ndarray:
     th = arm.base[2] + np.cumsum(np.asarray(q, dtype=float)[: arm.n_joints])
@@ -246,10 +425,11 @@ def _joint_points_np(arm, q) -> np.ndarray:
 
 
 def _point_segment(p, a, b) -> float:
-    ab = b - a
-    l2 = float(ab @ ab)
-    s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / l2))
-    return float(np.hypot(*(a + s * ab - p)))
+    # scalar arithmetic in the order of :func:`_segment_distance` (the env's compiled info): the same bits
+    abx, aby = float(b[0] - a[0]), float(b[1] - a[1])
+    l2 = abx * abx + aby * aby
+    s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, ((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / l2))
+    return float(np.hypot(a[0] + s * abx - p[0], a[1] + s * aby - p[1]))
 
 
 def _segment_segment(a0, a1, b0, b1) -> float:
@@ -262,21 +442,23 @@ def _segment_segment(a0, a1, b0, b1) -> float:
 def _box_disc_np(pose, size, centre) -> float:
     """Signed distance from the box (pose, size) to a point (negative inside)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    rel = np.asarray(centre, dtype=float) - np.asarray(pose[:2], dtype=float)
-    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
-    half = 0.5 * np.asarray(size, dtype=float)
-    outside = np.maximum(np.abs(local) - half, 0.0)
-    if outside.any():
-        return float(np.hypot(*outside))
-    return -float(np.min(half - np.abs(local)))
+    rx, ry = float(centre[0] - pose[0]), float(centre[1] - pose[1])
+    lx, ly = c * rx + s * ry, -s * rx + c * ry
+    hw, hh = 0.5 * float(size[0]), 0.5 * float(size[1])
+    ox, oy = max(abs(lx) - hw, 0.0), max(abs(ly) - hh, 0.0)
+    if ox > 0.0 or oy > 0.0:
+        return float(np.hypot(ox, oy))
+    return -min(hw - abs(lx), hh - abs(ly))
 
 
 def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[str, float]:
     """One copy's clearances (m, surfaces apart): ``object`` (box to the nearest disc), ``links``
-    (any link to the nearest disc), ``arms`` (any two links of different arms); ``inf`` where
-    there is nothing to measure."""
+    (any link to the nearest disc), ``arms`` (any two links of different arms but the pairs of
+    end links of two grasping arms, whose gap is the grasps'); ``inf`` where there is nothing to
+    measure.  The env's ``min_clearance`` info is the smallest of the three over an episode."""
     out = {"object": math.inf, "links": math.inf, "arms": math.inf}
     pts = [_joint_points_np(arm, q[i]) for i, arm in enumerate(scenario.arms)]
+    held = [arm.contact != "relative" for arm in scenario.arms]
     for x, y, r in discs:
         if r <= 0:
             continue
@@ -287,8 +469,10 @@ def copy_clearances(scenario, task_pose, q, discs, link_radius: float) -> dict[s
                 out["links"] = min(out["links"], _point_segment(c, a, b) - r - link_radius)
     for i in range(len(pts)):
         for j in range(i + 1, len(pts)):
-            for a0, a1 in zip(pts[i][:-1], pts[i][1:], strict=True):
-                for b0, b1 in zip(pts[j][:-1], pts[j][1:], strict=True):
+            for k, (a0, a1) in enumerate(zip(pts[i][:-1], pts[i][1:], strict=True)):
+                for kk, (b0, b1) in enumerate(zip(pts[j][:-1], pts[j][1:], strict=True)):
+                    if held[i] and held[j] and k == len(pts[i]) - 2 and kk == len(pts[j]) - 2:
+                        continue
                     out["arms"] = min(out["arms"], _segment_segment(a0, a1, b0, b1) - 2 * link_radius)
     return out
 
