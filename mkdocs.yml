@@ -76,6 +76,7 @@ nav:
   - Speed:
       - speed.md
       - Every table: bench.md
+      - The sweeps behind the charts: figures/bench/bench.md
   - Architecture: architecture.md
   - API reference:
       - api/index.md
