@@ -113,6 +113,8 @@ SLOW: list[tuple[str, str]] = [
     (r"--policy runs/\S+\.zip", "loads an SB3 model: ~10 s per command (torch)"),
     (r"vd-env reproduce", "the paper's four cases and their figures: ~21 s without the GIFs"),
     (r"python -m baselines\.faults", "the fault campaign's fixed cases: ~27 s"),
+    (r"^python -m baselines\.benchmark --from-policies --out", "re-plays every shipped model on its row's 100 "
+                                                               "episodes: 83 s with 2 shipped rows, minutes with 15"),
 ]
 
 #: What a block builds on: ``(document, pattern in the block, pattern in the earlier block it
