@@ -354,24 +354,27 @@ def detour_reference(X, xr0, xr1, half_w, half_h, avoid, obst):
 
 
 @njit(cache=True, inline="always")
-def _segment_distance(px, py, ax, ay, bx, by):
-    """``|p - x|`` for ``x`` the point of segment ``a b`` nearest ``p`` (:func:`_point_segment`'s
-    arithmetic, operation for operation)."""
+def _segment_distance2(px, py, ax, ay, bx, by):
+    """``|p - x|^2`` for ``x`` the point of segment ``a b`` nearest ``p`` (squared: the minimum of
+    many is taken before the one square root)."""
     abx = bx - ax
     aby = by - ay
     l2 = abx * abx + aby * aby
     s = 0.0
     if l2 != 0.0:
         s = min(1.0, max(0.0, ((px - ax) * abx + (py - ay) * aby) / l2))
-    return math.hypot(ax + s * abx - px, ay + s * aby - py)
+    dx = ax + s * abx - px
+    dy = ay + s * aby - py
+    return dx * dx + dy * dy
 
 
 @njit(cache=True, inline="always")
 def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, link_radius, obst, pts):
     """The smallest clearance of one copy (m, surfaces apart): the box and every link against the
     obstacle discs, every pair of links of different arms but two grasping end links (the env's
-    ``min_clearance`` info, per step; :func:`copy_clearances` in numpy, the same bits); ``inf``
-    where there is nothing to measure.  ``pts`` (n, M + 1, 2) is scratch."""
+    ``min_clearance`` info, per step; :func:`copy_clearances` in numpy, the same to rounding);
+    ``inf`` where there is nothing to measure.  ``pts`` (n, M + 1, 2) is scratch.  Squared
+    distances, one root per disc and one for the arms: it runs in every env step."""
     n = n_joints.shape[0]
     for i in range(n):
         joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
@@ -388,13 +391,16 @@ def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, lin
         ly = -s * rx + c * ry
         ox = max(abs(lx) - half_w, 0.0)
         oy = max(abs(ly) - half_h, 0.0)
-        d = math.hypot(ox, oy) if ox > 0.0 or oy > 0.0 else -min(half_w - abs(lx), half_h - abs(ly))
+        d = math.sqrt(ox * ox + oy * oy) if ox > 0.0 or oy > 0.0 else -min(half_w - abs(lx), half_h - abs(ly))
         best = min(best, d - r)
+        near2 = math.inf
         for i in range(n):
             for k in range(n_joints[i]):
-                d = _segment_distance(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0],
-                                      pts[i, k + 1, 1])
-                best = min(best, d - r - link_radius)
+                near2 = min(near2, _segment_distance2(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1],
+                                                      pts[i, k + 1, 0], pts[i, k + 1, 1]))
+        best = min(best, math.sqrt(near2) - r - link_radius)
+    near2 = math.inf
+    near = math.inf
     for i in range(n):
         for j in range(i + 1, n):
             for k in range(n_joints[i]):
@@ -405,16 +411,20 @@ def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, lin
                         continue  # two grasping end links: their gap is the grasps'
                     b0x, b0y, b1x, b1y = pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1]
                     # no pair of points is nearer than the midpoints' distance less the half lengths:
-                    # a pair that cannot lower ``best`` is skipped (the result is the same number)
-                    gap = math.hypot(0.5 * (b0x + b1x - a0x - a1x), 0.5 * (b0y + b1y - a0y - a1y))
-                    if gap - 0.5 * (links[i, k] + links[j, kk]) - 2.0 * link_radius >= best:
+                    # a pair that cannot come nearer than ``near`` is skipped
+                    gx = 0.5 * (b0x + b1x - a0x - a1x)
+                    gy = 0.5 * (b0y + b1y - a0y - a1y)
+                    reach = near + 0.5 * (links[i, k] + links[j, kk])
+                    if gx * gx + gy * gy >= reach * reach:
                         continue
-                    d = min(min(min(_segment_distance(a0x, a0y, b0x, b0y, b1x, b1y),
-                                    _segment_distance(a1x, a1y, b0x, b0y, b1x, b1y)),
-                                _segment_distance(b0x, b0y, a0x, a0y, a1x, a1y)),
-                            _segment_distance(b1x, b1y, a0x, a0y, a1x, a1y))
-                    best = min(best, d - 2.0 * link_radius)
-    return best
+                    d2 = min(min(min(_segment_distance2(a0x, a0y, b0x, b0y, b1x, b1y),
+                                     _segment_distance2(a1x, a1y, b0x, b0y, b1x, b1y)),
+                                 _segment_distance2(b0x, b0y, a0x, a0y, a1x, a1y)),
+                             _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
+                    if d2 < near2:
+                        near2 = d2
+                        near = math.sqrt(d2)
+    return min(best, near - 2.0 * link_radius)
 
 
 # ---------------------------------------------------------------------------- numpy: U and clearances
@@ -425,7 +435,6 @@ def _joint_points_np(arm, q) -> np.ndarray:
 
 
 def _point_segment(p, a, b) -> float:
-    # scalar arithmetic in the order of :func:`_segment_distance` (the env's compiled info): the same bits
     abx, aby = float(b[0] - a[0]), float(b[1] - a[1])
     l2 = abx * abx + aby * aby
     s = 0.0 if l2 == 0.0 else min(1.0, max(0.0, ((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / l2))
