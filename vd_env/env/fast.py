@@ -198,7 +198,8 @@ class CompiledStep:
         out["min_clearance"] = f[:, 5].copy()
         return out
 
-    def _shared(self, b: int) -> tuple[list, bool]:
+    def _shared(self, b: int) -> tuple[list, list]:
+        """Copy ``b``'s infos shared by every agent: the keys before the per-arm ones, and after them."""
         f, bo = self.out.info_float[b].tolist(), self.out.info_bool[b].tolist()
         return [f[0], f[1], f[2], f[3], bo[0], bo[1], bo[2], bo[3], f[4], int(self.core.steps[b]), bo[4]], [bo[5], f[5]]
 
