@@ -72,25 +72,31 @@ def test_link_torques_are_minus_the_gradient_of_the_obstacle_potential():
             assert torque[i, m] == pytest.approx(expected, rel=1e-5, abs=1e-6)
 
 
-def test_arm_torques_share_one_potential_per_pair():
-    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3)
+def _posture_with_arms_in_range(avoid):
+    """Fig. 5's arms in a random posture (chains open: the arms' torques depend on q alone) with
+    two arms within ``avoid``'s range of each other (the same draw for every test)."""
     rng = np.random.default_rng(3)
-    q = FIG5.arms[0].q0
-    for _ in range(200):  # a posture (chains open: the torques depend on q alone) with two arms in range
+    for _ in range(200):
         qs = np.array([np.asarray(a.q0) + rng.normal(0, 0.4, 4) for a in FIG5.arms])
         if avoidance_potential(FIG5, avoid, np.zeros(3), qs, []) > 1.0:
-            q = qs
-            break
-    else:
-        pytest.fail("no posture with two arms in range")
+            return qs
+    pytest.fail("no posture with two arms in range")
 
+
+def _state_at(q):
+    """A state factory for :func:`_avoidance_torque`: the initial state with the arms at ``q``, at rest on target."""
     def state(p):
         s = p.initial_state()
         s.q[0] = q
         s.target[:] = s.task_pose
         return s
+    return state
 
-    torque, p = _avoidance_torque(avoid, state, [])
+
+def test_arm_torques_share_one_potential_per_pair():
+    avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3)
+    q = _posture_with_arms_in_range(avoid)
+    torque, p = _avoidance_torque(avoid, _state_at(q), [])
     for i in range(3):
         for m in range(4):
             expected = -_fd_gradient(FIG5, avoid, np.zeros(3), q, [], i, m)
@@ -101,18 +107,8 @@ def test_the_arms_term_in_the_self_motion_moves_no_end_point():
     # eq. 13.14: with arm_null_space the arms' potential acts in each holding arm's null space
     avoid = Avoidance(object_gain=0.0, gyro_gain=0.0, link_gain=0.0, arm_range=0.3, arm_null_space=1.0)
     full = dataclasses.replace(avoid, arm_null_space=0.0)
-    rng = np.random.default_rng(3)
-    for _ in range(200):
-        qs = np.array([np.asarray(a.q0) + rng.normal(0, 0.4, 4) for a in FIG5.arms])
-        if avoidance_potential(FIG5, avoid, np.zeros(3), qs, []) > 1.0:
-            break
-
-    def state(p):
-        s = p.initial_state()
-        s.q[0] = qs
-        s.target[:] = s.task_pose
-        return s
-
+    qs = _posture_with_arms_in_range(avoid)
+    state = _state_at(qs)
     projected, p = _avoidance_torque(avoid, state, [])
     unprojected, _ = _avoidance_torque(full, state, [])
     for i, arm in enumerate(FIG5.arms):

@@ -35,6 +35,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..geometry import sym3_cofactors
+
 #: Obstacle discs kept per copy of a batch.
 MAX_OBSTACLES = 4
 #: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
@@ -246,13 +248,7 @@ def _self_motion(p, m, active, point, torque):
     a00 += eps
     a11 += eps
     a22 += eps
-    c00 = a11 * a22 - a12 * a12
-    c01 = a02 * a12 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c11 = a00 * a22 - a02 * a02
-    c12 = a01 * a02 - a00 * a12
-    c22 = a00 * a11 - a01 * a01
-    det = a00 * c00 + a01 * c01 + a02 * c02
+    c00, c01, c02, c11, c12, c22, det = sym3_cofactors(a00, a01, a02, a11, a12, a22)
     y0 = (c00 * b0 + c01 * b1 + c02 * b2) / det
     y1 = (c01 * b0 + c11 * b1 + c12 * b2) / det
     y2 = (c02 * b0 + c12 * b1 + c22 * b2) / det
