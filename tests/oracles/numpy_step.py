@@ -89,8 +89,8 @@ class NumpyStepCore(MultiArmCore):
         clipped = over.sum(axis=2)
         self.clipped_total += clipped
         a = np.clip(a, -1.0, 1.0)
-        self._step_world(self.scale * a)
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(over="ignore", invalid="ignore"):  # as the core's step (a diverging copy warns nothing)
+            self._step_world(self.scale * a)
             snap = self.world.snapshot()
         diverged = out_of_range(snap)
         if diverged.any():  # never let NaN or inf out: report the copy as failed, observe zeros

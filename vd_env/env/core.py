@@ -261,7 +261,7 @@ class MultiArmCore:
 
     def _sense_reset(self, index: np.ndarray) -> None:
         """Sense, observe and score the copies ``index`` just reset (the initial error ``e_0``)."""
-        self.fast.set_obstacles(index, [self.episodes[b].obstacles for b in index])
+        self.fast.set_obstacles(index, [self.obstacles[b] for b in index])
         self._snap = None
         if not self.fast.reset(index):
             raise ValueError(self._bad_draw())
@@ -303,10 +303,7 @@ class MultiArmCore:
         if self.handover is not None:
             mode_before = self.world.coupling()
             self._schedule()
-        # A diverging copy (caught afterwards and reported as failed) must not spam overflow
-        # warnings from inside the world.
-        with np.errstate(over="ignore", invalid="ignore"):
-            self.world.step(torque, planner_torque=self.action_mode == "residual")
+        self.world.step(torque, planner_torque=self.action_mode == "residual")
         self.steps += 1  # in place: the compiled step holds this array
         if self.handover is not None:  # only handover tasks change who holds the object
             self._record_coupling(mode_before)
@@ -343,8 +340,10 @@ class MultiArmCore:
         bad = fast.act(a)
         if bad >= 0:
             self._refuse_action(a, np.unravel_index(bad, a.shape))
-        self._step_world(fast.torque)
+        # A diverging copy (caught by finish and reported as failed) must not spam overflow
+        # warnings from inside the world.
         with np.errstate(over="ignore", invalid="ignore"):
+            self._step_world(fast.torque)
             fast.finish(self._step_events)
         self._snap = None
         return StepResult(*fast.result())

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import threads
+from ..entry import Bound
 from ..worlds import WorldSnapshot
 from . import compiled as K
 from .layout import AGENT_INFO_KEYS, INFO_BOOL, INFO_FLOAT, PER_ARM_INFO
@@ -91,6 +92,19 @@ class CompiledStep:
         self._ws = planner._workspace(B)
         self._planner = planner
         self._params = planner._params
+        self._mode_before = np.zeros((B, n), dtype=np.int64)
+        # The kernels' arguments are these persistent buffers (the core and the world update their
+        # arrays in place), so each kernel is called through its entry point (vd_env.entry): numba's
+        # type dispatch over their ~60-90 arrays cost more than the kernels' work on one copy.
+        state, book, p = self._state(), self._book(), self._params
+        tables = (p, self.cf, self.ci, self._ws, self.sensed, book, self.grasps, self.static, self.out, self.scratch)
+        self._reset_kernel = Bound(K.reset_batch, (state, *tables), ((np.int64, 1),))
+        after = (self._mode_before, self.arrived)
+        self._step_kernels = (Bound(K.step_batch_serial, (state, *tables, *after), ((np.float64, 3),)),
+                              Bound(K.step_batch_parallel, (state, *tables, *after), ((np.float64, 3),)))
+        self._act_kernel = Bound(K.act_batch, (state, p, self.cf, book, self.out, self.scratch, self.effort),
+                                 ((np.float64, 3),))
+        self._finish_kernel = Bound(K.finish_batch, (self.effort, state, *tables), ())
 
     # ------------------------------------------------------------------ kernel calls
     def _state(self) -> K.State:
@@ -119,24 +133,21 @@ class CompiledStep:
         state is out of range."""
         if not self.virtual:
             self.observe_world([[] for _ in range(self.core.batch_size)])
-        bad = K.reset_batch(index, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(),
-                            self.grasps, self.static, self.out, self.scratch)
-        return bad == 0
+        return self._reset_kernel(index) == 0
 
     def step(self, a: np.ndarray, mode_before: np.ndarray) -> int:
         """One step of every copy with actions ``a`` (B, n, M) float64, C order; returns the flat
         index of the first non-finite action (nothing moved) or -1."""
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        args = (a, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(), self.grasps,
-                self.static, self.out, self.scratch, mode_before, self.arrived)
+        self._mode_before[:] = mode_before
         with threads.kernel_region(self.core.batch_size, self._planner.num_threads) as parallel:  # the planner's rule
-            return (K.step_batch_parallel if parallel else K.step_batch_serial)(*args)
+            return self._step_kernels[parallel](a)
 
     # ------------------------------------------------------------------ a world that steps itself
     def act(self, a: np.ndarray) -> int:
         """The actions ``a`` (B, n, M) float64, C order, as torques in :attr:`torque` (and their
         effort and clip counts); returns the flat index of the first non-finite action or -1."""
-        return K.act_batch(a, self._state(), self._params, self.cf, self._book(), self.out, self.scratch, self.effort)
+        return self._act_kernel(a)
 
     def observe_world(self, step_events: list[list[dict]]) -> None:
         """Read what the world measures beside the planner's state: its grasps (and this step's
@@ -159,8 +170,7 @@ class CompiledStep:
         """Everything after the world's step: sensing to infos (:func:`~vd_env.env.compiled.finish_batch`)."""
         self.observe_world(step_events)
         self.ci[K.CI_MAX_CYCLES] = self.core.task.timing.max_cycles  # a property of the env: may change
-        K.finish_batch(self.effort, self._state(), self._params, self.cf, self.ci, self._ws, self.sensed, self._book(),
-                       self.grasps, self.static, self.out, self.scratch)
+        self._finish_kernel()
 
     # ------------------------------------------------------------------ what the core returns
     def result(self):

@@ -200,10 +200,15 @@ class MultiArmParallelEnv(ParallelEnv):
             raise KeyError(f"unknown agent(s) {unknown}; agents are {self.possible_agents}")
         M = self.core.max_joints
         batch = np.zeros((1, self.core.n_agents, M))
+        live = self.agents
         for i, agent in enumerate(self.possible_agents):
-            if agent in self.agents:  # an absent arm's action, if given, is ignored (design doc §12)
+            if agent in live:  # an absent arm's action, if given, is ignored (design doc §12)
                 # NaN / inf is refused, naming the agent, by the core's step
-                batch[0, i] = action_array(actions[agent], f"action of agent {agent!r}", (M,))
+                value = actions[agent]
+                if type(value) is np.ndarray and value.shape == (M,) and value.dtype.kind == "f":
+                    batch[0, i] = value  # what action_array would accept as it is (the common case)
+                else:
+                    batch[0, i] = action_array(value, f"action of agent {agent!r}", (M,))
         result = self.core.step(batch)
         self._obs = self.core.observations()[0]
         self._view.record()

@@ -105,6 +105,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 import pymunk
 
+from ...entry import Bound
 from ...kinematics import joint_positions
 from ...planner import COUPLED, Planner, PlannerState
 from ...scenario import Scenario
@@ -114,6 +115,7 @@ from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
+from .plan import APPROACH, NOT_FINITE, plan_period
 
 if TYPE_CHECKING:
     from ...planner.planner import Law
@@ -332,7 +334,11 @@ class PymunkWorld(World):
         self._ref_qd = np.zeros((B, S, n, M))
         self._ref_qdd = np.zeros((B, S, n, M))
         self._ref_lam = np.zeros((B, S, n, 3))
+        self._plan_kernel: Bound | None = None  # built at the first step (_planning)
         self._joint_torque = np.zeros((n, M))
+        # each period's share codes and squeeze forces of the holding grasps (control.reference_period)
+        self._share = np.zeros((B, n), dtype=np.int64)
+        self._squeeze = np.zeros((B, n, 2))
         # per-period scratch of the compiled substeps' grasp tables (every copy has n grasps)
         self._g_holding = np.zeros(n, dtype=bool)
         self._g_load = np.zeros(n)
@@ -648,20 +654,11 @@ class PymunkWorld(World):
         torque = np.asarray(torque, dtype=float)
         if torque.shape != self.state.q.shape or not torque.flags.c_contiguous:
             torque = np.ascontiguousarray(np.broadcast_to(torque, self.state.q.shape))
-        if not np.isfinite(torque).all():
-            raise ValueError("torque contains NaN or inf")
         B, P, S = self.batch_size, self.planner_steps, self.substeps
         s, plan = self.state, self._plan
-        # 1-2. plan from the measured state, keeping every planner step as a knot
-        plan.assign(slice(None), s)
-        self._knot_q[:, 0], self._knot_qd[:, 0] = plan.q, plan.qd
-        self._knot_X[:, 0], self._knot_V[:, 0] = plan.task_pose, plan.task_vel
-        for k in range(P):
-            self.planner.step(plan, 1, torque_extra=torque, planner_torque=bool(planner_torque))
-            self._knot_q[:, k + 1], self._knot_qd[:, k + 1] = plan.q, plan.qd
-            self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
-        share = np.full((B, self.n_arms), control.SHARE_NONE, dtype=np.int64)
-        squeeze = np.zeros((B, self.n_arms, 2))
+        share, squeeze = self._share, self._squeeze
+        share[:] = control.SHARE_NONE
+        squeeze[:] = 0.0
         modes = s.mode.tolist()
         for b, (cp, mode) in enumerate(zip(self._built(), modes, strict=True)):
             for g in cp.grasps:
@@ -677,11 +674,25 @@ class PymunkWorld(World):
         n, M = self.n_arms, self.max_joints
         self._ref_q, self._ref_qd, self._ref_qdd = (np.empty((B, S, n, M)) for _ in range(3))
         self._ref_lam = np.empty((B, S, n, 3))
-        control.reference_period(
-            self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
-            self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
-            self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
-        )
+        weight = 1.0 if planner_torque else 0.0
+        # 1-2. plan from the measured state, keeping every planner step as a knot, and the reference
+        status = self._planning()(self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam, torque, weight)
+        if status == NOT_FINITE:  # checked before anything moved
+            raise ValueError("torque contains NaN or inf")
+        if status == APPROACH:
+            # an arm approaches its grasp: it joins between planner steps (Planner.step), the same kernels
+            plan.assign(slice(None), s)
+            self._knot_q[:, 0], self._knot_qd[:, 0] = plan.q, plan.qd
+            self._knot_X[:, 0], self._knot_V[:, 0] = plan.task_pose, plan.task_vel
+            for k in range(P):
+                self.planner.step(plan, 1, torque_extra=torque, planner_torque=bool(planner_torque))
+                self._knot_q[:, k + 1], self._knot_qd[:, k + 1] = plan.q, plan.qd
+                self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
+            control.reference_period(
+                self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
+                self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
+                self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
+            )
         # 3. physics substeps, copy by copy
         if all(m == COUPLED for mode in modes for m in mode):  # nobody can join (the common case)
             any_joined = [False] * B
@@ -705,6 +716,24 @@ class PymunkWorld(World):
                 self._record(b).periods.append(("join", int(i)))
                 s.mode[b, i] = COUPLED
             self._check_grasps(b)
+
+    def _planning(self) -> Bound:
+        """Steps 1-2 of the control law in one compiled call (:func:`.plan.plan_period`) through its
+        entry point (:class:`vd_env.entry.Bound`): every argument after the reference, the torque and
+        the planner's weight is a buffer of this world or its planner, bound once (again if the
+        planner's parameters were replaced: a larger batch grows their obstacle table)."""
+        kernel, params = self._plan_kernel, self.planner._params
+        if kernel is not None and kernel.fixed[20] is params:
+            return kernel
+        st, pl, B = self.state, self._plan, self.batch_size
+        self._plan_kernel = kernel = Bound(plan_period, (
+            st.t, st.task_pose, st.task_vel, st.q, st.qd, st.target, st.active, st.mode, st.start, st.arrival,
+            pl.t, pl.task_pose, pl.task_vel, pl.q, pl.qd, pl.target, pl.active, pl.mode, pl.start, pl.arrival,
+            params, self.planner._workspace(B), self.planner_steps, self.planner_dt, self._knot_q, self._knot_qd,
+            self._knot_X, self._knot_V, self.dt, self.substeps, self._share, self._grasp, self._squeeze,
+            float(self._obj_mass), float(self._obj_moment), self._gravity, bool(self.params.feedforward)),
+            ((np.float64, 4),) * 4 + ((np.float64, 3), float))
+        return kernel
 
     def _run_copy(self, b: int, replay: tuple[_Copy, tuple] | None = None) -> None:
         """Copy ``b``'s physics substeps over one control period.  ``replay=(cp, inputs)``

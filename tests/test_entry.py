@@ -1,0 +1,101 @@
+"""Kernels called through their entry points (vd_env.entry.Bound): the same results as through
+numba's dispatcher, arguments of another type never misread, and the env's bound buffers always
+the arrays the core and the world update."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+from numba import njit
+
+from vd_env.entry import Bound
+from vd_env.env.core import MultiArmCore
+from vd_env.tasks import make_task
+
+
+@njit(cache=False)
+def _weighted_sum(x, w, table, scale):
+    out = 0.0
+    for i in range(x.shape[0]):
+        out += x[i] * w * table[i, 0]
+    return out * scale
+
+
+def _bound():
+    return Bound(_weighted_sum, (np.arange(1.0, 4.0)[:, None] * np.ones((3, 2)), 2.0), ((np.float64, 1), float))
+
+
+def test_bound_call_equals_the_dispatcher():
+    bound = _bound()
+    x = np.array([0.5, -1.0, 3.0])
+    assert bound(x, 1.5) == _weighted_sum(x, 1.5, *bound.fixed) == pytest.approx(2 * 1.5 * (0.5 - 2.0 + 9.0))
+    assert bound._entry is not None  # the second call goes through the entry point
+    assert bound(x, 1.5) == _weighted_sum(x, 1.5, *bound.fixed)
+
+
+@pytest.mark.parametrize("x, w", [
+    (np.array([1, 2, 3]), 1.0),                      # integers: the entry point would read them as floats
+    (np.arange(6.0)[::2], 1.0),                      # not C ordered
+    (np.ones((3, 1)), 1.0),                          # another rank
+    (np.ones(3, dtype=np.float32), 1.0),             # another float
+    (np.ones(3), 2),                                 # an int where a float is bound
+], ids=["int64", "strided", "rank2", "float32", "int-scalar"])
+def test_an_argument_of_another_type_goes_through_the_dispatcher(x, w):
+    bound = _bound()
+    bound(np.ones(3), 1.0)  # the entry point is looked up
+    if x.ndim == 2:
+        with pytest.raises(Exception):  # noqa: B017 - numba's typing error: the kernel takes a vector
+            bound(x, w)
+        return
+    assert bound(x, w) == pytest.approx(float(np.sum(x.astype(float) * w * np.arange(1.0, 4.0))) * 2.0)
+
+
+def test_read_only_array_goes_through_the_dispatcher():
+    bound = _bound()
+    bound(np.ones(3), 1.0)
+    x = np.ones(3)
+    x.setflags(write=False)
+    assert bound(x, 1.0) == pytest.approx(12.0)
+
+
+def test_a_pickled_bound_kernel_looks_its_entry_up_again():
+    bound = _bound()
+    bound(np.ones(3), 1.0)
+    clone = pickle.loads(pickle.dumps(bound))
+    assert clone._entry is None
+    assert clone(np.ones(3), 1.0) == bound(np.ones(3), 1.0)
+
+
+def _bound_buffers_are_live(core: MultiArmCore) -> None:
+    """Every array the env's bound kernels hold is the one the core, the world or the planner use."""
+    fast, world = core.fast, core.world
+    state, book = fast._act_kernel.fixed[0], fast._act_kernel.fixed[3]
+    for name in state._fields:
+        assert getattr(state, name) is getattr(world.state, name), name
+    live_book = fast._book()
+    for name in book._fields:
+        assert getattr(book, name) is getattr(live_book, name), name
+    assert fast._act_kernel.fixed[1] is world.planner._params
+    for kernel in (fast._finish_kernel, fast._reset_kernel, *fast._step_kernels):
+        assert any(x is state for x in kernel.fixed) and any(x is book for x in kernel.fixed)
+
+
+@pytest.mark.parametrize("world", ["virtual", "pymunk"])
+def test_the_env_kernels_stay_bound_to_the_live_buffers(world):
+    core = MultiArmCore(make_task("CarryPhysics"), 2, world=world)
+    core.reset(np.arange(2), [np.random.default_rng(s) for s in (1, 2)])
+    for _ in range(3):
+        core.step(np.zeros((2, core.n_agents, core.max_joints)))
+    core.reset(np.array([1]), [np.random.default_rng(3)])
+    _bound_buffers_are_live(core)
+    clone = pickle.loads(pickle.dumps(core))
+    _bound_buffers_are_live(clone)
+    a = np.full((2, core.n_agents, core.max_joints), 0.3)
+    r1, r2 = core.step(a), clone.step(a)
+    np.testing.assert_array_equal(r1.reward, r2.reward)
+    np.testing.assert_array_equal(core.observations(), clone.observations())
+    if world == "pymunk":
+        plan = core.world._planning()
+        assert plan.fixed[3] is core.world.state.q and plan.fixed[20] is core.world.planner._params
