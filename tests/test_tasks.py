@@ -111,21 +111,32 @@ def test_missing_scenario_file_names_it(tmp_path):
         load_task(_write(tmp_path, {**MY_TASK, "scenario": "nowhere.yaml"}))
 
 
-def test_arm_clearance_is_the_smallest_pairwise_distance():
-    """The compiled pairwise minimum gives exactly the number of every pair's np.linalg.norm."""
+def test_arm_clearance_is_the_smallest_distance_between_arms_and_to_the_box():
+    """The compiled clearance gives exactly the number of a brute-force numpy evaluation: every
+    pair of sample points of two arms (np.linalg.norm), and every inner link point's distance to
+    the box in its frame, plus half the clearance."""
+    from vd_env.geometry import in_box_frame
     from vd_env.kinematics import joint_positions
-    from vd_env.tasks.episodes import _SAMPLES_PER_LINK, _closest
+    from vd_env.tasks.episodes import _SAMPLES_PER_LINK, CLEARANCE, arm_clearance
 
-    sc = load_task("CarryPhysics").scenario
     rng = np.random.default_rng(0)
     s = (np.arange(_SAMPLES_PER_LINK) + 0.5) / _SAMPLES_PER_LINK
-    for T in (1, 7, 60):
-        q = rng.normal(size=(T, sc.n_arms, sc.max_joints)) * 2
-        points = []
-        for i, arm in enumerate(sc.arms):
-            pts = joint_positions(arm.base, np.asarray(arm.links), q[:, i, : arm.n_joints])
-            seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])
-            points.append(seg.reshape(T, -1, 2))
-        for a, b in ((points[0], points[1]), (points[1], points[2])):
-            brute = float(np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=3).min())
-            assert _closest(a, b) == brute
+    for task in ("CarryPhysics", "CarryFourArm"):
+        sc = load_task(task).scenario
+        w, h = sc.object_size
+        for T in (1, 7, 60):
+            q = rng.normal(size=(T, sc.n_arms, sc.max_joints)) * 2
+            pose = np.column_stack([rng.normal(size=(T, 2)) * 0.3, rng.normal(size=T)])
+            points, inner = [], []
+            for i, arm in enumerate(sc.arms):
+                pts = joint_positions(arm.base, np.asarray(arm.links), q[:, i, : arm.n_joints])
+                seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])
+                points.append(seg.reshape(T, -1, 2))
+                inner.append(seg[:, :-1].reshape(T, -1, 2))
+            brute = min(float(np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=3).min())
+                        for k, a in enumerate(points) for b in points[k + 1:])
+            for pts in inner:
+                x, y = in_box_frame(pts, pose)
+                gap = np.hypot(np.maximum(np.abs(x) - w / 2, 0.0), np.maximum(np.abs(y) - h / 2, 0.0))
+                brute = min(brute, float(gap.min()) + CLEARANCE / 2)
+            assert arm_clearance(sc, q, pose) == brute

@@ -230,49 +230,92 @@ _SAMPLES_PER_LINK = 6
 
 def arm_clearance(scenario, q_path: np.ndarray, pose_path: np.ndarray) -> float:
     """Smallest distance along a path (T steps) between points of different arms' links, and
-    between the object and every link but each arm's grasping end link (m)."""
-    T = q_path.shape[0]
-    s = (np.arange(_SAMPLES_PER_LINK) + 0.5) / _SAMPLES_PER_LINK
-    arm_points = []
-    inner_points = []
-    for i, arm in enumerate(scenario.arms):
-        pts = joint_positions(arm.base, np.asarray(arm.links), q_path[:, i, : arm.n_joints])  # (T, m+1, 2)
-        # the sample points along each link: (T, m, S, 2)
-        seg = pts[:, :-1, None, :] + s[None, None, :, None] * (pts[:, 1:, None, :] - pts[:, :-1, None, :])
-        arm_points.append(seg.reshape(T, -1, 2))
-        inner_points.append(seg[:, :-1].reshape(T, -1, 2))
-    best = np.inf
-    for i in range(len(arm_points)):
-        for j in range(i + 1, len(arm_points)):
-            best = min(best, _closest(arm_points[i], arm_points[j]))
-    # links against the object box (in the object's frame)
+    between the object and every link but each arm's grasping end link (m).
+
+    Each link is sampled at :data:`_SAMPLES_PER_LINK` points; a link's distance to the box is
+    measured from its centre line, plus half :data:`CLEARANCE` (a link's half-thickness suffices
+    there).  One compiled call (:func:`_path_clearance`): every episode draw of a
+    ``collision_free`` task checks its expert path with it, ~1 ms in numpy."""
+    arms = scenario.arms
+    n, M = len(arms), max(a.n_joints for a in arms)
+    bases = np.array([a.base for a in arms], dtype=float)
+    links = np.zeros((n, M))
+    for i, a in enumerate(arms):
+        links[i, : a.n_joints] = a.links
+    n_joints = np.array([a.n_joints for a in arms], dtype=np.int64)
     w, h = scenario.object_size
-    for pts in inner_points:
-        if pts.shape[1] == 0:
-            continue
-        x, y = in_box_frame(pts, pose_path)
-        dx = np.maximum(np.abs(x) - w / 2, 0.0)
-        dy = np.maximum(np.abs(y) - h / 2, 0.0)
-        best = min(best, float(np.hypot(dx, dy).min()) + CLEARANCE / 2)  # a link's half-thickness suffices here
-    return best
+    samples = (np.arange(_SAMPLES_PER_LINK) + 0.5) / _SAMPLES_PER_LINK
+    return float(_path_clearance(bases, links, n_joints, np.ascontiguousarray(q_path[:, :, :M], dtype=float),
+                                 np.ascontiguousarray(pose_path, dtype=float), float(w) / 2, float(h) / 2, samples,
+                                 CLEARANCE / 2))
 
 
 @njit(cache=True)
-def _closest(a: np.ndarray, b: np.ndarray) -> float:
-    """Smallest distance between a point of ``a`` (T, P, 2) and one of ``b`` (T, Q, 2) at the
-    same step.  The square root of the smallest ``dx^2 + dy^2``: the same number as the
-    smallest of their roots (``np.linalg.norm`` of every pair), without T P Q roots."""
-    best = np.inf
-    for t in range(a.shape[0]):
-        for p in range(a.shape[1]):
-            ax, ay = a[t, p, 0], a[t, p, 1]
-            for q in range(b.shape[1]):
-                dx = ax - b[t, q, 0]
-                dy = ay - b[t, q, 1]
-                d = dx * dx + dy * dy
-                if d < best:
-                    best = d
-    return math.sqrt(best)
+def _link_points(bases, links, n_joints, q_path, samples):
+    """Sample points (n, T, M S, 2) along every link of every arm at every step (joint positions as
+    :func:`vd_env.kinematics.joint_positions` sums them: angles and offsets cumulated from the base)."""
+    n, T, M = q_path.shape[1], q_path.shape[0], links.shape[1]
+    S = samples.shape[0]
+    points = np.zeros((n, T, M * S, 2))
+    for i in range(n):
+        for t in range(T):
+            angle = 0.0
+            sum_x = 0.0
+            sum_y = 0.0
+            x0, y0 = bases[i, 0], bases[i, 1]
+            for k in range(n_joints[i]):
+                angle = q_path[t, i, k] if k == 0 else angle + q_path[t, i, k]
+                theta = bases[i, 2] + angle
+                step_x = links[i, k] * np.cos(theta)
+                step_y = links[i, k] * np.sin(theta)
+                sum_x = step_x if k == 0 else sum_x + step_x
+                sum_y = step_y if k == 0 else sum_y + step_y
+                x1, y1 = bases[i, 0] + sum_x, bases[i, 1] + sum_y
+                for r in range(S):
+                    points[i, t, k * S + r, 0] = x0 + samples[r] * (x1 - x0)
+                    points[i, t, k * S + r, 1] = y0 + samples[r] * (y1 - y0)
+                x0, y0 = x1, y1
+    return points
+
+
+@njit(cache=True)
+def _path_clearance(bases, links, n_joints, q_path, pose_path, half_w, half_h, samples, half_clearance):
+    """:func:`arm_clearance` in one call: the smallest squared distance between points of two
+    arms at the same step (its root), and the box's distance to each arm's inner links."""
+    points = _link_points(bases, links, n_joints, q_path, samples)
+    n, T, S = points.shape[0], points.shape[1], samples.shape[0]
+    best_sq = np.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            for t in range(T):
+                for p in range(n_joints[i] * S):
+                    ax, ay = points[i, t, p, 0], points[i, t, p, 1]
+                    for q in range(n_joints[j] * S):
+                        dx = ax - points[j, t, q, 0]
+                        dy = ay - points[j, t, q, 1]
+                        d = dx * dx + dy * dy
+                        if d < best_sq:
+                            best_sq = d
+    best = math.sqrt(best_sq)
+    for i in range(n):
+        inner = (n_joints[i] - 1) * S  # every link but the grasping end link
+        if inner == 0:
+            continue
+        near = np.inf
+        for t in range(T):
+            c, sn = np.cos(pose_path[t, 2]), np.sin(pose_path[t, 2])
+            for p in range(inner):
+                rx = points[i, t, p, 0] - pose_path[t, 0]
+                ry = points[i, t, p, 1] - pose_path[t, 1]
+                x = c * rx + sn * ry
+                y = -sn * rx + c * ry
+                dx = max(abs(x) - half_w, 0.0)
+                dy = max(abs(y) - half_h, 0.0)
+                d = np.hypot(dx, dy)
+                if d < near:
+                    near = d
+        best = min(best, near + half_clearance)
+    return best
 
 
 #: Longest expert rollout (control steps) used to check a draw's planned path.
