@@ -236,3 +236,56 @@ def test_a_bad_avoidance_field_is_named():
     with pytest.raises(ConfigError, match="avoidance"):
         scenario_from_dict({**raw, "avoidance": {"reach": 1}})
     assert scenario_from_dict({**raw, "avoidance": True}).avoidance == Avoidance()
+
+
+# ----------------------------------------------------------------------------- CarryObstacle v2
+
+def _blocked(version: int, seeds) -> int:
+    """Episodes whose post the arms must pass through (eq. 13.13): its winding numbers about the
+    loops of two arms differ between the start and the end of the expert's run in the virtual world."""
+    from vd_env import multi_arm_v0
+    from vd_env.tasks.episodes import arm_loop_windings
+
+    env = multi_arm_v0.parallel_env(task="CarryObstacle", world="virtual", version=version)
+    core, blocked = env.core, 0
+    for seed in seeds:
+        env.reset(seed=seed)
+        (post,) = core.episodes[0].obstacles
+        centre = post.mean(axis=0)
+        start = arm_loop_windings(core.scenario, core.world.state.q[0], core.world.state.task_pose[0], centre)
+        while env.agents:
+            env.step({a: np.zeros(core.max_joints, np.float32) for a in env.agents})
+        blocked += start != arm_loop_windings(core.scenario, core.world.state.q[0], core.world.state.task_pose[0],
+                                              centre)
+    return blocked
+
+
+def test_version_2_posts_never_stand_inside_a_loop_the_arms_must_open():
+    seeds = range(100, 112)
+    assert _blocked(2, seeds) == 0
+    assert _blocked(1, seeds) >= 9  # v1's draw: 98 of the table's 100 episodes blocked
+
+
+def test_the_expert_goes_around_the_post_in_pymunk():
+    """CarryObstacle-v2, the expert (zero residual), pymunk: 35 of these 40 episodes on this
+    machine (85 and 86 of 100 on seeds 10000+k and 20000+k); v1's were 1 of 100."""
+    from vd_env import multi_arm_v0
+
+    env = multi_arm_v0.parallel_env(task="CarryObstacle")
+    successes = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        while env.agents:
+            _, _, _, _, infos = env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
+        successes += infos["arm_0"]["success"]
+    assert successes >= 32  # 80%
+
+
+def test_a_passable_post_needs_an_obstacle_and_a_boolean():
+    from vd_env.tasks import make_task
+
+    with pytest.raises(ConfigError, match="obstacle_passable: the task has no physics.obstacle"):
+        make_task("CarryPhysics", obstacle_passable=True)
+    with pytest.raises(ConfigError, match="obstacle_passable: must be true or false"):
+        make_task("CarryObstacle", obstacle_passable="yes")
+    assert not make_task("CarryObstacle", obstacle_passable=False).physics.obstacle.passable

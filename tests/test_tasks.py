@@ -140,3 +140,13 @@ def test_arm_clearance_is_the_smallest_distance_between_arms_and_to_the_box():
                 gap = np.hypot(np.maximum(np.abs(x) - w / 2, 0.0), np.maximum(np.abs(y) - h / 2, 0.0))
                 brute = min(brute, float(gap.min()) + CLEARANCE / 2)
             assert arm_clearance(sc, q, pose) == brute
+
+
+def test_a_passable_post_is_read_from_the_yaml_and_a_bad_one_named(tmp_path):
+    post = {"size": 0.06, "offset": 0.13, "along": [0.5, 0.8]}
+    raw = {**MY_TASK, "world": "pymunk", "randomise": {**MY_TASK["randomise"], "collision_free": True}}
+    spec = load_task(_write(tmp_path, {**raw, "physics": {"obstacle": {**post, "passable": True}}}))
+    assert spec.physics.obstacle.passable
+    assert not load_task(_write(tmp_path, {**raw, "physics": {"obstacle": post}})).physics.obstacle.passable
+    with pytest.raises(ConfigError, match=r"physics\.obstacle\.passable: must be true or false"):
+        load_task(_write(tmp_path, {**raw, "physics": {"obstacle": {**post, "passable": "yes"}}}))

@@ -12,7 +12,7 @@ import vd_env  # noqa: F401  (registers the ids)
 from vd_env import multi_arm_v0
 from vd_env.env.registration import NAMESPACE, env_id
 from vd_env.tasks import TASK_NAMES
-from vd_env.tasks.load import LATEST_VERSION, VERSIONS
+from vd_env.tasks.load import LATEST_VERSION, TASK_VERSIONS, VERSIONS
 
 EXPECTED = {env_id(task, version): (task, version) for task in TASK_NAMES for version in VERSIONS}
 
@@ -33,6 +33,20 @@ def _rules(task_spec) -> dict:
     return {field: getattr(task_spec.reward, field) for field in VERSIONS[LATEST_VERSION]}
 
 
+def _task_rules(task_spec) -> dict:
+    """What :data:`~vd_env.tasks.load.TASK_VERSIONS` sets, read off a made env: a passable post
+    and the avoidance (both off unless a version turns them on)."""
+    post = task_spec.physics.obstacle
+    return {"obstacle_passable": bool(post is not None and post.passable),
+            "avoidance": task_spec.scenario.avoidance is not None}
+
+
+def _expected_task_rules(task: str, version: int) -> dict:
+    rules = {"obstacle_passable": False, "avoidance": False}
+    rules.update(TASK_VERSIONS.get(version, {}).get(task, {}))
+    return rules
+
+
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_every_registered_id_makes_its_task_under_its_versions_rules(name):
     task, version = EXPECTED[name]
@@ -44,6 +58,7 @@ def test_every_registered_id_makes_its_task_under_its_versions_rules(name):
         specs = [gym_env.unwrapped.task, parallel.task, aec.unwrapped.task, module.task]
         assert {s.name for s in specs} == {task}
         assert all(_rules(s) == VERSIONS[version] for s in specs), name
+        assert all(_task_rules(s) == _expected_task_rules(task, version) for s in specs), name
         assert specs[1:] == specs[:1] * 3  # the same task, whichever registry made it
         observations, _ = parallel.reset(seed=0)
         assert observations and set(observations) == set(parallel.agents) <= set(parallel.possible_agents)
@@ -56,5 +71,16 @@ def test_a_task_by_name_is_its_latest_version():
     assert multi_arm_v0.parallel_env(task="Carry").task == multi_arm_v0.parallel_env(task="Carry",
                                                                                      version=LATEST_VERSION).task
     assert env_id("Carry") == f"{NAMESPACE}/Carry-v{LATEST_VERSION}"
-    with pytest.raises(ValueError, match=r"version: must be one of \[0, 1\], got 7"):
+    with pytest.raises(ValueError, match=r"version: must be one of \[0, 1, 2\], got 7"):
         multi_arm_v0.parallel_env(task="Carry", version=7)
+
+
+def test_version_2_changes_carry_obstacle_alone():
+    """v2 is v1 for every task but CarryObstacle, whose posts are passable and whose expert avoids."""
+    for task in TASK_NAMES:
+        v1, v2 = multi_arm_v0.parallel_env(task=task, version=1).task, multi_arm_v0.parallel_env(task=task).task
+        if task == "CarryObstacle":
+            assert v2 != v1 and v2.physics.obstacle.passable and v2.scenario.avoidance is not None
+            assert not v1.physics.obstacle.passable and v1.scenario.avoidance is None
+        else:
+            assert v2 == v1, task

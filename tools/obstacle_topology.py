@@ -5,7 +5,9 @@ winding number about the loop of every pair of arms is compared at the start and
 that plan.  Where an entry changes, the arms must pass through the post to reach the planner's
 target posture: no collision-free motion does it, whatever the virtual forces.
 
-    python tools/obstacle_topology.py CarryObstacle --seed 10000 --episodes 100
+    python tools/obstacle_topology.py CarryObstacle --seed 10000 --episodes 100 --version 1
+
+(v1: 98 of 100 blocked; v2 draws only passable posts, so none.)
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("task", help="a task with a physics.obstacle (CarryObstacle)")
     parser.add_argument("--seed", type=int, default=10000)
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--version", type=int, default=None, help="the task version (default: the latest)")
     parser.add_argument("--list", action="store_true", help="print each episode's windings")
     args = parser.parse_args(argv)
-    env = multi_arm_v0.parallel_env(task=args.task, world="virtual")
+    env = multi_arm_v0.parallel_env(task=args.task, world="virtual", version=args.version)
     core = env.core
     M = core.max_joints
     open_seeds = []

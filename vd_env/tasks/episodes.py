@@ -184,9 +184,22 @@ def sample_episode(spec: TaskSpec, rng: np.random.Generator, plan: DrawPlan | No
     raise RuntimeError(f"task {spec.name}: no feasible episode in {MAX_DRAWS} draws; widen or fix its ranges")
 
 
-def _place_obstacle(spec: TaskSpec, ob: ObstacleSpec, rng: np.random.Generator, pose, target, q) -> np.ndarray | None:
+def _place_obstacle(spec: TaskSpec, ob: ObstacleSpec, rng: np.random.Generator, pose, target, q,
+                    chains: list[np.ndarray] | None = None) -> np.ndarray | None:
     """A square post (the task's ``ob``) beside the straight path from ``pose`` to ``target``, clear
-    of the box at both ends and of every arm's initial posture; None if this draw cannot place one."""
+    of the box at both ends and of every arm's initial posture ``q`` (its joint positions
+    ``chains``, :func:`_arm_chains`, if the caller has them); None if this draw cannot place one."""
+    centre = _post_beside_path(ob, rng, pose, target)
+    if centre is None or not _post_clear(spec, ob, centre, pose, target, _arm_chains(spec.scenario, q)
+                                         if chains is None else chains):
+        return None
+    return _post_corners(ob, centre)
+
+
+def _post_beside_path(ob: ObstacleSpec, rng: np.random.Generator, pose, target) -> np.ndarray | None:
+    """The post's centre (2,): at a fraction drawn from ``ob.along`` of the straight path from
+    ``pose`` to ``target``, ``ob.offset`` to a side drawn at random (two draws of ``rng``); None
+    (and no draw) if the path has no length."""
     start, goal = np.asarray(pose[:2]), np.asarray(target[:2])
     path = goal - start
     length = float(np.hypot(*path))
@@ -195,21 +208,30 @@ def _place_obstacle(spec: TaskSpec, ob: ObstacleSpec, rng: np.random.Generator, 
     u = ob.along[0] + (ob.along[1] - ob.along[0]) * rng.random()
     side = 1.0 if rng.random() < 0.5 else -1.0
     normal = np.array([-path[1], path[0]]) / length
-    centre = start + u * path + side * ob.offset * normal
+    return start + u * path + side * ob.offset * normal
+
+
+def _post_corners(ob: ObstacleSpec, centre: np.ndarray) -> np.ndarray:
+    """The square post's corners (4, 2) around ``centre``."""
+    half = 0.5 * ob.size
+    return centre + np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+
+
+def _post_clear(spec: TaskSpec, ob: ObstacleSpec, centre: np.ndarray, pose, target, chains: list[np.ndarray]) -> bool:
+    """Whether a post at ``centre`` is clear of the box at the start ``pose`` and at the ``target``,
+    and of the links of the arms' initial posture (``chains``, :func:`_arm_chains`)."""
     half = 0.5 * ob.size
     box_radius = 0.5 * math.hypot(*spec.scenario.object_size)
-    for end in (start, goal):  # the box must be free of the post at the start and at the target
+    for end in (np.asarray(pose[:2]), np.asarray(target[:2])):  # the box must be free of the post at both ends
         if np.hypot(*(centre - end)) < box_radius + half * math.sqrt(2):
-            return None
-    for i, arm in enumerate(spec.scenario.arms):
-        pts = joint_positions(arm.base, np.asarray(arm.links), q[i, : arm.n_joints])
+            return False
+    for pts in chains:
         for a, b in zip(pts[:-1], pts[1:], strict=True):
             ab = b - a
             t = np.clip(np.dot(centre - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
             if np.hypot(*(a + t * ab - centre)) < half * math.sqrt(2) + 0.03:
-                return None
-    corners = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
-    return centre + corners
+                return False
+    return True
 
 
 def failure_feasible(spec: TaskSpec, episode: Episode, q_at_failure: np.ndarray, plan: DrawPlan | None = None) -> bool:
@@ -322,6 +344,11 @@ def _path_clearance(bases, links, n_joints, q_path, pose_path, half_w, half_h, s
 PLAN_HORIZON = 300
 #: Draws tried for a feasible path before giving up (the task's ranges are then wrong).
 MAX_PATH_DRAWS = 100
+#: With passable posts (``ObstacleSpec.passable``): post placements tried per planned path, and
+#: paths tried.  CarryObstacle-v2 on the table's seeds: ~17 paths an episode, ~10 placements a
+#: path; some paths admit none (every placement in the box's way is inside a loop of two arms).
+POST_TRIES = 50
+MAX_PASSABLE_DRAWS = 2000
 
 
 def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bool:
@@ -333,23 +360,42 @@ def obstacle_in_the_way(scenario, pose_path: np.ndarray, poly: np.ndarray) -> bo
     return bool(np.any((np.abs(x) < w / 2 + half) & (np.abs(y) < h / 2 + half)))
 
 
-def arm_loop_windings(scenario, q: np.ndarray, pose: np.ndarray, point) -> tuple[int, ...]:
-    """The winding number of ``point`` about the loop of each pair of arms ``i < j`` (design doc
-    §13, eq. 13.13): base ``i``, along arm ``i``'s links to its end point, through the task point
-    to arm ``j``'s end point, back along arm ``j``'s links to base ``j``, straight to base ``i``.
-    A motion in which no link and not the box touches a post at ``point`` keeps every entry; a
-    post whose entries differ between the start and the target postures cannot be passed."""
-    p = np.asarray(point, dtype=float)
-    chains = [joint_positions(arm.base, np.asarray(arm.links), np.asarray(q[i, : arm.n_joints], dtype=float))
-              for i, arm in enumerate(scenario.arms)]
+def _arm_chains(scenario, q: np.ndarray) -> list[np.ndarray]:
+    """Every arm's base, joint and end positions (m + 1, 2) at the posture ``q`` (n, M)."""
+    return [joint_positions(arm.base, np.asarray(arm.links), np.asarray(q[i, : arm.n_joints], dtype=float))
+            for i, arm in enumerate(scenario.arms)]
+
+
+def arm_loops(scenario, q: np.ndarray, pose: np.ndarray) -> list[np.ndarray]:
+    """The closed loop (k, 2) of each pair of arms ``i < j`` at posture ``q`` and task pose
+    ``pose`` (design doc §13, eq. 13.13): base ``i``, along arm ``i``'s links to its end point,
+    through the task point to arm ``j``'s end point, back along arm ``j``'s links to base ``j``,
+    straight to base ``i``."""
+    chains = _arm_chains(scenario, q)
+    centre = np.asarray(pose[:2], dtype=float)[None]
+    return [np.vstack([chains[i], centre, chains[j][::-1], chains[i][:1]])
+            for i in range(len(chains)) for j in range(i + 1, len(chains))]
+
+
+def loop_windings(loops: list[np.ndarray], point) -> tuple[int, ...]:
+    """The winding number of ``point`` about each of ``loops`` (:func:`arm_loops`)."""
+    px, py = float(point[0]), float(point[1])
     out = []
-    for i in range(len(chains)):
-        for j in range(i + 1, len(chains)):
-            loop = np.vstack([chains[i], np.asarray(pose[:2], dtype=float)[None], chains[j][::-1], chains[i][:1]])
-            v = loop - p
-            turn = np.diff(np.arctan2(v[:, 1], v[:, 0]))
-            out.append(int(round(float(np.sum((turn + np.pi) % (2 * np.pi) - np.pi)) / (2 * np.pi))))
+    for loop in loops:  # in Python floats: a few dozen angles, and the result is a whole number
+        angles = [math.atan2(y - py, x - px) for x, y in loop.tolist()]
+        total = 0.0
+        for a, b in zip(angles[:-1], angles[1:], strict=True):
+            total += (b - a + math.pi) % (2 * math.pi) - math.pi
+        out.append(int(round(total / (2 * math.pi))))
     return tuple(out)
+
+
+def arm_loop_windings(scenario, q: np.ndarray, pose: np.ndarray, point) -> tuple[int, ...]:
+    """The winding number of ``point`` about the loop of each pair of arms ``i < j``
+    (:func:`arm_loops`; design doc §13, eq. 13.13).  A motion in which no link and not the box
+    touches a post at ``point`` keeps every entry; a post whose entries differ between the start
+    and the target postures cannot be passed."""
+    return loop_windings(arm_loops(scenario, q, pose), point)
 
 
 def joint_mask(batch: int, n_arms: int, max_joints: int, entries) -> np.ndarray:
@@ -395,9 +441,12 @@ class EpisodeDrawer:
         spec = self.task
         sc = spec.scenario
         failure = spec.randomise.joint_failure_time is not None and not spec.randomise.locked_joint
-        for _ in range(MAX_PATH_DRAWS):
+        post = spec.physics.obstacle
+        passable = post is not None and post.passable
+        for _ in range(MAX_PASSABLE_DRAWS if passable else MAX_PATH_DRAWS):
             ep = sample_episode(spec, rng, self.plan)
-            if not (failure or spec.randomise.collision_free):
+            whole_path = spec.randomise.collision_free or passable  # the plan to its end
+            if not (failure or whole_path):
                 return ep
             # Roll the expert out in the virtual world: where is the failing joint when it
             # locks, and does the path keep the arms apart?
@@ -406,7 +455,7 @@ class EpisodeDrawer:
                     active=ep.active[None])
             # the planned path: up to PLAN_HORIZON steps, whatever the episode's max_cycles,
             # cut short once the expert has arrived and come to rest (never before a failure)
-            steps = ep.failure_step if not spec.randomise.collision_free else max(PLAN_HORIZON, ep.failure_step)
+            steps = ep.failure_step if not whole_path else max(PLAN_HORIZON, ep.failure_step)
             path = np.empty((max(steps, 0) + 1,) + w.state.q.shape[1:])
             poses = np.empty((max(steps, 0) + 1, 3))
             path[0], poses[0] = w.state.q[0], w.state.task_pose[0]
@@ -429,9 +478,40 @@ class EpisodeDrawer:
             path, poses = path[:n], poses[:n]
             if feasible and spec.randomise.collision_free:
                 feasible = arm_clearance(sc, path, poses) > CLEARANCE
-            if feasible and ep.obstacles:  # the post must stand in the planned path's way
+            if feasible and passable:  # a post in the way that no loop of two arms must pass
+                feasible = self._passable_post(ep, rng, path, poses)
+            elif feasible and ep.obstacles:  # the post must stand in the planned path's way
                 feasible = all(obstacle_in_the_way(sc, poses, poly) for poly in ep.obstacles)
             if feasible:
                 return ep
-        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free) "
-                           f"in {MAX_PATH_DRAWS} draws")
+        raise RuntimeError(f"task {spec.name}: no feasible episode (joint failure / collision-free"
+                           f"{' / passable post' if passable else ''}) in "
+                           f"{MAX_PASSABLE_DRAWS if passable else MAX_PATH_DRAWS} draws")
+
+    def _passable_post(self, ep: Episode, rng: np.random.Generator, path: np.ndarray, poses: np.ndarray) -> bool:
+        """Place ``ep``'s post (the one drawn first, then up to :data:`POST_TRIES` - 1 new
+        placements from ``rng``) where it stands in the planned path's way and its winding
+        numbers about every loop of two arms agree at the path's start and end (eq. 13.13)."""
+        spec, sc = self.task, self.task.scenario
+        ob = spec.physics.obstacle
+        assert ob is not None  # only called for a task with a passable post
+        chains = _arm_chains(sc, ep.q)
+        start, end = arm_loops(sc, path[0], poses[0]), arm_loops(sc, path[-1], poses[-1])
+        for k in range(POST_TRIES):
+            if k == 0:  # the post sample_episode placed (clear of the box's ends and the arms)
+                if not ep.obstacles:
+                    continue
+                poly, centre = ep.obstacles[0], None
+            else:
+                centre = _post_beside_path(ob, rng, ep.task_pose, ep.target)
+                if centre is None:
+                    continue
+                poly = _post_corners(ob, centre)
+            # the same tests in any order: the cheapest first
+            mid = poly.mean(axis=0)
+            if loop_windings(start, mid) != loop_windings(end, mid) or not obstacle_in_the_way(sc, poses, poly):
+                continue
+            if centre is None or _post_clear(spec, ob, centre, ep.task_pose, ep.target, chains):
+                ep.obstacles[:] = [poly]
+                return True
+        return False

@@ -136,12 +136,16 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
     obstacle = None
     if raw.get("obstacle") is not None:
         o = raw["obstacle"]
-        if not isinstance(o, dict) or set(o) - {"size", "offset", "along"}:
-            raise ConfigError(f"{source}: physics.obstacle: must map size, offset, along")
+        if not isinstance(o, dict) or set(o) - {"size", "offset", "along", "passable"}:
+            raise ConfigError(f"{source}: physics.obstacle: must map size, offset, along (and passable)")
+        passable = o.get("passable", ObstacleSpec.passable)
+        if not isinstance(passable, bool):
+            raise ConfigError(f"{source}: physics.obstacle.passable: must be true or false, got {brief(passable)}")
         obstacle = ObstacleSpec(
             size=_num(source, "physics.obstacle.size", o.get("size", ObstacleSpec.size)),
             offset=_num(source, "physics.obstacle.offset", o.get("offset", ObstacleSpec.offset)),
             along=_pair(source, "physics.obstacle.along", o.get("along"), ObstacleSpec.along),
+            passable=passable,
         )
         if not obstacle.size > 0:
             raise ConfigError(f"{source}: physics.obstacle.size: must be positive")
@@ -470,8 +474,17 @@ def check_reach(spec: TaskSpec, source: str) -> None:
 
 #: What each version of the tasks changes, as overrides applied before the user's own.
 #: v0: the first release.  v1: a failed episode refunds its progress reward
-#: (``reward.failure_refund = 1``), so tearing a grasp never pays.
-VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_refund": 1.0}}
+#: (``reward.failure_refund = 1``), so tearing a grasp never pays.  v2: as v1, and the changes
+#: of :data:`TASK_VERSIONS` (``CarryObstacle`` only: every other task's v2 is its v1).
+VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_refund": 1.0},
+                                       2: {"failure_refund": 1.0}}
+#: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name).
+#: v2 ``CarryObstacle``: only posts the arms can go around (``obstacle_passable``: v1 draws one
+#: the arms can only pass through in 98 of the table's 100 episodes, design doc eq. 13.13), and
+#: the expert sees the post and the other arms (``avoidance``, design doc §13).
+TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
+    2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True}},
+}
 LATEST_VERSION = max(VERSIONS)
 
 
@@ -494,7 +507,7 @@ def make_task(task: str | Path | TaskSpec, *, max_cycles: int | None = None, ver
         raise TypeError(f"task: must be a task name ({', '.join(TASK_NAMES)}), a path to a task YAML or a TaskSpec, "
                         f"got {type(task).__name__}")
     if version is not None:
-        overrides = {**VERSIONS[version], **overrides}
+        overrides = {**VERSIONS[version], **TASK_VERSIONS.get(version, {}).get(spec.name, {}), **overrides}
     if max_cycles is not None:
         overrides["max_cycles"] = max_cycles
     return spec.with_overrides(**overrides) if overrides else spec

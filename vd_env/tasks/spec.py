@@ -106,12 +106,19 @@ class ActionScale:
 class ObstacleSpec:
     """A static square post of side ``size`` (m) placed on the straight path: at a fraction
     drawn from ``along`` of the way from the start to the target, shifted sideways by
-    ``offset`` (m, random side) so that the carried box's edge hits it (physics world only;
-    the planner knows nothing of it)."""
+    ``offset`` (m, random side) so that the carried box's edge hits it (physics world; the
+    planner sees it only where the scenario has ``avoidance``, design doc §13).
+
+    ``passable``: only posts that no loop of two arms must pass to reach the planned target
+    posture (the post's winding numbers about every pair's loop agree at the start and at the
+    end of the expert's plan, design doc eq. 13.13); the drawer tries up to
+    :data:`~vd_env.tasks.episodes.POST_TRIES` placements per planned path.  Without it most posts
+    can only be passed through (``CarryObstacle`` v0/v1: 98 of the table's 100 episodes)."""
 
     size: float = 0.06
     offset: float = 0.1
     along: tuple[float, float] = (0.35, 0.65)
+    passable: bool = False
 
 
 @dataclass(frozen=True)
@@ -182,7 +189,7 @@ class TaskSpec:
         top: dict[str, Any] = {}
         for key, value in overrides.items():
             owner = next((g for g, obj in groups.items() if key in {f.name for f in dataclasses.fields(obj)}), None)
-            if owner is None and key in ("law", "inertia", "avoidance"):
+            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable"):
                 top[key] = value
             elif owner is None:
                 # Python's own wording: wrappers that probe optional keywords (TorchRL's GymEnv
@@ -198,6 +205,15 @@ class TaskSpec:
             from ..scenario.load import _Ctx, avoidance_from_raw  # noqa: PLC0415 (kept local: one override)
             top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
                 _Ctx(f"{self.name} overrides"), top.pop("avoidance")))
+        if "obstacle_passable" in top:  # only posts the arms can go around (ObstacleSpec.passable)
+            passable = top.pop("obstacle_passable")
+            if not isinstance(passable, bool):
+                raise ConfigError(f"{self.name} overrides: obstacle_passable: must be true or false, got "
+                                  f"{passable!r}")
+            if self.physics.obstacle is None:
+                raise ConfigError(f"{self.name} overrides: obstacle_passable: the task has no physics.obstacle")
+            top["physics"] = dataclasses.replace(
+                self.physics, obstacle=dataclasses.replace(self.physics.obstacle, passable=passable))
         spec = dataclasses.replace(self, **new, **top)
         validate_task(spec, f"{self.name} overrides")
         return spec
@@ -220,7 +236,7 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
 
 def override_names() -> set[str]:
     """Every name :meth:`TaskSpec.with_overrides` accepts."""
-    names = {"law", "inertia", "avoidance"}
+    names = {"law", "inertia", "avoidance", "obstacle_passable"}
     for cls in (Timing, Success, Reward, ActionScale):
         names |= {f.name for f in dataclasses.fields(cls)}
     return names
