@@ -251,3 +251,33 @@ def test_the_expert_carries_on_through_a_joint_failure(seed):
     (result,) = run_episodes(env, make_policy("expert", env), 1, seed=seed)
     assert env.core.failure_step[0] < result.steps  # the joint did fail
     assert result.success and env.core.world.events[0] == []
+
+
+def _arms_gap_at_reset(version: int, seeds) -> float:
+    """The smallest distance between the centre lines of two arms' links at reset (m)."""
+    from vd_env.tasks.episodes import arm_clearance
+
+    env = multi_arm_v0.parallel_env(task="CarryFourArm", world="pymunk", version=version)
+    gaps = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        s = env.core.world.state
+        gaps.append(arm_clearance(env.core.scenario, s.q[:1].copy(), s.task_pose[:1].copy()))
+    return min(gaps)
+
+
+def test_four_arm_version_2_starts_its_arms_apart_and_the_expert_carries_in_pymunk():
+    """v1's arms 2 and 3 start with links 0.3-2 cm apart (centre lines; links are 4 cm thick), so
+    pymunk tears arm 2's grasp at once in most episodes; v2's start 10 cm apart.  The expert, zero
+    residual: 38 of these 40 episodes on v2 on this machine (v1: 19; 95 and 94 of 100 on seeds
+    10000+k and 20000+k against v1's 50)."""
+    seeds = range(6)
+    assert _arms_gap_at_reset(1, seeds) < 0.04 < 0.09 < _arms_gap_at_reset(2, seeds)
+    env = multi_arm_v0.parallel_env(task="CarryFourArm", world="pymunk")
+    successes = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        while env.agents:
+            _, _, _, _, infos = env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
+        successes += infos["arm_0"]["success"]
+    assert successes >= 36  # 90%

@@ -150,3 +150,13 @@ def test_a_passable_post_is_read_from_the_yaml_and_a_bad_one_named(tmp_path):
     assert not load_task(_write(tmp_path, {**raw, "physics": {"obstacle": post}})).physics.obstacle.passable
     with pytest.raises(ConfigError, match=r"physics\.obstacle\.passable: must be true or false"):
         load_task(_write(tmp_path, {**raw, "physics": {"obstacle": {**post, "passable": "yes"}}}))
+
+
+def test_a_scenario_override_loads_the_file_and_a_bad_one_is_named():
+    from vd_env.tasks import make_task
+
+    assert make_task("CarryFourArm", version=1, scenario="four_arm_apart").scenario.name == "four-arm-apart"
+    with pytest.raises(ConfigError, match=r"scenario: no scenario file 'nowhere'"):
+        make_task("Carry", scenario="nowhere")
+    with pytest.raises(ConfigError, match="scenario: must be a scenario file's name or path"):
+        make_task("Carry", scenario=5)

@@ -11,8 +11,10 @@ import pytest
 import vd_env  # noqa: F401  (registers the ids)
 from vd_env import multi_arm_v0
 from vd_env.env.registration import NAMESPACE, env_id
+from vd_env.resources import config_path
+from vd_env.scenario import load_scenario
 from vd_env.tasks import TASK_NAMES
-from vd_env.tasks.load import LATEST_VERSION, TASK_VERSIONS, VERSIONS
+from vd_env.tasks.load import LATEST_VERSION, TASK_VERSIONS, VERSIONS, load_task
 
 EXPECTED = {env_id(task, version): (task, version) for task in TASK_NAMES for version in VERSIONS}
 
@@ -34,16 +36,17 @@ def _rules(task_spec) -> dict:
 
 
 def _task_rules(task_spec) -> dict:
-    """What :data:`~vd_env.tasks.load.TASK_VERSIONS` sets, read off a made env: a passable post
-    and the avoidance (both off unless a version turns them on)."""
+    """What :data:`~vd_env.tasks.load.TASK_VERSIONS` may set, read off a made env: a passable
+    post, the avoidance, the scenario."""
     post = task_spec.physics.obstacle
     return {"obstacle_passable": bool(post is not None and post.passable),
-            "avoidance": task_spec.scenario.avoidance is not None}
+            "avoidance": task_spec.scenario.avoidance is not None, "scenario": task_spec.scenario.name}
 
 
 def _expected_task_rules(task: str, version: int) -> dict:
-    rules = {"obstacle_passable": False, "avoidance": False}
-    rules.update(TASK_VERSIONS.get(version, {}).get(task, {}))
+    rules = {"obstacle_passable": False, "avoidance": False, "scenario": load_task(task).scenario.name}
+    for key, value in TASK_VERSIONS.get(version, {}).get(task, {}).items():
+        rules[key] = load_scenario(config_path(value)).name if key == "scenario" else value
     return rules
 
 
@@ -75,12 +78,16 @@ def test_a_task_by_name_is_its_latest_version():
         multi_arm_v0.parallel_env(task="Carry", version=7)
 
 
-def test_version_2_changes_carry_obstacle_alone():
-    """v2 is v1 for every task but CarryObstacle, whose posts are passable and whose expert avoids."""
+def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
+    """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids) and
+    CarryFourArm (arms 2 and 3 start apart)."""
     for task in TASK_NAMES:
         v1, v2 = multi_arm_v0.parallel_env(task=task, version=1).task, multi_arm_v0.parallel_env(task=task).task
         if task == "CarryObstacle":
             assert v2 != v1 and v2.physics.obstacle.passable and v2.scenario.avoidance is not None
             assert not v1.physics.obstacle.passable and v1.scenario.avoidance is None
+        elif task == "CarryFourArm":
+            assert (v1.scenario.name, v2.scenario.name) == ("four-arm", "four-arm-apart")
+            assert v2 == v1.with_overrides(scenario="four_arm_apart")
         else:
             assert v2 == v1, task

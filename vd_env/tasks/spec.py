@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -179,9 +180,11 @@ class TaskSpec:
         """A copy with flat overrides, e.g. ``max_cycles=100, residual_scale=5.0``.
 
         Every field of :class:`Timing`, :class:`Success`, :class:`Reward`,
-        :class:`ActionScale`, ``law``, and ``inertia`` (the planner's ``M_c``: three positive
-        numbers, or ``"auto"`` for :func:`~vd_env.scenario.tuning.tune_inertia`) may be
-        overridden by name.
+        :class:`ActionScale`, ``law``, ``inertia`` (the planner's ``M_c``: three positive
+        numbers, or ``"auto"`` for :func:`~vd_env.scenario.tuning.tune_inertia`), ``avoidance``,
+        ``obstacle_passable`` (:attr:`ObstacleSpec.passable`) and ``scenario`` (a scenario
+        file's name in ``configs/`` or a path, or a :class:`~vd_env.scenario.Scenario`; applied
+        first) may be overridden by name.
         """
         groups: dict[str, Any] = {"timing": self.timing, "success": self.success, "reward": self.reward,
                                   "action": self.action}
@@ -189,7 +192,7 @@ class TaskSpec:
         top: dict[str, Any] = {}
         for key, value in overrides.items():
             owner = next((g for g, obj in groups.items() if key in {f.name for f in dataclasses.fields(obj)}), None)
-            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable"):
+            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable", "scenario"):
                 top[key] = value
             elif owner is None:
                 # Python's own wording: wrappers that probe optional keywords (TorchRL's GymEnv
@@ -199,8 +202,11 @@ class TaskSpec:
             else:
                 changes[owner][key] = value
         new = {g: dataclasses.replace(obj, **changes[g]) if changes[g] else obj for g, obj in groups.items()}
+        if "scenario" in top:
+            top["scenario"] = _scenario_override(top["scenario"], self.name)
         if "inertia" in top:
-            top["scenario"] = _with_inertia(self.scenario, top.pop("inertia"), top.get("law", self.law), self.name)
+            top["scenario"] = _with_inertia(top.get("scenario", self.scenario), top.pop("inertia"),
+                                            top.get("law", self.law), self.name)
         if "avoidance" in top:  # issue 21: true, false/null or a mapping of Avoidance fields (design doc §13)
             from ..scenario.load import _Ctx, avoidance_from_raw  # noqa: PLC0415 (kept local: one override)
             top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
@@ -217,6 +223,23 @@ class TaskSpec:
         spec = dataclasses.replace(self, **new, **top)
         validate_task(spec, f"{self.name} overrides")
         return spec
+
+
+def _scenario_override(value: Any, source: str) -> Scenario:
+    """The ``scenario`` override: a :class:`Scenario`, or a scenario file's name or path."""
+    if isinstance(value, Scenario):
+        return value
+    if not isinstance(value, (str, Path)):
+        raise ConfigError(f"{source} overrides: scenario: must be a scenario file's name or path, or a Scenario; "
+                          f"got a {type(value).__name__}")
+    from ..resources import config_path  # noqa: PLC0415 (kept local: one override)
+    from ..scenario import load_scenario  # noqa: PLC0415
+
+    try:
+        path = config_path(value)
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{source} overrides: scenario: {exc}") from None
+    return load_scenario(path)
 
 
 def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Scenario:
@@ -236,7 +259,7 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
 
 def override_names() -> set[str]:
     """Every name :meth:`TaskSpec.with_overrides` accepts."""
-    names = {"law", "inertia", "avoidance", "obstacle_passable"}
+    names = {"law", "inertia", "avoidance", "obstacle_passable", "scenario"}
     for cls in (Timing, Success, Reward, ActionScale):
         names |= {f.name for f in dataclasses.fields(cls)}
     return names
