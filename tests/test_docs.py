@@ -481,7 +481,14 @@ def test_env_keyword_table_is_complete_and_right():
         if group:
             actual = getattr(group, name)
         else:
-            actual = getattr(carry.scenario, name) if name in ("inertia", "avoidance") else getattr(carry, name)
+            actual = getattr(carry.scenario, name) if name in ("inertia", "avoidance") else getattr(carry, name, None)
+        if name == "scenario":  # a file's name: the scenario it loads is Carry's
+            from vd_env.resources import config_path
+            from vd_env.scenario import load_scenario
+            assert load_scenario(config_path(_literal(default))) == carry.scenario, f"scenario: not Carry-v1's"
+            continue
+        if name == "obstacle_passable":  # Carry has no post: its default is False
+            actual = carry.physics.obstacle is not None and carry.physics.obstacle.passable
         assert _literal(default) == actual, f"{name}: Carry-v1 has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()

@@ -48,6 +48,17 @@ VERSION_NOTES = {
     1: "a failed episode gives back the progress reward it was paid (`failure_refund: 1`): under v0 "
        "tearing a grasp paid, and PPO from scratch on CarryPhysics tore it in every episode "
        "([reward versions](../benchmark/reward_versions.md))",
+    2: "the same as v1 (v2 changed `CarryObstacle` and `CarryFourArm` alone)",
+}
+#: What a version changed in one task, where it differs from :data:`VERSION_NOTES`
+#: (:data:`vd_env.tasks.load.TASK_VERSIONS`).
+TASK_VERSION_NOTES = {
+    (2, "CarryObstacle"): "only posts the arms can go around (`obstacle_passable`: in v1 the arms had to pass "
+                          "through the post in 98 of the table's 100 episodes, design doc eq. 13.13), and the "
+                          "expert sees the post and the other arms (`avoidance`): the expert 85% in pymunk "
+                          "on the table's episodes (v1 1%)",
+    (2, "CarryFourArm"): "arms 2 and 3 start apart (`scenario: four_arm_apart`; in v1 their links overlapped "
+                         "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
 }
 
 
@@ -77,6 +88,10 @@ def _field_value(spec, name: str) -> Any:
         return tuple(float(v) for v in spec.scenario.inertia)
     if name == "avoidance":  # the planner's avoidance terms live on the scenario (design doc §13)
         return spec.scenario.avoidance
+    if name == "obstacle_passable":
+        return spec.physics.obstacle is not None and spec.physics.obstacle.passable
+    if name == "scenario":  # the file it came from: the scenario's name, as configs/ spells files
+        return spec.scenario.name.replace("-", "_")
     return getattr(spec, name)
 
 
@@ -281,7 +296,7 @@ def task_page(task: str, bench: list[dict], expert: list[list[str]], note: dict[
             if v not in VERSION_NOTES:
                 raise KeyError(f"task version {v} has no entry in tools/task_pages.py VERSION_NOTES: "
                                "say what it changed")
-            out.append(f"| v{v} | {VERSION_NOTES[v]} |")
+            out.append(f"| v{v} | {TASK_VERSION_NOTES.get((v, task), VERSION_NOTES[v])} |")
         command = RENDER.format(task=task, frame=note.get("frame", FRAME), out=f"docs/figures/tasks/{task}.png")
         out += ["", f"The picture: `{command}`."]
         return "\n".join(out) + "\n"

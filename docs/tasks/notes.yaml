@@ -28,8 +28,8 @@ CarryTwoArm:
   what: "a 4-link and a 5-link arm"
   hard: "fewer arms, different lengths"
 CarryFourArm:
-  what: "four arms of 4, 3, 5, 4 links"
-  hard: "a 3-link arm with a square `A`, padding, crowding (in pymunk the arms collide)"
+  what: "four arms of 4, 3, 5, 4 links; from v2 arms 2 and 3 start 10 cm apart (`four_arm_apart.yaml`)"
+  hard: "a 3-link arm with a square `A`, padding, crowding (in pymunk the arms collide: v0/v1 start arms 2 and 3 with their links overlapping, which tears arm 2's grasp in about half the episodes)"
 CarryOnTime:
   what: "Carry's targets, but the object must arrive at T = 3 s (`arrival_time: 3.0`, fixed per task, so not observed): success needs a 0.5 s hold within 5 mm / 0.01 rad that *begins* inside `success.arrival_window: [2.0, 3.25]` s"
   hard: "timing, not just getting there: early or late is failure; the paper's autonomous expert (no arrival time) succeeds in 18%"
@@ -51,8 +51,8 @@ CarryFriction:
   what: "arms 0 and 1 hold the side faces by Coulomb friction only (no joint); arm 2 welds"
   hard: "the grasp holds only while the arms squeeze, an internal force the paper's method leaves uncontrolled"
 CarryObstacle:
-  what: "a 6 cm post stands where the planned path drives the box into it (its position is in the observation)"
-  hard: "the planner knows nothing of it; the expert jams or tears its grasps"
+  what: "a 6 cm post stands where the planned path drives the box into it (its position is in the observation); from v2 only where the arms can go around it (design doc eq. 13.13) and the expert sees it (`avoidance`)"
+  hard: "going around: the post repels the box and the links and turns the box round it (design doc §13); v0/v1 draw posts the arms could only pass through (98 of 100 episodes)"
 CarryDisturbance:
   what: "random pushes on the box (0.5 per s, 0.3 s, 25-50 N, up to 1 N m)"
   hard: "pushes comparable to the grip strength; hold on and recover"

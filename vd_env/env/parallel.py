@@ -101,6 +101,12 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 
 **Version History** (``version=`` or the id's ``-vN``; a task by name is the latest)
 
+* v2: ``CarryObstacle`` draws only posts the arms can go around (``obstacle_passable``: no loop
+  of two arms must pass the post to reach the planned target posture, design doc eq. 13.13;
+  v1's post had to be passed through in 98 of the table's 100 episodes) and its expert sees the
+  post and the other arms (``avoidance``, design doc §13): 85% in pymunk against v1's 1%.
+  ``CarryFourArm`` starts arms 2 and 3 apart (``scenario="four_arm_apart"``; v1's links
+  overlapped at reset in pymunk): 95% in pymunk against 50%.  Every other task's v2 is its v1.
 * v1: a failed episode refunds its progress reward (``failure_refund=1``): on CarryPhysics a
   policy that pushed hard and tore a grasp kept +23 to +31 per episode under v0, a local
   optimum PPO from scratch fell into; now failing returns ``-failure_penalty`` minus effort.

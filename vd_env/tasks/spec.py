@@ -216,10 +216,11 @@ class TaskSpec:
             if not isinstance(passable, bool):
                 raise ConfigError(f"{self.name} overrides: obstacle_passable: must be true or false, got "
                                   f"{passable!r}")
-            if self.physics.obstacle is None:
+            if self.physics.obstacle is None and passable:
                 raise ConfigError(f"{self.name} overrides: obstacle_passable: the task has no physics.obstacle")
-            top["physics"] = dataclasses.replace(
-                self.physics, obstacle=dataclasses.replace(self.physics.obstacle, passable=passable))
+            if self.physics.obstacle is not None:  # false on a task without a post: nothing to change
+                top["physics"] = dataclasses.replace(
+                    self.physics, obstacle=dataclasses.replace(self.physics.obstacle, passable=passable))
         spec = dataclasses.replace(self, **new, **top)
         validate_task(spec, f"{self.name} overrides")
         return spec
