@@ -485,7 +485,7 @@ def test_env_keyword_table_is_complete_and_right():
         if name == "scenario":  # a file's name: the scenario it loads is Carry's
             from vd_env.resources import config_path
             from vd_env.scenario import load_scenario
-            assert load_scenario(config_path(_literal(default))) == carry.scenario, f"scenario: not Carry-v1's"
+            assert load_scenario(config_path(_literal(default))) == carry.scenario, "scenario: not Carry-v1's"
             continue
         if name == "obstacle_passable":  # Carry has no post: its default is False
             actual = carry.physics.obstacle is not None and carry.physics.obstacle.passable
