@@ -448,7 +448,7 @@ def _literal(cell: str):
 
 def test_env_keyword_table_is_complete_and_right():
     """docs/guide/env_keywords.md: every keyword exists where the table says (and only there),
-    with the default it says; every task override is in it, with Carry-v1's value."""
+    with the default it says; every task override is in it, with Carry's value (its latest version)."""
     import inspect
 
     from vd_env import multi_arm_v0
@@ -482,14 +482,16 @@ def test_env_keyword_table_is_complete_and_right():
             actual = getattr(group, name)
         else:
             actual = getattr(carry.scenario, name) if name in ("inertia", "avoidance") else getattr(carry, name, None)
+        if name == "collision_free":
+            actual = carry.randomise.collision_free
         if name == "scenario":  # a file's name: the scenario it loads is Carry's
             from vd_env.resources import config_path
             from vd_env.scenario import load_scenario
-            assert load_scenario(config_path(_literal(default))) == carry.scenario, "scenario: not Carry-v1's"
+            assert load_scenario(config_path(_literal(default))) == carry.scenario, "scenario: not Carry's"
             continue
         if name == "obstacle_passable":  # Carry has no post: its default is False
             actual = carry.physics.obstacle is not None and carry.physics.obstacle.passable
-        assert _literal(default) == actual, f"{name}: Carry-v1 has {actual!r}, the table says {default}"
+        assert _literal(default) == actual, f"{name}: Carry has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()
 

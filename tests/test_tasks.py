@@ -160,3 +160,11 @@ def test_a_scenario_override_loads_the_file_and_a_bad_one_is_named():
         make_task("Carry", scenario="nowhere")
     with pytest.raises(ConfigError, match="scenario: must be a scenario file's name or path"):
         make_task("Carry", scenario=5)
+
+
+def test_a_collision_free_override_must_be_a_boolean():
+    from vd_env.tasks import make_task
+
+    assert make_task("Carry", version=1, collision_free=True).randomise.collision_free
+    with pytest.raises(ConfigError, match="collision_free: must be true or false"):
+        make_task("Carry", collision_free=1)

@@ -40,11 +40,14 @@ def _task_rules(task_spec) -> dict:
     post, the avoidance, the scenario."""
     post = task_spec.physics.obstacle
     return {"obstacle_passable": bool(post is not None and post.passable),
-            "avoidance": task_spec.scenario.avoidance is not None, "scenario": task_spec.scenario.name}
+            "avoidance": task_spec.scenario.avoidance is not None, "scenario": task_spec.scenario.name,
+            "collision_free": task_spec.randomise.collision_free}
 
 
 def _expected_task_rules(task: str, version: int) -> dict:
-    rules = {"obstacle_passable": False, "avoidance": False, "scenario": load_task(task).scenario.name}
+    own = load_task(task)  # the YAML, before any version's rules
+    rules = {"obstacle_passable": False, "avoidance": False, "scenario": own.scenario.name,
+             "collision_free": own.randomise.collision_free}
     for key, value in TASK_VERSIONS.get(version, {}).get(task, {}).items():
         rules[key] = load_scenario(config_path(value)).name if key == "scenario" else value
     return rules
@@ -78,9 +81,9 @@ def test_a_task_by_name_is_its_latest_version():
         multi_arm_v0.parallel_env(task="Carry", version=7)
 
 
-def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
-    """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids) and
-    CarryFourArm (arms 2 and 3 start apart)."""
+def test_version_2_changes_carry_carry_obstacle_and_carry_four_arm_alone():
+    """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids),
+    CarryFourArm (arms 2 and 3 start apart) and Carry (draws whose arms stay apart)."""
     for task in TASK_NAMES:
         v1, v2 = multi_arm_v0.parallel_env(task=task, version=1).task, multi_arm_v0.parallel_env(task=task).task
         if task == "CarryObstacle":
@@ -89,5 +92,7 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
         elif task == "CarryFourArm":
             assert (v1.scenario.name, v2.scenario.name) == ("four-arm", "four-arm-apart")
             assert v2 == v1.with_overrides(scenario="four_arm_apart")
+        elif task == "Carry":
+            assert not v1.randomise.collision_free and v2 == v1.with_overrides(collision_free=True)
         else:
             assert v2 == v1, task

@@ -48,7 +48,7 @@ VERSION_NOTES = {
     1: "a failed episode gives back the progress reward it was paid (`failure_refund: 1`): under v0 "
        "tearing a grasp paid, and PPO from scratch on CarryPhysics tore it in every episode "
        "([reward versions](../benchmark/reward_versions.md))",
-    2: "the same as v1 (v2 changed `CarryObstacle` and `CarryFourArm` alone)",
+    2: "the same as v1 (v2 changed `Carry`, `CarryObstacle` and `CarryFourArm` alone)",
 }
 #: What a version changed in one task, where it differs from :data:`VERSION_NOTES`
 #: (:data:`vd_env.tasks.load.TASK_VERSIONS`).
@@ -57,6 +57,8 @@ TASK_VERSION_NOTES = {
                           "through the post in 98 of the table's 100 episodes, design doc eq. 13.13), and the "
                           "expert sees the post and the other arms (`avoidance`): the expert 85% in pymunk "
                           "on the table's episodes (v1 1%)",
+    (2, "Carry"): "draws whose expert path keeps the arms apart (`collision_free`, as the physics tasks'): in "
+                  "pymunk v1's crossing arms cost the expert 6-8 of 100 episodes (v2: 100 of 100)",
     (2, "CarryFourArm"): "arms 2 and 3 start apart (`scenario: four_arm_apart`; in v1 their links overlapped "
                          "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
 }
@@ -90,6 +92,8 @@ def _field_value(spec, name: str) -> Any:
         return spec.scenario.avoidance
     if name == "obstacle_passable":
         return spec.physics.obstacle is not None and spec.physics.obstacle.passable
+    if name == "collision_free":
+        return spec.randomise.collision_free
     if name == "scenario":  # the file it came from: the scenario's name, as configs/ spells files
         return spec.scenario.name.replace("-", "_")
     return getattr(spec, name)

@@ -182,7 +182,8 @@ class TaskSpec:
         Every field of :class:`Timing`, :class:`Success`, :class:`Reward`,
         :class:`ActionScale`, ``law``, ``inertia`` (the planner's ``M_c``: three positive
         numbers, or ``"auto"`` for :func:`~vd_env.scenario.tuning.tune_inertia`), ``avoidance``,
-        ``obstacle_passable`` (:attr:`ObstacleSpec.passable`) and ``scenario`` (a scenario
+        ``obstacle_passable`` (:attr:`ObstacleSpec.passable`), ``collision_free``
+        (:attr:`Randomise.collision_free`) and ``scenario`` (a scenario
         file's name in ``configs/`` or a path, or a :class:`~vd_env.scenario.Scenario`; applied
         first) may be overridden by name.
         """
@@ -192,7 +193,8 @@ class TaskSpec:
         top: dict[str, Any] = {}
         for key, value in overrides.items():
             owner = next((g for g, obj in groups.items() if key in {f.name for f in dataclasses.fields(obj)}), None)
-            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable", "scenario"):
+            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable", "scenario",
+                                         "collision_free"):
                 top[key] = value
             elif owner is None:
                 # Python's own wording: wrappers that probe optional keywords (TorchRL's GymEnv
@@ -211,6 +213,11 @@ class TaskSpec:
             from ..scenario.load import _Ctx, avoidance_from_raw  # noqa: PLC0415 (kept local: one override)
             top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
                 _Ctx(f"{self.name} overrides"), top.pop("avoidance")))
+        if "collision_free" in top:  # draws whose expert path keeps the arms apart (Randomise.collision_free)
+            free = top.pop("collision_free")
+            if not isinstance(free, bool):
+                raise ConfigError(f"{self.name} overrides: collision_free: must be true or false, got {free!r}")
+            top["randomise"] = dataclasses.replace(self.randomise, collision_free=free)
         if "obstacle_passable" in top:  # only posts the arms can go around (ObstacleSpec.passable)
             passable = top.pop("obstacle_passable")
             if not isinstance(passable, bool):
@@ -260,7 +267,7 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
 
 def override_names() -> set[str]:
     """Every name :meth:`TaskSpec.with_overrides` accepts."""
-    names = {"law", "inertia", "avoidance", "obstacle_passable", "scenario"}
+    names = {"law", "inertia", "avoidance", "obstacle_passable", "scenario", "collision_free"}
     for cls in (Timing, Success, Reward, ActionScale):
         names |= {f.name for f in dataclasses.fields(cls)}
     return names
