@@ -379,15 +379,33 @@ def arm_loops(scenario, q: np.ndarray, pose: np.ndarray) -> list[np.ndarray]:
 
 def loop_windings(loops: list[np.ndarray], point) -> tuple[int, ...]:
     """The winding number of ``point`` about each of ``loops`` (:func:`arm_loops`)."""
-    px, py = float(point[0]), float(point[1])
-    out = []
-    for loop in loops:  # in Python floats: a few dozen angles, and the result is a whole number
-        angles = [math.atan2(y - py, x - px) for x, y in loop.tolist()]
+    packed = _packed_loops(loops)
+    out = np.zeros(len(loops), dtype=np.int64)
+    _windings(*packed, float(point[0]), float(point[1]), out)
+    return tuple(int(w) for w in out)
+
+
+def _packed_loops(loops: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``loops`` as one array (L, K, 2), zero-padded, and each loop's number of points (L,)."""
+    points = np.zeros((len(loops), max((len(lp) for lp in loops), default=0), 2))
+    for k, loop in enumerate(loops):
+        points[k, : len(loop)] = loop
+    return points, np.array([len(lp) for lp in loops], dtype=np.int64)
+
+
+@njit(cache=True)
+def _windings(points, lengths, px, py, out) -> None:
+    """The winding number of ``(px, py)`` about each packed loop (:func:`_packed_loops`) into
+    ``out``: the turning of the direction to each vertex, wrapped to (-pi, pi] per edge.  Compiled:
+    a passable-post draw asks it some 900 times a reset (two loops' sets per candidate post)."""
+    for k in range(points.shape[0]):
         total = 0.0
-        for a, b in zip(angles[:-1], angles[1:], strict=True):
-            total += (b - a + math.pi) % (2 * math.pi) - math.pi
-        out.append(int(round(total / (2 * math.pi))))
-    return tuple(out)
+        prev = math.atan2(points[k, 0, 1] - py, points[k, 0, 0] - px)
+        for j in range(1, lengths[k]):
+            angle = math.atan2(points[k, j, 1] - py, points[k, j, 0] - px)
+            total += (angle - prev + math.pi) % (2 * math.pi) - math.pi
+            prev = angle
+        out[k] = round(total / (2 * math.pi))
 
 
 def arm_loop_windings(scenario, q: np.ndarray, pose: np.ndarray, point) -> tuple[int, ...]:
@@ -496,7 +514,8 @@ class EpisodeDrawer:
         ob = spec.physics.obstacle
         assert ob is not None  # only called for a task with a passable post
         chains = _arm_chains(sc, ep.q)
-        start, end = arm_loops(sc, path[0], poses[0]), arm_loops(sc, path[-1], poses[-1])
+        start, end = _packed_loops(arm_loops(sc, path[0], poses[0])), _packed_loops(arm_loops(sc, path[-1], poses[-1]))
+        w_start, w_end = np.zeros(len(start[1]), dtype=np.int64), np.zeros(len(end[1]), dtype=np.int64)
         for k in range(POST_TRIES):
             if k == 0:  # the post sample_episode placed (clear of the box's ends and the arms)
                 if not ep.obstacles:
@@ -509,7 +528,9 @@ class EpisodeDrawer:
                 poly = _post_corners(ob, centre)
             # the same tests in any order: the cheapest first
             mid = poly.mean(axis=0)
-            if loop_windings(start, mid) != loop_windings(end, mid) or not obstacle_in_the_way(sc, poses, poly):
+            _windings(*start, float(mid[0]), float(mid[1]), w_start)
+            _windings(*end, float(mid[0]), float(mid[1]), w_end)
+            if not np.array_equal(w_start, w_end) or not obstacle_in_the_way(sc, poses, poly):
                 continue
             if centre is None or _post_clear(spec, ob, centre, ep.task_pose, ep.target, chains):
                 ep.obstacles[:] = [poly]
