@@ -289,3 +289,31 @@ def test_a_passable_post_needs_an_obstacle_and_a_boolean():
     with pytest.raises(ConfigError, match="obstacle_passable: must be true or false"):
         make_task("CarryObstacle", obstacle_passable="yes")
     assert not make_task("CarryObstacle", obstacle_passable=False).physics.obstacle.passable
+
+
+@pytest.mark.parametrize("world", ["virtual", "pymunk"])
+def test_with_avoidance_each_arm_observes_the_other_arms_joints(world):
+    """CarryObstacle-v2's observation ends with the other arms' joint positions (eq. 13.7 reads
+    them): each equals forward kinematics of the measured joints; without avoidance the block is absent."""
+    from vd_env import multi_arm_v0
+    from vd_env.env.layout import OFFSET_SCALE, observation_size
+    from vd_env.kinematics import joint_positions
+
+    env = multi_arm_v0.parallel_env(task="CarryObstacle", world=world)
+    core = env.core
+    M, n = core.max_joints, core.n_agents
+    assert core.other_arms == n - 1
+    assert core.obs_size == observation_size(M, other_arms=n - 1) == 5 * M + 21 + 2 * M * (n - 1)
+    obs, _ = env.reset(seed=5)
+    for _ in range(4):
+        obs, *_ = env.step({a: np.zeros(M, np.float32) for a in env.agents})
+    s = core.snap
+    for i, agent in enumerate(env.possible_agents):
+        block = obs[agent][5 * M + 21:].reshape(n - 1, M, 2)
+        for k, j in enumerate(j for j in range(n) if j != i):
+            arm = core.scenario.arms[j]
+            want = (joint_positions(arm.base, np.asarray(arm.links), s.q[0, j, : arm.n_joints])[1:]
+                    - s.task_pose[0, :2]) / OFFSET_SCALE
+            np.testing.assert_allclose(block[k, : arm.n_joints], want, atol=1e-6)
+            assert not block[k, arm.n_joints:].any()
+    assert multi_arm_v0.parallel_env(task="CarryObstacle", version=1).core.obs_size == 5 * M + 21

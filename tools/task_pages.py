@@ -55,7 +55,8 @@ VERSION_NOTES = {
 TASK_VERSION_NOTES = {
     (2, "CarryObstacle"): "only posts the arms can go around (`obstacle_passable`: in v1 the arms had to pass "
                           "through the post in 98 of the table's 100 episodes, design doc eq. 13.13), and the "
-                          "expert sees the post and the other arms (`avoidance`): the expert 85% in pymunk "
+                          "expert sees the post and the other arms (`avoidance`; each agent observes the other "
+                          "arms' joints, the `other_arms` block): the expert 85% in pymunk "
                           "on the table's episodes (v1 1%)",
     (2, "Carry"): "draws whose expert path keeps the arms apart (`collision_free`, as the physics tasks'): in "
                   "pymunk v1's crossing arms cost the expert 6-8 of 100 episodes (v2: 100 of 100)",

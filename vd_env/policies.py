@@ -89,15 +89,17 @@ class ExpertPolicy(AgentPolicy):
         action_mode: ``"residual"`` or ``"absolute"``.
         presence: the observations end with the presence flag of a task whose arms leave and
             join (``env.core.has_presence``; design doc §12).
+        other_arms: the other arms the observation's ``other_arms`` block holds
+            (``env.core.other_arms``; 0 without it).
     """
 
-    def __init__(self, max_joints: int, action_mode: str = "residual", presence: bool = False):
+    def __init__(self, max_joints: int, action_mode: str = "residual", presence: bool = False, other_arms: int = 0):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         self.max_joints = int(max_joints)
         self.action_mode = action_mode
         start = 0
-        for name, size, _ in observation_layout(self.max_joints, presence):
+        for name, size, _ in observation_layout(self.max_joints, presence, other_arms):
             if name == "tau":
                 self._tau = slice(start, start + size)
             if name == "active":
@@ -144,7 +146,7 @@ def make_policy(name: str, env, *, seed: int = 0) -> AgentPolicy:
     (uniform, seeded)."""
     M = env.core.max_joints
     if name == "expert":
-        return ExpertPolicy(M, env.core.action_mode, env.core.has_presence)
+        return ExpertPolicy(M, env.core.action_mode, env.core.has_presence, env.core.other_arms)
     if name == "zero":
         return ZeroPolicy(M)
     if name == "random":

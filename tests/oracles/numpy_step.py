@@ -30,6 +30,7 @@ from vd_env.env.layout import (
     VELOCITY_SCALE,
 )
 from vd_env.geometry import pose_errors, wrap_angle
+from vd_env.kinematics import joint_positions
 from vd_env.worlds import WorldSnapshot
 
 #: What the divergence guard checks, and zeroes in a diverged copy.
@@ -136,6 +137,17 @@ class NumpyStepCore(MultiArmCore):
     def failed(self) -> np.ndarray:
         return self.snap.failed | self._diverged | self._chain_broken | self._overspeed
 
+    def _other_arm_joints(self, s) -> np.ndarray:
+        """The ``other_arms`` block (B, n, 2 M (n - 1)): every other arm's joint positions after its
+        base, minus the task point, / OFFSET_SCALE, zero at padding."""
+        B, n, M = self.batch_size, self.n_agents, self.max_joints
+        joints = np.zeros((B, n, M, 2))
+        for b in range(B):
+            for j, arm in enumerate(self.scenario.arms):
+                pts = joint_positions(arm.base, np.asarray(arm.links), s.q[b, j, : arm.n_joints])[1:]
+                joints[b, j, : arm.n_joints] = (pts - s.task_pose[b, :2]) / OFFSET_SCALE
+        return np.stack([joints[:, [j for j in range(n) if j != i]].reshape(B, -1) for i in range(n)], axis=1)
+
     def observations(self) -> np.ndarray:
         s = self.snap
         B, n = self.batch_size, self.n_agents
@@ -163,7 +175,7 @@ class NumpyStepCore(MultiArmCore):
                 sin_q, cos_q, s.qd / QD_SCALE, s.active, s.tau / self.task.action.absolute_scale,
                 offset, per_arm_shared(err), per_arm_shared(vel), s.lam / FORCE_SCALE, base, per_arm_shared(obstacle),
                 np.broadcast_to(self._contact[None], (B, n, self._contact.shape[1])),
-            ],
+            ] + ([self._other_arm_joints(s)] if self.other_arms else []),
             axis=2,
         )
         if self.has_presence:  # absent (free) arms observe zeros and a presence flag 0

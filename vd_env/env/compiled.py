@@ -67,7 +67,7 @@ _REFERENCES: dict[str, Any] = {"_nrt": COUNT_REFERENCES}
  CF_JOIN_POS, CF_JOIN_ORI, CF_JOIN_SPEED, CF_SIZE) = range(22)
 #: Layout of the int configuration vector ``ci``.
 (CI_HOLD, CI_MAX_CYCLES, CI_SUBSTEPS, CI_WINDOW, CI_PRESENCE, CI_HANDOVER, CI_HAS_JOIN, CI_HAS_LEAVE, CI_PROJECT,
- CI_LAW_PAPER, CI_SIZE) = range(11)
+ CI_LAW_PAPER, CI_OTHER_ARMS, CI_SIZE) = range(12)
 
 
 # ---------------------------------------------------------------------------- the records
@@ -168,6 +168,8 @@ class Fixed(NamedTuple):
     base: np.ndarray  # (n, 2) each arm's base
     contact: np.ndarray  # (n, 4) one-hot contact type
     obstacle: np.ndarray  # (B, 3) centre of the first obstacle and a flag
+    base_angle: np.ndarray  # (n,) each arm's base angle (the other_arms block's kinematics)
+    links: np.ndarray  # (n, M) link lengths, 0 at padding
 
 
 # ---------------------------------------------------------------------------- numpy's arithmetic
@@ -422,8 +424,14 @@ def _observe_copy(b, sensed, ci, cf, static, coupled, obs):
         row[o + 16] = ob2 * f
         for j in range(4):
             row[o + 17 + j] = contact[i, j] * f
+        o += 21
+        if ci[CI_OTHER_ARMS] != 0:
+            for j in range(n):
+                if j != i:
+                    _other_arm_joints(b, j, snap_q, static, px, py, f, row, o)
+                    o += 2 * M
         if presence:
-            row[o + 21] = f
+            row[o] = f
         if finite:
             for k in range(D):
                 if not np.isfinite(row[k]):
@@ -431,6 +439,31 @@ def _observe_copy(b, sensed, ci, cf, static, coupled, obs):
     if not finite:
         obs[b, :, :] = 0.0
     return finite
+
+
+@njit(cache=True, inline="always")
+def _other_arm_joints(b, j, q, static, px, py, f, row, o):
+    """Arm ``j``'s joint positions after its base (its end point last) minus the task point, / the
+    offset scale, into ``row[o:o + 2 M]`` (0 at padding): summed as
+    :func:`vd_env.kinematics.joint_positions` sums them (angles, then steps, cumulated from the base)."""
+    exists, base, base_angle, links = static.joint_exists, static.base, static.base_angle, static.links
+    M = exists.shape[1]
+    angle = 0.0
+    sum_x = 0.0
+    sum_y = 0.0
+    for k in range(M):
+        if not exists[j, k]:
+            row[o + 2 * k] = 0.0
+            row[o + 2 * k + 1] = 0.0
+            continue
+        angle = q[b, j, k] if k == 0 else angle + q[b, j, k]
+        theta = base_angle[j] + angle
+        step_x = links[j, k] * np.cos(theta)
+        step_y = links[j, k] * np.sin(theta)
+        sum_x = step_x if k == 0 else sum_x + step_x
+        sum_y = step_y if k == 0 else sum_y + step_y
+        row[o + 2 * k] = (base[j, 0] + sum_x - px) / OFFSET_SCALE * f
+        row[o + 2 * k + 1] = (base[j, 1] + sum_y - py) / OFFSET_SCALE * f
 
 
 @njit(cache=True, inline="always")

@@ -144,7 +144,10 @@ class MultiArmCore:
         #: arms that leave and join (design doc §12): observations get a presence flag
         self.handover = task.handover
         self.has_presence = task.handover is not None or any(a.start == "free" for a in sc.arms)
-        self.obs_size = observation_size(M, self.has_presence)
+        #: the other arms whose joints each agent observes (the ``other_arms`` block): all of them
+        #: where the planner keeps the arms apart (the scenario's avoidance, design doc §13), else none
+        self.other_arms = n - 1 if sc.avoidance is not None else 0
+        self.obs_size = observation_size(M, self.has_presence, self.other_arms)
         tm = task.timing
         options = {**world_class(world).task_options(task), **_world_options(world, world_options)}
         #: every world takes the planner's step and law (World's constructor contract) and its own options

@@ -31,8 +31,10 @@ INFO_FLOAT: tuple[str, ...] = ("position_error", "orientation_error", "constrain
 INFO_BOOL: tuple[str, ...] = ("success", "failed", "chain_broken", "overspeed", "joint_failed", "object_lost")
 
 
-def observation_layout(max_joints: int, presence: bool = False) -> list[tuple[str, int, str]]:
+def observation_layout(max_joints: int, presence: bool = False, other_arms: int = 0) -> list[tuple[str, int, str]]:
     """``(name, size, meaning)`` of each block of an agent's observation, in order; with
+    ``other_arms`` (the number of other arms, on tasks whose planner keeps the arms apart: the
+    scenario's ``avoidance``, design doc §13) a block of where their joints are; with
     ``presence`` (tasks whose arms leave and join, design doc §12) a last block flags a coupled
     arm, and every block of an absent (free) arm is zero."""
     M = max_joints
@@ -50,10 +52,13 @@ def observation_layout(max_joints: int, presence: bool = False) -> list[tuple[st
         ("base_offset", 2, f"arm base minus task point / {BASE_SCALE} m"),
         ("obstacle", 3, f"obstacle centre minus task point / {OFFSET_SCALE} m, and 1 if there is one (else 0, 0, 0)"),
         ("contact", len(CONTACT_TYPES), "one-hot contact type: " + ", ".join(CONTACT_TYPES)),
-    ] + ([("present", 1, "1 if the arm is coupled (an agent now), else 0 (and the whole observation 0)")]
-         if presence else [])
+    ] + ([("other_arms", 2 * M * other_arms,
+           f"every other arm (in arm order) its M joint positions after the base, the last its end point "
+           f"(x, y minus the task point / {OFFSET_SCALE} m; 0 at padding)")] if other_arms else []) + (
+        [("present", 1, "1 if the arm is coupled (an agent now), else 0 (and the whole observation 0)")]
+        if presence else [])
 
 
-def observation_size(max_joints: int, presence: bool = False) -> int:
+def observation_size(max_joints: int, presence: bool = False, other_arms: int = 0) -> int:
     """Length of one agent's observation (:func:`observation_layout`)."""
-    return sum(size for _, size, _ in observation_layout(max_joints, presence))
+    return sum(size for _, size, _ in observation_layout(max_joints, presence, other_arms))

@@ -15,7 +15,8 @@ action *is* the paper's decentralised expert; learning has to beat it.
 | Agents               | ``arm_0 ... arm_{n-1}`` (3 for the paper's tasks)                 |
 | Action space         | ``Box(-1, 1, (M,), float32)`` per agent, M = the task's most      |
 |                      | joints; entries past an arm's joints, and locked joints, ignored  |
-| Observation space    | ``Box(-inf, inf, (5 M + 21,), float32)`` per agent (table below)  |
+| Observation space    | ``Box(-inf, inf, (5 M + 21,), float32)`` per agent (table below;  |
+|                      | more on tasks with ``avoidance`` or a handover)                   |
 | State space          | the agents' observations concatenated, ``(n (5 M + 21),)``        |
 | Reward               | shared: progress in pose error, success bonus, effort penalty     |
 | Termination          | success held for ``hold_time``, or failure (physics: grasp broke) |
@@ -46,6 +47,9 @@ period (0.05 s, one RK4 step of the planner by default).
 | base_offset     | 2     | arm base - task point / 1 m                                  |
 | obstacle        | 3     | obstacle centre - task point / 0.5 m, and 1 if there is one  |
 | contact         | 4     | one-hot: rigid, point, relative, friction                    |
+| other_arms      | 2M    | only with the scenario's ``avoidance`` (CarryObstacle-v2):   |
+|                 | (n-1) | every other arm's M joint positions after its base (the last |
+|                 |       | its end point) - task point / 0.5 m, 0 at padding            |
 +-----------------+-------+--------------------------------------------------------------+
 
 **Reward** (shared by all agents): with ``e = |p* - p| / 0.1 m + |phi* - phi| / 0.5 rad``,
@@ -104,7 +108,8 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 * v2: ``CarryObstacle`` draws only posts the arms can go around (``obstacle_passable``: no loop
   of two arms must pass the post to reach the planned target posture, design doc eq. 13.13;
   v1's post had to be passed through in 98 of the table's 100 episodes) and its expert sees the
-  post and the other arms (``avoidance``, design doc §13): 85% in pymunk against v1's 1%.
+  post and the other arms (``avoidance``, design doc §13): 85% in pymunk against v1's 1%; its
+  observation gains the ``other_arms`` block (what the planner's between-arms term reads).
   ``CarryFourArm`` starts arms 2 and 3 apart (``scenario="four_arm_apart"``; v1's links
   overlapped at reset in pymunk): 95% in pymunk against 50%.  ``Carry`` draws only episodes
   whose expert path keeps the arms apart (``collision_free``, as the physics tasks do): 100% in

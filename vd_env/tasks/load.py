@@ -482,7 +482,8 @@ VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_
 #: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name).
 #: v2 ``CarryObstacle``: only posts the arms can go around (``obstacle_passable``: v1 draws one
 #: the arms can only pass through in 98 of the table's 100 episodes, design doc eq. 13.13), and
-#: the expert sees the post and the other arms (``avoidance``, design doc §13).  v2
+#: the expert sees the post and the other arms (``avoidance``, design doc §13; with it every
+#: agent observes the other arms' joints, the ``other_arms`` observation block).  v2
 #: ``CarryFourArm``: arms 2 and 3 start 10 cm apart (``four_arm_apart.yaml``; in
 #: ``four_arm.yaml`` their links cross 0.3-2 cm apart, overlapping in pymunk, which tears arm 2's
 #: grasp within the first second in most of the episodes the expert fails).  v2 ``Carry``: draws
