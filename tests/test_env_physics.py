@@ -273,11 +273,8 @@ def test_four_arm_version_2_starts_its_arms_apart_and_the_expert_carries_in_pymu
     10000+k and 20000+k against v1's 50)."""
     seeds = range(6)
     assert _arms_gap_at_reset(1, seeds) < 0.04 < 0.09 < _arms_gap_at_reset(2, seeds)
+    from baselines.evaluation import run_episodes
+    from vd_env.policies import make_policy
+
     env = multi_arm_v0.parallel_env(task="CarryFourArm", world="pymunk")
-    successes = 0
-    for seed in range(40):
-        env.reset(seed=seed)
-        while env.agents:
-            _, _, _, _, infos = env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
-        successes += infos["arm_0"]["success"]
-    assert successes >= 36  # 90%
+    assert sum(r.success for r in run_episodes(env, make_policy("expert", env), 40)) >= 36  # 90%

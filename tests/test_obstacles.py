@@ -269,16 +269,12 @@ def test_version_2_posts_never_stand_inside_a_loop_the_arms_must_open():
 def test_the_expert_goes_around_the_post_in_pymunk():
     """CarryObstacle-v2, the expert (zero residual), pymunk: 35 of these 40 episodes on this
     machine (85 and 86 of 100 on seeds 10000+k and 20000+k); v1's were 1 of 100."""
+    from baselines.evaluation import run_episodes
     from vd_env import multi_arm_v0
+    from vd_env.policies import make_policy
 
     env = multi_arm_v0.parallel_env(task="CarryObstacle")
-    successes = 0
-    for seed in range(40):
-        env.reset(seed=seed)
-        while env.agents:
-            _, _, _, _, infos = env.step({a: np.zeros(env.core.max_joints, np.float32) for a in env.agents})
-        successes += infos["arm_0"]["success"]
-    assert successes >= 32  # 80%
+    assert sum(r.success for r in run_episodes(env, make_policy("expert", env), 40)) >= 32  # 80%
 
 
 def test_a_passable_post_needs_an_obstacle_and_a_boolean():
