@@ -81,9 +81,9 @@ def test_a_task_by_name_is_its_latest_version():
         multi_arm_v0.parallel_env(task="Carry", version=7)
 
 
-def test_version_2_changes_carry_carry_obstacle_and_carry_four_arm_alone():
-    """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids),
-    CarryFourArm (arms 2 and 3 start apart) and Carry (draws whose arms stay apart)."""
+def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
+    """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids) and
+    CarryFourArm (arms 2 and 3 start apart)."""
     for task in TASK_NAMES:
         v1, v2 = multi_arm_v0.parallel_env(task=task, version=1).task, multi_arm_v0.parallel_env(task=task).task
         if task == "CarryObstacle":
@@ -92,7 +92,5 @@ def test_version_2_changes_carry_carry_obstacle_and_carry_four_arm_alone():
         elif task == "CarryFourArm":
             assert (v1.scenario.name, v2.scenario.name) == ("four-arm", "four-arm-apart")
             assert v2 == v1.with_overrides(scenario="four_arm_apart")
-        elif task == "Carry":
-            assert not v1.randomise.collision_free and v2 == v1.with_overrides(collision_free=True)
         else:
             assert v2 == v1, task

@@ -48,7 +48,7 @@ VERSION_NOTES = {
     1: "a failed episode gives back the progress reward it was paid (`failure_refund: 1`): under v0 "
        "tearing a grasp paid, and PPO from scratch on CarryPhysics tore it in every episode "
        "([reward versions](../benchmark/reward_versions.md))",
-    2: "the same as v1 (v2 changed `Carry`, `CarryObstacle` and `CarryFourArm` alone)",
+    2: "the same as v1 (v2 changed `CarryObstacle` and `CarryFourArm` alone)",
 }
 #: What a version changed in one task, where it differs from :data:`VERSION_NOTES`
 #: (:data:`vd_env.tasks.load.TASK_VERSIONS`).
@@ -58,8 +58,6 @@ TASK_VERSION_NOTES = {
                           "expert sees the post and the other arms (`avoidance`; each agent observes the other "
                           "arms' joints, the `other_arms` block): the expert 85% in pymunk "
                           "on the table's episodes (v1 1%)",
-    (2, "Carry"): "draws whose expert path keeps the arms apart (`collision_free`, as the physics tasks'): in "
-                  "pymunk v1's crossing arms cost the expert 6-8 of 100 episodes (v2: 100 of 100)",
     (2, "CarryFourArm"): "arms 2 and 3 start apart (`scenario: four_arm_apart`; in v1 their links overlapped "
                          "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
 }

@@ -14,7 +14,7 @@ written against ``multi_arm_v0`` keeps working until a change breaks it, which w
 Gymnasium's and PettingZoo's registry convention) versions a *task's rules*: reward,
 success, termination, anything that changes the numbers a policy gets for the same actions
 (:data:`vd_env.tasks.load.VERSIONS`; ``v1`` refunds a failed episode's progress, ``v2``
-changes three tasks' draws, :data:`vd_env.tasks.load.TASK_VERSIONS`).  So one
+changes two tasks' draws, :data:`vd_env.tasks.load.TASK_VERSIONS`).  So one
 API serves every version of every task: ``multi_arm_v0`` makes ``Carry-v0`` and ``Carry-v1``
 alike, and a new task rule bumps the ids, not this module.
 """

@@ -111,9 +111,7 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
   post and the other arms (``avoidance``, design doc §13): 85% in pymunk against v1's 1%; its
   observation gains the ``other_arms`` block (what the planner's between-arms term reads).
   ``CarryFourArm`` starts arms 2 and 3 apart (``scenario="four_arm_apart"``; v1's links
-  overlapped at reset in pymunk): 95% in pymunk against 50%.  ``Carry`` draws only episodes
-  whose expert path keeps the arms apart (``collision_free``, as the physics tasks do): 100% in
-  pymunk against 92-94%.  Every other task's v2 is its v1.
+  overlapped at reset in pymunk): 95% in pymunk against 50%.  Every other task's v2 is its v1.
 * v1: a failed episode refunds its progress reward (``failure_refund=1``): on CarryPhysics a
   policy that pushed hard and tore a grasp kept +23 to +31 per episode under v0, a local
   optimum PPO from scratch fell into; now failing returns ``-failure_penalty`` minus effort.

@@ -475,8 +475,7 @@ def check_reach(spec: TaskSpec, source: str) -> None:
 #: What each version of the tasks changes, as overrides applied before the user's own.
 #: v0: the first release.  v1: a failed episode refunds its progress reward
 #: (``reward.failure_refund = 1``), so tearing a grasp never pays.  v2: as v1, and the changes
-#: of :data:`TASK_VERSIONS` (``Carry``, ``CarryObstacle``, ``CarryFourArm``: every other task's v2
-#: is its v1).
+#: of :data:`TASK_VERSIONS` (``CarryObstacle`` and ``CarryFourArm``: every other task's v2 is its v1).
 VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_refund": 1.0},
                                        2: {"failure_refund": 1.0}}
 #: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name).
@@ -486,13 +485,13 @@ VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_
 #: agent observes the other arms' joints, the ``other_arms`` observation block).  v2
 #: ``CarryFourArm``: arms 2 and 3 start 10 cm apart (``four_arm_apart.yaml``; in
 #: ``four_arm.yaml`` their links cross 0.3-2 cm apart, overlapping in pymunk, which tears arm 2's
-#: grasp within the first second in most of the episodes the expert fails).  v2 ``Carry``: draws
-#: whose expert path keeps the arms apart (``collision_free``, as the physics tasks' draws): in
-#: pymunk v1's crossing arms cost the expert 6-8 of 100 episodes.
+#: grasp within the first second in most of the episodes the expert fails).  ``Carry`` keeps v1's
+#: draws: ``collision_free=True`` takes its expert in pymunk from 92-94% to 100%, but the path
+#: check halves its native vector env's throughput (28,000 against 56,000 env-steps/s at 1024
+#: copies, one loaded core), and Carry is the fast task.
 TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
     2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True},
-        "CarryFourArm": {"scenario": "four_arm_apart"},
-        "Carry": {"collision_free": True}},
+        "CarryFourArm": {"scenario": "four_arm_apart"}},
 }
 LATEST_VERSION = max(VERSIONS)
 
