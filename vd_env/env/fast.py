@@ -78,13 +78,12 @@ class CompiledStep:
             orientation_error=f(B), info_float=f(B, len(INFO_FLOAT)), info_bool=np.zeros((B, len(INFO_BOOL)), bool),
             info_arm=np.zeros((B, n, 4), bool), obs=np.zeros((B, n, D), np.float32))
         self.obstacle = f(B, 3)  # centre of the first obstacle and a flag, per copy
-        links = np.zeros((n, M))
-        for i, arm in enumerate(core.scenario.arms):
-            links[i, : arm.n_joints] = arm.links
         self.static = K.Fixed(joint_exists=np.ascontiguousarray(core._joint_exists),
                               base=np.ascontiguousarray(core._base, float),
                               contact=np.ascontiguousarray(core._contact, float), obstacle=self.obstacle,
-                              base_angle=np.array([float(a.base[2]) for a in core.scenario.arms]), links=links)
+                              # the other_arms block's kinematics: the planner's own tables of the arms
+                              base_angle=np.ascontiguousarray(planner._params.base[:, 2]),
+                              links=planner._params.links)
         self.world_failed = np.zeros(B, bool)
         # what the world measures beside the planner's state: per arm (grasp ok, broke, slipped this
         # step), the object lost this step, the grasps' loads

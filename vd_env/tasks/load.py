@@ -138,14 +138,11 @@ def _physics(source: str, raw: Any, scenario: Scenario) -> PhysicsSpec:
         o = raw["obstacle"]
         if not isinstance(o, dict) or set(o) - {"size", "offset", "along", "passable"}:
             raise ConfigError(f"{source}: physics.obstacle: must map size, offset, along (and passable)")
-        passable = o.get("passable", ObstacleSpec.passable)
-        if not isinstance(passable, bool):
-            raise ConfigError(f"{source}: physics.obstacle.passable: must be true or false, got {brief(passable)}")
         obstacle = ObstacleSpec(
             size=_num(source, "physics.obstacle.size", o.get("size", ObstacleSpec.size)),
             offset=_num(source, "physics.obstacle.offset", o.get("offset", ObstacleSpec.offset)),
             along=_pair(source, "physics.obstacle.along", o.get("along"), ObstacleSpec.along),
-            passable=passable,
+            passable=_flag(source, "physics.obstacle.passable", o.get("passable", ObstacleSpec.passable)),
         )
         if not obstacle.size > 0:
             raise ConfigError(f"{source}: physics.obstacle.size: must be positive")

@@ -19,7 +19,17 @@ import numpy as np
 from ..planner import LAWS
 from ..scenario import ConfigError, Scenario, check_times, stable_dt
 from ..scenario.tuning import tune_inertia
-from ..validation import MAX_CONTROL_PERIOD, MAX_PARAMETER, MAX_SECONDS, MIN_PARAMETER, MIN_STEP, number, seconds, whole
+from ..validation import (
+    MAX_CONTROL_PERIOD,
+    MAX_PARAMETER,
+    MAX_SECONDS,
+    MIN_PARAMETER,
+    MIN_STEP,
+    flag,
+    number,
+    seconds,
+    whole,
+)
 from ..worlds import DEFAULT_WORLD, substeps_for, world_names
 from ..yamlio import brief
 
@@ -193,8 +203,7 @@ class TaskSpec:
         top: dict[str, Any] = {}
         for key, value in overrides.items():
             owner = next((g for g, obj in groups.items() if key in {f.name for f in dataclasses.fields(obj)}), None)
-            if owner is None and key in ("law", "inertia", "avoidance", "obstacle_passable", "scenario",
-                                         "collision_free"):
+            if owner is None and key in TOP_OVERRIDES:
                 top[key] = value
             elif owner is None:
                 # Python's own wording: wrappers that probe optional keywords (TorchRL's GymEnv
@@ -214,15 +223,11 @@ class TaskSpec:
             top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
                 _Ctx(f"{self.name} overrides"), top.pop("avoidance")))
         if "collision_free" in top:  # draws whose expert path keeps the arms apart (Randomise.collision_free)
-            free = top.pop("collision_free")
-            if not isinstance(free, bool):
-                raise ConfigError(f"{self.name} overrides: collision_free: must be true or false, got {free!r}")
+            free = flag(top.pop("collision_free"), f"{self.name} overrides: collision_free", error=ConfigError)
             top["randomise"] = dataclasses.replace(self.randomise, collision_free=free)
         if "obstacle_passable" in top:  # only posts the arms can go around (ObstacleSpec.passable)
-            passable = top.pop("obstacle_passable")
-            if not isinstance(passable, bool):
-                raise ConfigError(f"{self.name} overrides: obstacle_passable: must be true or false, got "
-                                  f"{passable!r}")
+            passable = flag(top.pop("obstacle_passable"), f"{self.name} overrides: obstacle_passable",
+                            error=ConfigError)
             if self.physics.obstacle is None and passable:
                 raise ConfigError(f"{self.name} overrides: obstacle_passable: the task has no physics.obstacle")
             if self.physics.obstacle is not None:  # false on a task without a post: nothing to change
@@ -231,6 +236,10 @@ class TaskSpec:
         spec = dataclasses.replace(self, **new, **top)
         validate_task(spec, f"{self.name} overrides")
         return spec
+
+
+#: Overrides that are not a field of a :class:`TaskSpec` section (:meth:`TaskSpec.with_overrides`).
+TOP_OVERRIDES = ("law", "inertia", "avoidance", "obstacle_passable", "scenario", "collision_free")
 
 
 def _scenario_override(value: Any, source: str) -> Scenario:
@@ -267,7 +276,7 @@ def _with_inertia(scenario: Scenario, inertia: Any, law: str, source: str) -> Sc
 
 def override_names() -> set[str]:
     """Every name :meth:`TaskSpec.with_overrides` accepts."""
-    names = {"law", "inertia", "avoidance", "obstacle_passable", "scenario", "collision_free"}
+    names = set(TOP_OVERRIDES)
     for cls in (Timing, Success, Reward, ActionScale):
         names |= {f.name for f in dataclasses.fields(cls)}
     return names
