@@ -12,13 +12,17 @@ VMAS wants its own torch), found at ``.venvs/peers-<name>/bin/python`` under the
 folder or at the path in ``VD_ENV_PEER_<NAME>`` (set up with the commands in
 :data:`SETUP`); a missing peer is skipped with a message:
 
-* ``mpe2``: PettingZoo MPE ``simple_spread`` (3 agents, continuous actions, random actions,
-  resets included) against our PettingZoo env on ``Carry`` with the expert;
-* ``vmas``: VMAS ``transport`` with 1024 envs on the CPU (random actions drawn once before
-  timing, so its agents move, as ours do; one torch thread)
-  against our native vector env with 1024 copies;
-* ``pusht``: gym-pusht ``PushT-v0`` (pymunk, state observations, random actions, resets
-  included) against our PettingZoo env on ``CarryPhysics`` with the expert, resets included.
+* ``mpe2``: PettingZoo MPE ``simple_spread`` (3 agents, continuous actions, resets included)
+  against our PettingZoo env on ``Carry`` with the expert;
+* ``vmas``: VMAS ``transport`` with 1024 envs on the CPU (one torch thread) against our native
+  vector env with 1024 copies;
+* ``pusht``: gym-pusht ``PushT-v0`` (pymunk, state observations, resets included) against our
+  PettingZoo env on ``CarryPhysics`` with the expert, resets included.
+
+Every peer's random actions are drawn before timing, as ours are made before timing (a pool of
+1000 for mpe2 and gym-pusht, cycled; one per VMAS agent, a constant force each): the agents
+still move, and the figure is the env's, not its action sampler's (gym-pusht's ``sample()``
+costs ~6% of its step here).
 
 Every figure is the best of 3 one-second runs (other processes only ever slow a run down),
 with ``NUMBA_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` for every interpreter, and each pair is
@@ -66,8 +70,11 @@ PEER_CODE = {
 from mpe2 import simple_spread_v4 as simple_spread
 env = simple_spread.parallel_env(continuous_actions=True)
 env.reset(seed=0)
+pool = [{a: env.action_space(a).sample() for a in env.possible_agents} for _ in range(1000)]
+turn = [0]
 def step():
-    env.step({a: env.action_space(a).sample() for a in env.agents})
+    act = pool[turn[0] % 1000]; turn[0] += 1
+    env.step({a: act[a] for a in env.agents})
     if not env.agents: env.reset()
     return 1
 print(best_rate(step))
@@ -89,8 +96,10 @@ print(best_rate(step))
 import gymnasium, gym_pusht
 env = gymnasium.make("gym_pusht/PushT-v0", obs_type="state")
 env.reset(seed=0)
+pool = [env.action_space.sample() for _ in range(1000)]
+turn = [0]
 def step():
-    _, _, te, tr, _ = env.step(env.action_space.sample())
+    _, _, te, tr, _ = env.step(pool[turn[0] % 1000]); turn[0] += 1
     if te or tr: env.reset()
     return 1
 print(best_rate(step))

@@ -227,15 +227,14 @@ def test_a_grasp_load_beyond_the_guard_fails_the_copy_alike(monkeypatch):
     for env in (fast, slow):
         env.reset(seed=0)
         world = env.core.world
-        honest = world.grasp_state
+        honest = world.grasp_state_into  # grasp_state() reads it too: both paths see the load
 
-        def grasp_state(world=world, honest=honest):
-            ok, load, failed = honest()
+        def grasp_state_into(ok, load, failed, world=world, honest=honest):
+            honest(ok, load, failed)
             if world.state.t[0] > 0.22:
                 load[0, 1] = np.inf
-            return ok, load, failed
 
-        monkeypatch.setattr(world, "grasp_state", grasp_state)
+        monkeypatch.setattr(world, "grasp_state_into", grasp_state_into)
     zero = {a: np.zeros(fast.core.max_joints, np.float32) for a in fast.possible_agents}
     for step in range(10):
         out_f, out_s = fast.step(zero), slow.step(zero)

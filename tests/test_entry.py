@@ -52,6 +52,24 @@ def test_an_argument_of_another_type_goes_through_the_dispatcher(x, w):
     assert bound(x, w) == pytest.approx(float(np.sum(x.astype(float) * w * np.arange(1.0, 4.0))) * 2.0)
 
 
+@njit(cache=False)
+def _pick(b, flag, table):
+    return table[b] if flag else -table[b]
+
+
+def test_bound_int_and_bool_scalars_are_checked():
+    """An int or bool per-call scalar goes through the entry point only when it is that Python type
+    (an int within int64): a bool where an int is bound, a numpy integer, or an int beyond int64
+    goes through the dispatcher."""
+    table = np.array([1.5, 2.5, 3.5])
+    bound = Bound(_pick, (table,), (int, bool))
+    assert bound(1, True) == 2.5 and bound._entry is not None
+    assert bound(2, False) == -3.5
+    assert not bound._fits((True, True))  # a bool is not an int here: the dispatcher would take it
+    assert not bound._fits((np.int64(1), True)) and bound(np.int64(1), True) == 2.5
+    assert not bound._fits((2**63, True)) and not bound._fits((1, 1))
+
+
 def test_read_only_array_goes_through_the_dispatcher():
     bound = _bound()
     bound(np.ones(3), 1.0)

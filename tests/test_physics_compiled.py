@@ -46,6 +46,26 @@ def test_compiled_path_is_available_and_used(paper):
     assert id(w._copies[0]) in w._io
 
 
+def test_the_body_reader_reads_what_pymunk_reads(paper):
+    """The object's pose and velocity as compiled code reads them (pymunk's batch reader, through
+    :class:`native.BodyReader`) equal pymunk's own properties, copy by copy, after a period."""
+    w = PymunkWorld(paper["fig5"], 2, 0.05)
+    w.external_wrench[1] = (3.0, -2.0, 0.5)  # the copies apart
+    w.step(np.zeros(w.state.q.shape), planner_torque=True)
+    for b, cp in enumerate(w._copies):
+        o = cp.obj
+        read = (o.position.x, o.position.y, o.angle, o.velocity.x, o.velocity.y, o.angular_velocity)
+        np.testing.assert_array_equal(w._obj_raw[b], read)
+    assert np.all(w._obj_raw[0] != w._obj_raw[1])
+    assert w._reader is not None and w._reader.count[0] == 6  # six values, far below its capacity
+    twin = pickle.loads(pickle.dumps(w))  # the reader is process-local: the copy makes its own
+    assert twin._reader is not None and twin._reader.data != w._reader.data
+    for world in (w, twin):
+        world.step(np.zeros(w.state.q.shape), planner_torque=True)
+    np.testing.assert_array_equal(twin._obj_raw, w._obj_raw)
+    np.testing.assert_array_equal(twin.state.task_pose, w.state.task_pose)
+
+
 def test_a_pymunk_without_the_compiled_path_is_refused(paper, monkeypatch):
     monkeypatch.setattr(native, "available", lambda: False)
     with pytest.raises(RuntimeError, match=r"pymunk 7's cffi library.*pip install 'pymunk>=7.0'"):

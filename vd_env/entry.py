@@ -20,9 +20,11 @@ is pickled and looks them up again on its first call.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+
+_INT64 = 2**63
 
 
 class Bound:
@@ -32,23 +34,24 @@ class Bound:
         dispatcher: a numba ``@njit`` function.
         fixed: the arguments that follow the per-call ones, the same objects at every call.
         checked: per per-call argument, ``(dtype, ndim)`` of the array it must be (C ordered,
-            aligned and writeable), or ``float`` for a Python float.
+            aligned and writeable), or ``float``, ``int`` or ``bool`` for a Python scalar of
+            that type (an ``int`` within int64, numba's type for it).
     """
 
-    def __init__(self, dispatcher, fixed: tuple, checked: tuple[tuple[Any, int] | type[float], ...]):
+    def __init__(self, dispatcher, fixed: tuple, checked: tuple[tuple[Any, int] | type, ...]):
         self.dispatcher = dispatcher
         self.fixed = fixed
-        #: per per-call argument: None for a Python float, else the array's (dtype, ndim)
-        self.checked: tuple[tuple[np.dtype, int] | None, ...] = tuple(
-            None if c is float else (np.dtype(c[0]), int(c[1])) for c in checked)  # type: ignore[index]
+        #: per per-call argument: the Python scalar type, else the array's (dtype, ndim)
+        self.checked: tuple[tuple[np.dtype, int] | type, ...] = tuple(
+            c if c in (float, int, bool) else (np.dtype(c[0]), int(c[1])) for c in checked)  # type: ignore[index]
         self._entry: Callable | None = None
 
     def _fits(self, head: tuple) -> bool:
         for a, check in zip(head, self.checked, strict=True):
-            if check is None:
-                if type(a) is not float:
+            if type(check) is type:
+                if type(a) is not check or (check is int and not -_INT64 <= cast(int, a) < _INT64):
                     return False
-            elif not (type(a) is np.ndarray and a.ndim == check[1] and a.dtype == check[0]
+            elif not (type(a) is np.ndarray and a.ndim == check[1] and a.dtype == check[0]  # type: ignore[index]
                       and a.flags.carray):  # C ordered, aligned and writeable
                 return False
         return True

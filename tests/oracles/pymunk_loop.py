@@ -120,8 +120,9 @@ class PythonLoopWorld(PymunkWorld):
         s.q[b] += h * s.qd[b]
         s.task_pose[b] += h * s.task_vel[b]
 
-    def _substeps(self, cp, inputs: tuple, events: list, t0: float) -> None:
-        """The period's substeps in a Python loop, in the compiled loop's order."""
+    def _substeps(self, cp, inputs: tuple, events: list, t0: float, measure: int = -1) -> bool:
+        """The period's substeps in a Python loop, in the compiled loop's order; never measures
+        (the world then calls :meth:`_measure`, this class's)."""
         p = self.params
         dt, S = self.dt, self.substeps
         space = cp.space
@@ -176,3 +177,4 @@ class PythonLoopWorld(PymunkWorld):
                     holding = [g for g in holding if g.ok]
             if braking:
                 self._brakes_stepped(cp)
+        return False

@@ -175,6 +175,7 @@ class MultiArmCore:
         self.success = np.zeros(B, dtype=bool)
         self.failure_step = np.full(B, -1, dtype=np.int64)
         self.failure_joint = np.full((B, 2), -1, dtype=np.int64)
+        self._failure_pending = False  # some copy's episode schedules a joint failure (set at reset)
         self.time_to_target = np.full(B, np.nan)
         self.min_clearance = np.full(B, np.inf)  # smallest clearance so far (design doc §13): the info
         self.clipped_total = np.zeros((B, n), dtype=np.int64)
@@ -254,6 +255,7 @@ class MultiArmCore:
         self._overspeed[index] = False
         self.failure_step[index] = [e.failure_step for e in eps]
         self.failure_joint[index] = [e.failure_joint if e.failure_step >= 0 else (-1, -1) for e in eps]
+        self._failure_pending = bool((self.failure_step >= 0).any())
         self.coupled[index] = self.world.coupling()[index] == 0
         self._joined[index] = False
         self._left[index] = False
@@ -311,6 +313,8 @@ class MultiArmCore:
         if self.handover is not None:  # only handover tasks change who holds the object
             self._record_coupling(mode_before)
         self._step_events = [ev[k:] for ev, k in zip(self.world.events, before, strict=True)]
+        if not self._failure_pending:  # most tasks: no joint fails (spares two array operations a step)
+            return
         fail_now = self.steps == self.failure_step
         if fail_now.any():
             failing = [(b, *self.failure_joint[b]) for b in np.flatnonzero(fail_now)]

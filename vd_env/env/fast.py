@@ -156,9 +156,8 @@ class CompiledStep:
     def observe_world(self, step_events: list[list[dict]]) -> None:
         """Read what the world measures beside the planner's state: its grasps (and this step's
         ``events``: breaks, slips, a lost object), their loads, whether it has failed."""
-        ok, load, failed = self.core.world.grasp_state()
         grasp = self.grasp
-        grasp[..., 0] = ok
+        self.core.world.grasp_state_into(grasp[..., 0], self.grip_load, self.world_failed)
         grasp[..., 1:] = False
         self.lost[:] = False
         for b, events in enumerate(step_events):
@@ -167,8 +166,6 @@ class CompiledStep:
                     self.lost[b] = True
                 else:
                     grasp[b, e["arm"], 1 if e["kind"] == "break" else 2] = True
-        self.grip_load[:] = load
-        self.world_failed[:] = failed
 
     def finish(self, step_events: list[list[dict]]) -> None:
         """Everything after the world's step: sensing to infos (:func:`~vd_env.env.compiled.finish_batch`)."""
@@ -227,4 +224,6 @@ class CompiledStep:
         head, tail = self._shared(b)
         rows = self.out.info_arm[b].tolist()
         counts = np.asarray(clipped).tolist()
-        return [dict(zip(AGENT_INFO_KEYS, head + rows[i] + tail + [counts[i]], strict=True)) for i in range(len(rows))]
+        # one dict per agent at every step: built from one list each (the keys are AGENT_INFO_KEYS, in order)
+        return [dict(zip(AGENT_INFO_KEYS, [*head, *row, *tail, count], strict=True))
+                for row, count in zip(rows, counts, strict=True)]

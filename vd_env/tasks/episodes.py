@@ -306,10 +306,27 @@ def _path_clearance(bases, links, n_joints, q_path, pose_path, half_w, half_h, s
     arms at the same step (its root), and the box's distance to each arm's inner links."""
     points = _link_points(bases, links, n_joints, q_path, samples)
     n, T, S = points.shape[0], points.shape[1], samples.shape[0]
+    # each arm's bounding box at each step: a pair of arms whose boxes are at least the best
+    # distance so far apart cannot come closer (rounding is monotone, so neither can the computed
+    # distances), and is skipped: the same minimum, most pairs never compared point by point
+    box = np.empty((n, T, 4))
+    for i in range(n):
+        for t in range(T):
+            lo_x = hi_x = points[i, t, 0, 0]
+            lo_y = hi_y = points[i, t, 0, 1]
+            for p in range(1, n_joints[i] * S):
+                x, y = points[i, t, p, 0], points[i, t, p, 1]
+                lo_x, hi_x = min(lo_x, x), max(hi_x, x)
+                lo_y, hi_y = min(lo_y, y), max(hi_y, y)
+            box[i, t, 0], box[i, t, 1], box[i, t, 2], box[i, t, 3] = lo_x, hi_x, lo_y, hi_y
     best_sq = np.inf
     for i in range(n):
         for j in range(i + 1, n):
             for t in range(T):
+                gap_x = max(box[j, t, 0] - box[i, t, 1], box[i, t, 0] - box[j, t, 1], 0.0)
+                gap_y = max(box[j, t, 2] - box[i, t, 3], box[i, t, 2] - box[j, t, 3], 0.0)
+                if gap_x * gap_x + gap_y * gap_y >= best_sq:
+                    continue
                 for p in range(n_joints[i] * S):
                     ax, ay = points[i, t, p, 0], points[i, t, p, 1]
                     for q in range(n_joints[j] * S):

@@ -169,7 +169,15 @@ class World(ABC):
         ``grip_load`` (B, n) as a fraction of each grasp's strength, ``failed`` (B,) bool (a
         grasp broke, the object was lost).  A world without bodies: every grasp holds, no load."""
         B, n = self.batch_size, self.n_arms
-        return np.ones((B, n), dtype=bool), np.zeros((B, n)), np.zeros(B, dtype=bool)
+        grasp_ok, grip_load, failed = np.empty((B, n), dtype=bool), np.empty((B, n)), np.empty(B, dtype=bool)
+        self.grasp_state_into(grasp_ok, grip_load, failed)
+        return grasp_ok, grip_load, failed
+
+    def grasp_state_into(self, grasp_ok: np.ndarray, grip_load: np.ndarray, failed: np.ndarray) -> None:
+        """:meth:`grasp_state` written into the arrays given (the env's buffers, at every step)."""
+        grasp_ok[:] = True
+        grip_load[:] = 0.0
+        failed[:] = False
 
     def contact_points(self, b: int) -> np.ndarray | None:
         """World points (k, 2) where bodies of copy ``b`` touch now; None if the world has no contacts."""

@@ -33,8 +33,9 @@ except ImportError:  # pragma: no cover - pymunk without its cffi module
     _ffi = _lib = None
 
 #: indices into :func:`functions`
-GET_ANGLE, GET_ANGULAR_VELOCITY, SET_TORQUE, SPACE_STEP, GET_IMPULSE = range(5)
-_NAMES = ("cpBodyGetAngle", "cpBodyGetAngularVelocity", "cpBodySetTorque", "cpSpaceStep", "cpConstraintGetImpulse")
+GET_ANGLE, GET_ANGULAR_VELOCITY, SET_TORQUE, SPACE_STEP, GET_IMPULSE, GET_BODY = range(6)
+_NAMES = ("cpBodyGetAngle", "cpBodyGetAngularVelocity", "cpBodySetTorque", "cpSpaceStep", "cpConstraintGetImpulse",
+          "pmSpaceBodyGetIteratorFuncBatched")
 
 _VOIDP = ir.IntType(8).as_pointer()
 
@@ -53,8 +54,9 @@ def available() -> bool:
         space.add(body)
         space_pointer(space), body_pointer(body), constraint_pointer(joint)
         functions()
+        BodyReader()
         return isinstance(space._bodies_to_check, set)
-    except (AttributeError, TypeError):  # pragma: no cover - another pymunk's internals
+    except (AttributeError, TypeError, KeyError):  # pragma: no cover - another pymunk's internals
         return False
 
 
@@ -79,6 +81,42 @@ def space_pointer(space) -> int:
 
 def constraint_pointer(constraint) -> int:
     return _address(constraint._constraint)
+
+
+class BodyReader:
+    """Reads a body's position, angle, velocity and angular velocity from compiled code.
+
+    Chipmunk's own getters of a position or a velocity return a ``cpVect`` by value, whose
+    calling convention differs between platforms; pymunk's batch reader
+    ``pmSpaceBodyGetIteratorFuncBatched(body, data)`` takes two pointers and appends the
+    fields to a float array instead.  This object owns that array (allocated by pymunk's own
+    ``pmFloatArrayNew``, so Chipmunk could even grow it) and exposes it to compiled code as
+    numpy views: ``count`` (the array's fill, reset to 0 before each read: 6 values never
+    reach its capacity of 16, so it is never reallocated under the views) and ``values``;
+    ``order`` gives where x, y, angle, vx, vy and w land (pymunk's layout, asked at run time).
+    ``data`` is the ``pmBatchedData`` pointer as uint64.  Process-local: never pickle it."""
+
+    CAPACITY = 16
+
+    def __init__(self):
+        import pymunk.batch as batch
+
+        fields = (batch.BodyFields.POSITION | batch.BodyFields.ANGLE | batch.BodyFields.VELOCITY
+                  | batch.BodyFields.ANGULAR_VELOCITY)
+        layout = batch.get_body_layout(fields)
+        self._floats = _ffi.gc(_lib.pmFloatArrayNew(self.CAPACITY), _lib.pmFloatArrayFree)
+        self._ints = _ffi.gc(_lib.pmIntArrayNew(4), _lib.pmIntArrayFree)  # unused: no BODY_ID asked
+        self._data = _ffi.new("pmBatchedData *")
+        self._data.fields = fields.value
+        self._data.floatArray = self._floats
+        self._data.intArray = self._ints
+        self.data = np.uint64(_address(self._data))
+        self.count = np.frombuffer(_ffi.buffer(_ffi.addressof(self._floats, "num"), 4), dtype=np.int32)
+        self.values = np.frombuffer(_ffi.buffer(self._floats.arr, 8 * self.CAPACITY), dtype=np.float64)
+        (pos, _), (ang, _), (vel, _), (omega, _) = (layout[f] for f in (
+            batch.BodyFields.POSITION, batch.BodyFields.ANGLE, batch.BodyFields.VELOCITY,
+            batch.BodyFields.ANGULAR_VELOCITY))
+        self.order = np.array([pos, pos + 1, ang, vel, vel + 1, omega], dtype=np.int64)
 
 
 def prepare(space) -> None:
@@ -118,7 +156,22 @@ def _call_set(typingctx, fn, ptr, value):
     return sig, codegen
 
 
+@intrinsic
+def _call_pair(typingctx, fn, ptr, data):
+    """``void fn(void *ptr, void *data)``."""
+    sig = types.void(types.uint64, types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [_VOIDP, _VOIDP])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], _VOIDP), builder.inttoptr(args[2], _VOIDP)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 # What compiled code calls (numba passes the typing context itself): ``call_get(fn, ptr)`` and
-# ``call_set(fn, ptr, value)``, the functions' addresses and the pointers as uint64.
+# ``call_set(fn, ptr, value)`` and ``call_pair(fn, ptr, data)``, the functions' addresses and the pointers as uint64.
 call_get = cast(Callable[[int, int], float], _call_get)
 call_set = cast(Callable[[int, int, float], None], _call_set)
+call_pair = cast(Callable[[int, int, int], None], _call_pair)

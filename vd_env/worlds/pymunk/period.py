@@ -13,27 +13,30 @@ constraint pointers whose impulses make the load (0: none), ``inv`` (G, 2) the m
 ``1 / (dt * strength)``; ``holding`` (G,) bool, cleared here when one breaks; ``load`` and
 ``peak`` (G,) the last and the largest load; ``broke`` (G,) set for the grasps that broke
 at the returned substep.
+
+The world calls :func:`run_period` (a period's substeps, then its measurement: the link
+bodies' joint angles and velocities and the object's pose, read through pymunk's batch reader
+because Chipmunk's own position getter returns a ``cpVect`` by value) and :func:`measure`
+(after a reset or a joint lock), each through its entry point (:class:`vd_env.entry.Bound`).
 """
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from . import native
 from .control import UNCOUNTED, substep_torques_into
 
-_A, _W, _T, _STEP, _IMP = (native.GET_ANGLE, native.GET_ANGULAR_VELOCITY, native.SET_TORQUE, native.SPACE_STEP,
-                           native.GET_IMPULSE)
+_A, _W, _T, _STEP, _IMP, _BODY = (native.GET_ANGLE, native.GET_ANGULAR_VELOCITY, native.SET_TORQUE,
+                                  native.SPACE_STEP, native.GET_IMPULSE, native.GET_BODY)
 
 
-@njit(cache=True)
-def run_substeps(fns, space, links, obj, j0, j1, dt, push, push_torque,
-                 ref_q, ref_qd, ref_qdd, ref_lam, active,
-                 base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
-                 cons, inv, holding, load, peak, broke, out_joint):
+@njit(cache=True, **UNCOUNTED)
+def _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
+         base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
+         cons, inv, holding, load, peak, broke, out_joint, state, body_torque, rows, scratch):
     """Substeps ``j0 .. j1 - 1`` of one copy's period; returns the substep after which a
-    grasp broke (``broke`` says which), or ``j1``.
+    grasp broke (``broke`` says which), or ``j1``.  No reference counting: 25 substeps a period.
 
     Args:
         fns: :func:`.native.functions`; space, links (L,), obj: the C pointers of the
@@ -43,20 +46,9 @@ def run_substeps(fns, space, links, obj, j0, j1, dt, push, push_torque,
         ref_q, ref_qd, ref_qdd (S, n, M), ref_lam (S, n, 3), active (n, M) and the
             controller's constants: as :func:`.control.substep_torques`.
         cons, inv, holding, load, peak, broke: the grasp tables (module docstring).
-        out_joint: (n, M) the actuator torques of the last substep.
+        out_joint: (n, M) the actuator torques of the last substep; state (2 L), body_torque
+            (L,), rows (L,) = 0 .. L-1, scratch (6, M): scratch.
     """
-    L = links.shape[0]
-    return _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
-                base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
-                cons, inv, holding, load, peak, broke, out_joint, np.empty(2 * L), np.zeros(L), np.arange(L),
-                np.empty((6, link_len.shape[1])))
-
-
-@njit(cache=True, **UNCOUNTED)
-def _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
-         base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
-         cons, inv, holding, load, peak, broke, out_joint, state, body_torque, rows, scratch):
-    """:func:`run_substeps` with its scratch given (no reference counting: 25 substeps a period)."""
     L = links.shape[0]
     fa, fw, ft, fstep, fimp = fns[_A], fns[_W], fns[_T], fns[_STEP], fns[_IMP]
     for j in range(j0, j1):
@@ -114,3 +106,54 @@ def measure_links(fns, links, base_angle, offsets, n_joints, active, h, q, qd):
         for k in range(M):
             q[i, k] += h * qd[i, k]
 
+
+
+@njit(cache=True, **UNCOUNTED)
+def read_body(fn, body, reader_data, count, values, order, out):
+    """A body's x, y, angle, vx, vy and angular velocity into ``out`` (6,), through the
+    batch reader ``fn`` and its buffers (:class:`.native.BodyReader`)."""
+    count[0] = 0
+    native.call_pair(fn, body, reader_data)
+    for k in range(6):
+        out[k] = values[order[k]]
+
+
+@njit(cache=True, **UNCOUNTED)
+def measure_copy(fns, links, obj, reader_data, count, values, order, base_angle, offsets, n_joints, active, h,
+                 q, qd, task_pose, task_vel, raw):
+    """One copy's measured state: :func:`measure_links`, and the object's pose and velocity
+    (``raw``, (6,), as read: x, y, angle, vx, vy, w), its pose advanced by ``h`` times its
+    velocity (the world's half-step alignment)."""
+    measure_links(fns, links, base_angle, offsets, n_joints, active, h, q, qd)
+    read_body(fns[_BODY], obj, reader_data, count, values, order, raw)
+    task_vel[0] = raw[3]
+    task_vel[1] = raw[4]
+    task_vel[2] = raw[5]
+    task_pose[0] = raw[0] + h * raw[3]
+    task_pose[1] = raw[1] + h * raw[4]
+    task_pose[2] = raw[2] + h * raw[5]
+
+
+@njit(cache=True)
+def measure(b, links, obj, fns, h, base_angle, offsets, n_joints, reader_data, count, values, order,
+            active, q, qd, task_pose, task_vel, raw):
+    """:func:`measure_copy` of copy ``b`` of the world's state arrays (B, ...)."""
+    measure_copy(fns, links, obj, reader_data, count, values, order, base_angle, offsets, n_joints, active[b], h,
+                 q[b], qd[b], task_pose[b], task_vel[b], raw[b])
+
+
+@njit(cache=True)
+def run_period(b, space, links, obj, j0, j1, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active, cons, inv,
+               measure_after, fns, dt, h, base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta,
+               damping, limit, reader_data, count, values, order, state_active, q, qd, task_pose, task_vel, raw,
+               holding, load, peak, broke, out_joint, scratch_state, body_torque, rows, scratch):
+    """:func:`_run` of copy ``b`` with its scratch bound, then, with ``measure_after``
+    and no grasp broken before ``j1``, the copy measured (:func:`measure_copy`) into the
+    world's state arrays: a control period and its measurement in one call."""
+    last = _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
+                base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
+                cons, inv, holding, load, peak, broke, out_joint, scratch_state, body_torque, rows, scratch)
+    if measure_after and last == j1:
+        measure_copy(fns, links, obj, reader_data, count, values, order, base_angle, offsets, n_joints,
+                     state_active[b], h, q[b], qd[b], task_pose[b], task_vel[b], raw[b])
+    return last

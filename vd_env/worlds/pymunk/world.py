@@ -335,7 +335,14 @@ class PymunkWorld(World):
         self._ref_qdd = np.zeros((B, S, n, M))
         self._ref_lam = np.zeros((B, S, n, 3))
         self._plan_kernel: Bound | None = None  # built at the first step (_planning)
+        self._native: tuple[Bound, Bound] | None = None  # the period and measure kernels (_kernels)
+        self._reader: native.BodyReader | None = None
         self._joint_torque = np.zeros((n, M))
+        # scratch of the compiled substeps (every copy has L link bodies) and each copy's object
+        # as last read (x, y, angle, vx, vy, w)
+        L = int(self._n_joints.sum())
+        self._sub_scratch = (np.empty(2 * L), np.zeros(L), np.arange(L), np.empty((6, M)))
+        self._obj_raw = np.zeros((B, 6))
         # each period's share codes and squeeze forces of the holding grasps (control.reference_period)
         self._share = np.zeros((B, n), dtype=np.int64)
         self._squeeze = np.zeros((B, n, 2))
@@ -580,15 +587,8 @@ class PymunkWorld(World):
         velocities, so after a step the body angles and positions lag the velocities by half a
         step; advancing them by half a step gives a second-order estimate of the state at time t
         (what the planner's state means, and what the virtual world reports)."""
-        cp = self._copy(b)
-        s = self.state
-        h = 0.5 * self.dt
-        period.measure_links(native.functions(), cp.ptrs.links, self._base_angle, self._offsets, self._n_joints,
-                             s.active[b], h, s.q[b], s.qd[b])
-        o = cp.obj
-        (px, py), (vx, vy), w = o.position, o.velocity, o.angular_velocity
-        s.task_vel[b] = (vx, vy, w)
-        s.task_pose[b] = (px + h * vx, py + h * vy, o.angle + h * w)  # in Python floats, as the oracle's
+        ptrs = self._copy(b).ptrs
+        self._kernels()[1](b, ptrs.links, ptrs.obj)  # period.measure
 
     def _end_point(self, cp: _Copy, i: int):
         body = cp.arm_links[i][-1]
@@ -700,9 +700,10 @@ class PymunkWorld(World):
             joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
             any_joined = joined.any(axis=1).tolist()
         for b in range(B):
-            self._run_copy(b)
+            measured = self._run_copy(b)
             s.t[b] += self.control_period
-            self._measure(b)
+            if not measured:
+                self._measure(b)
             if not any_joined[b]:
                 self._check_grasps(b)
                 continue
@@ -735,9 +736,33 @@ class PymunkWorld(World):
             ((np.float64, 4),) * 4 + ((np.float64, 3), float))
         return kernel
 
-    def _run_copy(self, b: int, replay: tuple[_Copy, tuple] | None = None) -> None:
-        """Copy ``b``'s physics substeps over one control period.  ``replay=(cp, inputs)``
-        reruns a recorded period on a rebuilt copy ``cp`` (no events, nothing recorded)."""
+    def _kernels(self) -> tuple[Bound, Bound]:
+        """:func:`.period.run_period` and :func:`.period.measure` through their entry points, every
+        argument after the copy's own bound to this world's buffers (built on first use in each
+        process: Chipmunk's function addresses and the object reader are process-local)."""
+        if self._native is not None:
+            return self._native
+        p, s = self.params, self.state
+        reader = native.BodyReader()
+        read = (reader.data, reader.count, reader.values, reader.order)
+        fns, h = native.functions(), 0.5 * self.dt
+        arms = (self._base_angle, self._offsets, self._n_joints)
+        measured = (s.active, s.q, s.qd, s.task_pose, s.task_vel, self._obj_raw)
+        run = Bound(period.run_period, (
+            fns, self.dt, h, *arms, self._links, self._mass, self._moment, self._gravity, p.tracking_frequency,
+            p.tracking_damping, p.joint_damping, self._limit, *read, *measured, self._g_holding, self._g_load,
+            self._g_peak, self._g_broke, self._joint_torque, *self._sub_scratch),
+            (int, int, (np.uint64, 1), int, int, int, bool, float, (np.float64, 3), (np.float64, 3), (np.float64, 3),
+             (np.float64, 3), (np.float64, 2), (np.uint64, 2), (np.float64, 2), bool))
+        measure = Bound(period.measure, (fns, h, *arms, *read, *measured), (int, (np.uint64, 1), int))
+        self._native = (run, measure)
+        self._reader = reader  # its buffers outlive the kernels' views of them
+        return self._native
+
+    def _run_copy(self, b: int, replay: tuple[_Copy, tuple] | None = None) -> bool:
+        """Copy ``b``'s physics substeps over one control period; True if they measured the copy
+        too (:meth:`_substeps`).  ``replay=(cp, inputs)`` reruns a recorded period on a rebuilt
+        copy ``cp`` (no events, nothing recorded or measured)."""
         if replay is None:
             cp = self._copy(b)
             refs = (self._ref_q[b], self._ref_qd[b], self._ref_qdd[b], self._ref_lam[b])
@@ -753,15 +778,17 @@ class PymunkWorld(World):
             if g.constraints:
                 g.peak = 0.0
         t0 = float(self.state.t[b])
-        self._substeps(cp, inputs, events, t0)
+        measured = self._substeps(cp, inputs, events, t0, measure=-1 if replay is not None else b)
         if replay is None:
             self.applied_torque[b] = self._joint_torque
+        return measured
 
-    def _substeps(self, cp: _Copy, inputs: tuple, events: list, t0: float) -> None:
-        """The period's substeps in compiled calls (:mod:`.period`): one, plus one more after
-        each substep in which a grasp broke; one per substep while a push acts or a brake
-        stops a joint (its speed is set from Python before each substep)."""
-        p = self.params
+    def _substeps(self, cp: _Copy, inputs: tuple, events: list, t0: float, measure: int = -1) -> bool:
+        """The period's substeps in compiled calls (:func:`.period.run_period`): one, plus one
+        more after each substep in which a grasp broke; one per substep while a push acts or a
+        brake stops a joint (its speed is set from Python before each substep).  With ``measure``
+        (a copy index) the last call also measures copy ``measure`` when nothing is left to do
+        in Python after the last substep (no brake): returns whether it did."""
         ptrs = self._grasp_tables(cp)
         ref_q, ref_qd, ref_qdd, ref_lam, active, wrench = inputs
         fx, fy, tz = wrench.tolist()
@@ -772,7 +799,9 @@ class PymunkWorld(World):
         holding[:] = held
         peak[:] = 0.0
         broke[:] = False
-        fns, S, dt = native.functions(), self.substeps, self.dt
+        run = self._kernels()[0]
+        S, dt = self.substeps, self.dt
+        measured = False
         j = 0
         while j < S:
             braking = bool(cp.brakes)
@@ -781,11 +810,9 @@ class PymunkWorld(World):
                 cp.obj.force = (fx, fy)
             if braking:
                 self._brake_rates(cp)
-            last = period.run_substeps(
-                fns, ptrs.space, ptrs.links, ptrs.obj, j, end, dt, push, tz, ref_q, ref_qd, ref_qdd, ref_lam, active,
-                self._base_angle, self._offsets, self._n_joints, self._links, self._mass, self._moment, self._gravity,
-                p.tracking_frequency, p.tracking_damping, p.joint_damping, self._limit,
-                ptrs.cons, ptrs.inv, holding, load, peak, broke, self._joint_torque)
+            measure_after = measure >= 0 and end == S and not braking
+            last = run(max(measure, 0), ptrs.space, ptrs.links, ptrs.obj, j, end, push, tz, ref_q, ref_qd, ref_qdd,
+                       ref_lam, active, ptrs.cons, ptrs.inv, measure_after)
             if last < end:  # grasps broke in substep `last`: remove them, then go on
                 for r in np.flatnonzero(broke).tolist():
                     g = grasps[r]
@@ -795,11 +822,13 @@ class PymunkWorld(World):
                 j = last + 1
             else:
                 j = end
+                measured = measure_after
             if braking:
                 self._brakes_stepped(cp)
         for g, h, ld, pk in zip(grasps, held, load.tolist(), peak.tolist(), strict=True):
             if h:
                 g.load, g.peak = ld, pk
+        return measured
 
     def lock_joints(self, mask) -> None:
         mask = np.broadcast_to(np.asarray(mask, dtype=bool), self.state.q.shape)
@@ -821,10 +850,17 @@ class PymunkWorld(World):
         """What the world measures beside the planner's state: ``grasp_ok`` (B, n) bool,
         ``grip_load`` (B, n) (the period's peak, see :meth:`snapshot`) and ``failed`` (B,) bool."""
         B, n = self.batch_size, self.n_arms
-        copies = self._built()
-        grasp_ok = np.array([[g.ok for g in cp.grasps] for cp in copies], dtype=bool).reshape(B, n)
-        grip_load = np.array([[g.peak for g in cp.grasps] for cp in copies], dtype=float).reshape(B, n)
-        return grasp_ok, grip_load, self._failed.copy()
+        grasp_ok, grip_load, failed = np.empty((B, n), dtype=bool), np.empty((B, n)), np.empty(B, dtype=bool)
+        self.grasp_state_into(grasp_ok, grip_load, failed)
+        return grasp_ok, grip_load, failed
+
+    def grasp_state_into(self, grasp_ok: np.ndarray, grip_load: np.ndarray, failed: np.ndarray) -> None:
+        """:meth:`grasp_state` written into the arrays given (the env's buffers, at every step)."""
+        for b, cp in enumerate(self._built()):
+            for i, g in enumerate(cp.grasps):  # a copy's grasps are its arms', in order
+                grasp_ok[b, i] = g.ok
+                grip_load[b, i] = g.peak
+        failed[:] = self._failed
 
     def close(self) -> None:
         self._copies = [None] * self.batch_size
@@ -845,6 +881,7 @@ class PymunkWorld(World):
     # 25 substeps), dropped at the copy's next reset; unpickling replays the episode so far.
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
+        state["_native"] = state["_reader"] = None  # process-local (Chipmunk's addresses, the reader's C buffers)
         state["_copies"] = [None if cp is None else
                             (cp.lost, [(g.ok, g.load, g.peak) for g in cp.grasps]) for cp in self._copies]
         return state
