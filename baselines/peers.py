@@ -22,7 +22,7 @@ folder or at the path in ``VD_ENV_PEER_<NAME>`` (set up with the commands in
 Every peer's random actions are drawn before timing, as ours are made before timing (a pool of
 1000 for mpe2 and gym-pusht, cycled; one per VMAS agent, a constant force each): the agents
 still move, and the figure is the env's, not its action sampler's (gym-pusht's ``sample()``
-costs ~6% of its step here).
+costs ~13% of its step here).
 
 Every figure is the best of 3 one-second runs (other processes only ever slow a run down),
 with ``NUMBA_NUM_THREADS=1`` and ``OMP_NUM_THREADS=1`` for every interpreter, and each pair is
