@@ -144,6 +144,7 @@ def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts,
     ka = avoid[A_KA]
     da = avoid[A_DA]
     rl = avoid[A_RL]
+    pushed = False  # any pair of links within range: else the arms' part is zero, and so its projection
     for k in range(m):
         ax = pts[i, k, 0]
         ay = pts[i, k, 1]
@@ -195,7 +196,8 @@ def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts,
                 if d >= da or dc <= 1e-12:
                     continue
                 _push_link(pts[i], k, px, py, (px - ox) / dc, (py - oy) / dc, ka * (da - d), torque)
-    if ka > 0.0 and avoid[A_AN] > 0.0 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
+                pushed = True
+    if pushed and avoid[A_AN] > 0.0 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
         _self_motion(pts[i], m, active, contact[i] == POINT_CODE, torque)
     if kl > 0.0:
         for k in range(m):
