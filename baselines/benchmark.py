@@ -651,6 +651,9 @@ def main(argv: list[str] | None = None) -> int:
                          help="copy finished runs' models to policies/, evaluate them, and rewrite the --table rows "
                               "whose seeds are all shipped (needs --row-id)")
     shipped.add_argument("--row-id", help="with --ship: the table row's training id (mappo, ippo, ppo_residual, ...)")
+    shipped.add_argument("--suite", default=None, metavar="SUITE.yaml",
+                         help="with --ship: the suite file whose seeds, budgets and commands the rows take "
+                              "(default configs/benchmark/learned.yaml if it exists; 'none': the table's own)")
     shipped.add_argument("--add-row", nargs="+", metavar=("NAME", "POLICY"),
                          help="a new algorithm's row: NAME then one policy file per training seed; evaluated on the "
                               "table's episodes and written into --table and marl_eval.json beside it")
@@ -697,6 +700,7 @@ def _shipped_main(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
     """The shipped-policy commands (see :mod:`baselines.shipped`)."""
     from . import shipped
     from .marl_eval import write_marl_eval
+    from .suite import load_suite
 
     table = Path(args.table)
     if not table.is_file():
@@ -705,11 +709,13 @@ def _shipped_main(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
         if args.ship:
             if not args.row_id:
                 p.error("--ship needs --row-id (the table row's training id, e.g. mappo)")
+            suite = args.suite or (str(shipped.SUITE) if shipped.SUITE.is_file() else "none")
+            suite = None if suite == "none" else load_suite(suite)
             for run in args.ship:
-                record = shipped.ship_run(run, args.row_id, table_path=table)
+                record = shipped.ship_run(run, args.row_id, table_path=table, suite=suite)
                 ev = json.loads(record.read_text())["evaluation"]
                 print(f"shipped {run}: {record} (success {100 * ev['success_rate']:.0f}% on the table's episodes)")
-            for task, row in shipped.rows_from_records(table):
+            for task, row in shipped.rows_from_records(table, suite=suite):
                 print(f"rewrote {task} / {row} from its shipped seeds")
         if args.add_row:
             if len(args.add_row) < 2:
@@ -734,7 +740,7 @@ def _shipped_main(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
             stats = write_marl_eval(data, json.loads(training.read_text()) if training.exists() else [], table.parent)
             print(f"wrote {table.parent / 'marl_eval.json'}, aggregate.md / .json, performance_profiles.png "
                   f"({len(stats)} algorithms)")
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError) as exc:  # SuiteError is a ValueError
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -16,6 +16,12 @@ learned rows made from them alone, without training.
 model that was not kept) and the per-episode ``success`` / ``return`` / ``time_to_target``
 of that model on the row's episodes (``episode_seed + k``).  The aggregate columns are
 :func:`baselines.suite.aggregate_seeds` of the seeds' evaluations, as the suite makes them.
+
+**Plan.** With a suite file (``--suite``, default ``configs/benchmark/learned.yaml``) a row's
+seeds, budget and commands are the suite's (:func:`baselines.suite.planned_training`, the
+block the suite itself writes): a run is shipped only if its seed is one of the row's and it
+was trained for the row's budget, and a row is rewritten once every one of its seeds is shipped
+at that budget (a record of another budget, an older run's, does not count).
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from .benchmark import _clean, evaluate_row, model_spec
 
 POLICY_DIR = Path("policies")
 TABLE = Path("docs/benchmark/table.json")
+SUITE = Path("configs/benchmark/learned.yaml")
 #: the artefact each trainer leaves in its run folder, and its extension when shipped
 ARTEFACTS = (("actor.npz", ".npz"), ("final_model.zip", ".zip"))
 
@@ -144,6 +151,31 @@ def _training_wall(run_dir: Path) -> float | None:
     return read_run(run_dir).elapsed_s
 
 
+def _run_budget(run_dir: Path) -> int | None:
+    """The budget a run was asked for: BenchMARL's ``result.json`` frames, SB3's ``config.yaml``
+    total_timesteps (None if the run says neither)."""
+    if (run_dir / "result.json").exists():
+        return _load(run_dir / "result.json").get("frames")
+    if (run_dir / "config.yaml").exists():
+        import yaml
+
+        return (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("total_timesteps")
+    return None
+
+
+def _plan(suite: Any, row_id: str, task: str) -> tuple[list[int], dict] | None:
+    """The suite's seeds and training block of (row_id, task) (``suite`` a :class:`Suite` or its
+    file), None without a suite; an error if the suite has no such row."""
+    if suite is None:
+        return None
+    from .suite import load_suite, planned_training
+
+    plan = planned_training(suite if hasattr(suite, "rows") else load_suite(suite), row_id, task)
+    if plan is None:
+        raise ValueError(f"the suite has no row {row_id!r} on {task}")
+    return plan
+
+
 def _find_row(table: dict, row_id: str, task: str) -> dict:
     for row in table["rows"]:
         if row["task"] == task and (row.get("training") or {}).get("id") == row_id:
@@ -153,11 +185,16 @@ def _find_row(table: dict, row_id: str, task: str) -> dict:
 
 
 def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE,
-             policy_dir: str | Path = POLICY_DIR) -> Path:
+             policy_dir: str | Path = POLICY_DIR, suite: Any = None) -> Path:
     """Copy a finished run's model to ``policy_dir/<run>.npz|.zip``, evaluate it on its table
     row's episodes and write ``policy_dir/<run>.json`` (training record, curve, evaluation).
-    ``run_dir`` is named ``<row id>_<task>_s<seed>`` (:func:`baselines.suite.run_dir`)."""
+    ``run_dir`` is named ``<row id>_<task>_s<seed>`` (:func:`baselines.suite.run_dir`).  With
+    ``suite`` (a suite file or :class:`baselines.suite.Suite`) the row's seeds, budget and
+    commands are the suite's, and a seed it does not list or a run of another budget is refused;
+    without, the table row's ``training`` block's."""
     from vd_env.tasks import load_task
+
+    from .suite import machine
 
     run_dir, policy_dir = Path(run_dir), Path(policy_dir)
     table = _load(Path(table_path))
@@ -169,30 +206,51 @@ def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE
         raise ValueError(f"{run_dir}: expected a run folder named {prefix}<seed> (row {row_id!r}, task {task})")
     seed = int(run_dir.name[len(prefix):])
     row = _find_row(table, row_id, task)
+    plan = _plan(suite, row_id, task)
+    seeds, training = plan if plan is not None else (row["seeds"], row["training"])
+    if plan is not None and seed not in seeds:
+        raise ValueError(f"{run_dir}: seed {seed} is not one of the suite's seeds for {row_id} on {task} ({seeds})")
+    asked = _run_budget(run_dir)
+    if asked is not None and asked != training["budget"]:
+        raise ValueError(f"{run_dir}: trained for {asked:,}, the row's budget is {training['budget']:,} "
+                         f"{training['budget_unit']}")
     policy_dir.mkdir(parents=True, exist_ok=True)
     shipped = policy_dir / f"{run_dir.name}{ext}"
     shutil.copyfile(artefact, shipped)
     episodes, episode_seed = table_episodes(table, task)
     evaluation = evaluate_seed(shipped, row["policy"], episodes, episode_seed, seed)
     # this seed's command: its run folder follows "/" (--out runs/...) or "=" (run_name=...)
-    commands = [c for c in row["training"]["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
+    commands = [c for c in training["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
     steps = meta.get("trained_timesteps")
     per_copy = 1 if ext == ".npz" or meta.get("team") else load_task(task).scenario.n_arms  # SB3: arm steps
     record = {"policy": shipped.as_posix(), "row_id": row_id, "row": row["policy"], "task": task, "seed": seed,
               "training": {"command": commands[0] if commands else None, "wall_s": _training_wall(run_dir),
                            "trained_timesteps": steps,
                            "trained_copy_steps": None if steps is None else int(steps) // per_copy,
-                           "budget": row["training"]["budget"], "budget_unit": row["training"]["budget_unit"]},
+                           "budget": training["budget"], "budget_unit": training["budget_unit"],
+                           "machine": machine()},
               "curve": run_curve(run_dir, load_task(task).scenario.n_arms), "evaluation": evaluation}
     out = policy_dir / f"{run_dir.name}.json"
     _dump(out, record)
     return out
 
 
+def _machines(seeds: list[int], machines: list[str | None]) -> str | None:
+    """A row's machine: its seeds' (each record's, else the table's), one, or each with its seeds."""
+    names = list(dict.fromkeys(machines))
+    if len(names) == 1:
+        return names[0]
+    return "; ".join(f"{m} (seed{'s' if machines.count(m) > 1 else ''} "
+                     f"{', '.join(str(s) for s, n in zip(seeds, machines, strict=True) if n == m)})" for m in names)
+
+
 def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = POLICY_DIR, *,
-                      out_dir: str | Path | None = None) -> list[tuple[str, str]]:
-    """Rewrite every learned row of the table whose seeds are all shipped (``policy_dir/*.json``)
-    from those records; learned rows with a seed not shipped get ``policy: null`` for it.  Also
+                      out_dir: str | Path | None = None, suite: Any = None) -> list[tuple[str, str]]:
+    """Rewrite every learned row of the table whose seeds are all shipped (``policy_dir/*.json``,
+    each recorded at the row's budget) from those records; learned rows with a seed not shipped
+    get ``policy: null`` for it.  With ``suite`` (a suite file or :class:`baselines.suite.Suite`)
+    a row the suite trains takes the suite's seeds and training block (budget, commands) when
+    it is rewritten; the other rows keep the table's.  Also
     records each shipped seed's training wall time and curve in ``training.json``.  Writes
     ``table.json`` / ``table.md`` / ``headline.md`` / ``training.json`` (in ``out_dir``, default
     the table's folder);
@@ -202,6 +260,10 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
     table_path = Path(table_path)
     out_dir = Path(out_dir) if out_dir is not None else table_path.parent
     table = _load(table_path)
+    from .suite import load_suite, planned_training
+
+    if suite is not None and not hasattr(suite, "rows"):
+        suite = load_suite(suite)
     records = {}
     for path in sorted(Path(policy_dir).glob("*.json")):
         rec = _load(path)
@@ -212,9 +274,12 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
         if row["kind"] != "model" or not t:
             rows.append(row)
             continue
-        recs = [records.get((t["id"], row["task"], s)) for s in row["seeds"]]
-        if all(r is not None for r in recs):
-            training = {**t, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs]}
+        plan = planned_training(suite, t["id"], row["task"]) if suite is not None else None
+        seeds, planned = plan if plan is not None else (row["seeds"], t)
+        recs = [records.get((t["id"], row["task"], s)) for s in seeds]
+        if all(r is not None and r["training"]["budget"] == planned["budget"] for r in recs):
+            training = {**planned, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs],
+                        "machine": _machines(seeds, [r["training"].get("machine") or t.get("machine") for r in recs])}
             new = learned_row([r["evaluation"] for r in recs], [r["policy"] for r in recs], training)
             rows.append(json.loads(json.dumps(_clean(new))))
             rewritten.append((row["task"], row["policy"]))

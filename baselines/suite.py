@@ -8,7 +8,8 @@ The suite file (``configs/benchmark/learned.yaml``) names each learned row: an `
 folders are ``<runs>/<id>_<task>_s<seed>``), a display ``name``, a ``trainer`` (``sb3``,
 ``bc`` or ``benchmarl``), its ``tasks``, a ``budget`` (a number, or a mapping per task with
 ``default``), the training ``config`` (per task under ``configs``), and the ``seeds`` (the
-file's ``seeds`` unless the row has its own).  A run is trained only if its model is missing
+file's ``seeds`` unless the row has its own: a list, or a mapping per task as ``budget`` is,
+``default`` for the rest, itself the file's ``seeds`` if not given).  A run is trained only if its model is missing
 (``final_model.zip``, ``bc_model.zip`` or BenchMARL's exported ``actor.npz``); BenchMARL runs
 use the interpreter of ``--benchmarl-python`` (its own venv, see :mod:`baselines.benchmarl`).
 
@@ -67,6 +68,8 @@ ARTIFACT = {"sb3": "final_model.zip", "bc": "bc_model.zip", "benchmarl": "actor.
 BUDGET_UNIT = {"sb3": "SB3 timesteps (arm steps)", "bc": "epochs over 100 expert demos",
                "benchmarl": "BenchMARL frames (copy steps)"}
 DEFAULT_BENCHMARL_PYTHON = ".venvs/benchmarl/bin/python"
+#: where the suite's run folders are unless ``--runs`` says otherwise (the table's commands name them)
+DEFAULT_RUNS = "runs/benchmark"
 BOOTSTRAP_DRAWS = 2000
 
 
@@ -82,7 +85,7 @@ class LearnedRow:
     name: str
     trainer: str
     tasks: list[str]
-    seeds: list[int]
+    seeds: dict[str, list[int]]  # task or "default" -> training seeds
     config: str | None = None
     configs: dict[str, str] = field(default_factory=dict)
     budget: dict[str, int] = field(default_factory=dict)  # task or "default" -> budget
@@ -91,6 +94,9 @@ class LearnedRow:
 
     def budget_for(self, task: str) -> int | None:
         return self.budget.get(task, self.budget.get("default"))
+
+    def seeds_for(self, task: str) -> list[int]:
+        return list(self.seeds.get(task, self.seeds["default"]))
 
     def config_for(self, task: str) -> str | None:
         return self.configs.get(task, self.config)
@@ -107,6 +113,30 @@ class Suite:
 def _whole(value: Any, where: str, minimum: int = 0) -> int:
     """A whole number of at least ``minimum`` (3.0 is 3), by :func:`vd_env.validation.whole`."""
     return whole(value, where, minimum=minimum, error=SuiteError)
+
+
+def _seed_list(value: Any, where: str) -> list[int]:
+    """A non-empty list of distinct whole numbers (training seeds)."""
+    if not isinstance(value, list) or not value:
+        raise SuiteError(f"{where}: expected a list of distinct whole numbers, got {brief(value)}")
+    seeds = [_whole(s, where) for s in value]
+    if len(set(seeds)) != len(seeds):
+        raise SuiteError(f"{where}: expected a list of distinct whole numbers, got {brief(value)}")
+    return seeds
+
+
+def _row_seeds(value: Any, where: str, tasks: list[str], default: list[int]) -> dict[str, list[int]]:
+    """A row's ``seeds``: a list (every task), or a mapping task -> list with ``default`` for
+    the other tasks (the file's ``seeds`` if not given); a key must be one of the row's tasks."""
+    if not isinstance(value, dict):
+        return {"default": _seed_list(value, where)}
+    out = {"default": default}
+    for task, seeds in value.items():
+        if task != "default" and task not in tasks:
+            raise SuiteError(f"{where}: {brief(task)} is not one of the row's tasks ({', '.join(tasks)}) "
+                             f"nor default")
+        out[str(task)] = _seed_list(seeds, f"{where}[{task}]")
+    return out
 
 
 def _config_path(name, where: str) -> str:
@@ -141,7 +171,7 @@ def load_suite(path: str | Path) -> Suite:
     builtins = raw.get("builtins", [])
     if not isinstance(builtins, list) or any(b not in BUILTINS for b in builtins):
         raise SuiteError(f"{src}: builtins must be a list of {list(BUILTINS)}, got {brief(builtins)}")
-    default_seeds = raw.get("seeds", [0, 1, 2])
+    default_seeds = _seed_list(raw.get("seeds", [0, 1, 2]), f"{src}: seeds")
     rows, ids = [], set()
     for k, item in enumerate(raw.get("rows") or []):
         where = f"{src}: rows[{k}]"
@@ -160,10 +190,7 @@ def load_suite(path: str | Path) -> Suite:
             raise SuiteError(
                 f"{where}.tasks: expected a list of task names ({', '.join(TASK_NAMES)}), got {brief(tasks)}"
             )
-        seeds = item.get("seeds", default_seeds)
-        if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
-            raise SuiteError(f"{where}.seeds: expected a list of distinct whole numbers, got {brief(seeds)}")
-        seeds = [_whole(s, f"{where}.seeds") for s in seeds]
+        seeds = _row_seeds(item.get("seeds", default_seeds), f"{where}.seeds", tasks, default_seeds)
         budget = item.get("budget", {})
         budget = budget if isinstance(budget, dict) else {"default": budget}
         budget = {str(t): _whole(b, f"{where}.budget[{t}]", 1) for t, b in budget.items()}
@@ -235,7 +262,7 @@ def train_missing(suite: Suite, runs: Path, *, python: str, benchmarl_python: st
     env["PYTHONPATH"] = os.pathsep.join([str(Path.cwd()), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     for row in _order(suite):
         for task in row.tasks:
-            for seed in row.seeds:
+            for seed in row.seeds_for(task):
                 out = run_dir(runs, row, task, seed)
                 if (out / ARTIFACT[row.trainer]).exists():
                     continue
@@ -335,6 +362,34 @@ def _training_wall(trainer: str, path: Path) -> float | None:
     return None
 
 
+def training_block(row: LearnedRow, task: str, runs: Path, *, benchmarl_python: str,
+                   walls: list[float | None] | None = None) -> dict:
+    """A table row's ``training``: the trainer, budget and unit, wall time per seed (``walls``,
+    else unknown), machine, threads and the commands of every seed (``python`` for the SB3 and
+    bc interpreter, ``benchmarl_python`` for BenchMARL's, run folders under ``runs``)."""
+    seeds = row.seeds_for(task)
+    if walls is not None and len(walls) != len(seeds):
+        raise ValueError(f"{row.id} on {task}: {len(walls)} wall time(s) for seeds {seeds}")
+    return {"id": row.id, "trainer": row.trainer, "budget": row.budget_for(task),
+            "budget_unit": BUDGET_UNIT[row.trainer],
+            "wall_s_per_seed": list(walls) if walls is not None else [None] * len(seeds),
+            "machine": machine(), "threads": 1,
+            "commands": [" ".join(shlex.quote(c) for c in cmd) for s in seeds
+                         for cmd in train_commands(row, task, s, runs, python="python",
+                                                   benchmarl_python=benchmarl_python)]}
+
+
+def planned_training(suite: Suite, row_id: str, task: str, *, runs: Path | str = DEFAULT_RUNS,
+                     benchmarl_python: str = DEFAULT_BENCHMARL_PYTHON) -> tuple[list[int], dict] | None:
+    """The seeds and ``training`` block (walls unknown) the suite gives row ``row_id`` on
+    ``task``, as :func:`evaluate_learned` writes them; None if the suite does not train that row
+    on that task."""
+    for row in suite.rows:
+        if row.id == row_id and task in row.tasks:
+            return row.seeds_for(task), training_block(row, task, Path(runs), benchmarl_python=benchmarl_python)
+    return None
+
+
 def _evaluate_seed(row: LearnedRow, task: str, seed: int, path: Path, suite: Suite) -> dict:
     """One seed's model on the table's episodes, cached beside the model (``table_eval.json``,
     reused while the model file, the episodes and the row's name are unchanged)."""
@@ -359,21 +414,15 @@ def evaluate_learned(suite: Suite, runs: Path, *, benchmarl_python: str, log=pri
     for row in suite.rows:
         for task in row.tasks:
             per_seed = []
-            for seed in row.seeds:
+            seeds = row.seeds_for(task)
+            for seed in seeds:
                 path = run_dir(runs, row, task, seed) / ARTIFACT[row.trainer]
                 if not path.exists():
                     raise FileNotFoundError(f"{row.id} on {task}, seed {seed}: {path} is missing (train it first)")
                 per_seed.append(_evaluate_seed(row, task, seed, path, suite))
             agg = aggregate_seeds(per_seed)
-            unit = BUDGET_UNIT[row.trainer]
-            agg["training"] = {
-                "id": row.id, "trainer": row.trainer, "budget": row.budget_for(task), "budget_unit": unit,
-                "wall_s_per_seed": [_training_wall(row.trainer, run_dir(runs, row, task, s)) for s in row.seeds],
-                "machine": machine(), "threads": 1,
-                "commands": [" ".join(shlex.quote(c) for c in cmd) for s in row.seeds
-                             for cmd in train_commands(row, task, s, runs, python="python",
-                                                       benchmarl_python=benchmarl_python)],
-            }
+            walls = [_training_wall(row.trainer, run_dir(runs, row, task, s)) for s in seeds]
+            agg["training"] = training_block(row, task, runs, benchmarl_python=benchmarl_python, walls=walls)
             rows.append(agg)
             per = "/".join(f"{100 * s:.0f}" for s in agg["success_per_seed"])
             log(f"{task:18s} {row.name:22s} success {100 * agg['success_rate']:5.1f}% "
@@ -528,7 +577,7 @@ def write_seed_curves(suite: Suite, runs: Path, out: Path, expert: dict[str, flo
         ax_s, ax_r = fig.subplots(1, 2)
         for k, row in enumerate(r for r in suite.rows if task in r.tasks and r.trainer != "bc"):
             curves = []
-            for seed in row.seeds:
+            for seed in row.seeds_for(task):
                 path = run_dir(runs, row, task, seed)
                 c = _sb3_curve(path, n_arms) if row.trainer == "sb3" else _benchmarl_curve(path)
                 if c is not None:
@@ -579,7 +628,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m baselines.suite", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("suite", help="suite file (configs/benchmark/learned.yaml)")
-    p.add_argument("--runs", default="runs/benchmark", help="run folders (default runs/benchmark)")
+    p.add_argument("--runs", default=DEFAULT_RUNS, help=f"run folders (default {DEFAULT_RUNS})")
     p.add_argument("--out", default="docs/benchmark", help="table, curves (default docs/benchmark)")
     p.add_argument("--no-train", action="store_true", help="evaluate only; a missing model is an error")
     p.add_argument("--print-commands", action="store_true", help="print the training commands still to run, and stop")

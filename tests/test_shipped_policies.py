@@ -177,3 +177,73 @@ def test_the_shipped_marl_eval_file_is_current():
     assert shipped_file == json.loads(json.dumps(data))
     for row in _shipped_rows(_table()):
         assert row["policy"] in shipped_file["vd_env"][row["task"]]
+
+
+# ----------------------------------------------------------------------------- the suite's plan
+PLAN = """
+seeds: [0, 1, 2]
+rows:
+  - {id: mappo, name: "MAPPO (BenchMARL)", trainer: benchmarl, algorithm: mappo, tasks: [CarryPhysics],
+     budget: BUDGET, seeds: {CarryPhysics: [0, 1, 2, 3, 4]}}
+"""
+
+
+def _records_dir(tmp_path, row: dict, extra_seeds: list[int]) -> Path:
+    """The row's shipped records, plus copies of its first seed's record as seeds ``extra_seeds``."""
+    out = tmp_path / "policies"
+    out.mkdir()
+    first = None
+    for rec in row["seed_results"]:
+        src = ROOT / Path(rec["policy"]).with_suffix(".json")
+        data = json.loads(src.read_text())
+        first = first or data
+        (out / src.name).write_text(json.dumps(data))
+    for s in extra_seeds:
+        data = {**first, "seed": s, "training": {**first["training"], "machine": "another machine"},
+                "evaluation": {**first["evaluation"], "training_seed": s}}
+        (out / f"{row['training']['id']}_{row['task']}_s{s}.json").write_text(json.dumps(data))
+    return out
+
+
+def test_rows_take_the_suites_seeds_and_budget_once_every_seed_is_shipped(tmp_path):
+    """rows_from_records(suite=...): a row whose suite seeds are all recorded at the suite's
+    budget takes the suite's seeds and commands (the machine of each seed's record); a row whose
+    records are of another budget is not rewritten from them."""
+    table = _table()
+    (row,) = [r for r in table["rows"]
+              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
+    policies = _records_dir(tmp_path, row, [3, 4])
+    (tmp_path / "table.json").write_text(json.dumps(table))
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
+    done = shipped.rows_from_records(tmp_path / "table.json", policies, suite=suite)
+    assert ("CarryPhysics", row["policy"]) in done
+    (new,) = [r for r in json.loads((tmp_path / "table.json").read_text())["rows"]
+              if r["task"] == "CarryPhysics" and r["policy"] == row["policy"]]
+    assert new["seeds"] == [0, 1, 2, 3, 4] and len(new["seed_results"]) == 5
+    assert [c.split("--seed ")[1].split()[0] for c in new["training"]["commands"]] == ["0", "1", "2", "3", "4"]
+    assert new["training"]["commands"][4].endswith("--out runs/benchmark/mappo_CarryPhysics_s4 --quiet")
+    assert new["training"]["machine"] == f"{row['training']['machine']} (seeds 0, 1, 2); another machine (seeds 3, 4)"
+    assert new["success_per_seed"][:3] == row["success_per_seed"]
+    suite.write_text(PLAN.replace("BUDGET", str(2 * row["training"]["budget"])))
+    (tmp_path / "table.json").write_text(json.dumps(table))
+    assert ("CarryPhysics", row["policy"]) not in shipped.rows_from_records(tmp_path / "table.json", policies,
+                                                                          suite=suite)
+
+
+def test_ship_refuses_a_seed_or_a_budget_the_suite_does_not_plan(tmp_path):
+    table = _table()
+    (row,) = [r for r in table["rows"]
+              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
+    actor = ROOT / row["seed_results"][0]["policy"]
+    for seed, frames, message in ((7, row["training"]["budget"], "seed 7 is not one of the suite's seeds"),
+                                  (3, row["training"]["budget"] // 2, "the row's budget is")):
+        run = tmp_path / f"mappo_CarryPhysics_s{seed}"
+        run.mkdir()
+        (run / "actor.npz").write_bytes(actor.read_bytes())
+        (run / "result.json").write_text(json.dumps({"frames": frames}))
+        with pytest.raises(ValueError, match=message):
+            shipped.ship_run(run, "mappo", table_path=TABLE, policy_dir=tmp_path / "policies", suite=suite)
+    assert not (tmp_path / "policies").exists()

@@ -34,7 +34,7 @@ def test_the_shipped_suite_covers_every_physics_task_with_three_seeds():
     physics = {"CarryPhysics", "CarryHeavy", "CarryFriction", "CarryObstacle", "CarryDisturbance"}
     assert physics <= {t for r in suite.rows for t in r.tasks}
     assert len(by_id["mappo"].tasks) >= 3 and len(by_id["ippo"].tasks) >= 3
-    assert all(len(r.seeds) >= 3 for r in suite.rows)
+    assert all(len(r.seeds_for(t)) >= 3 for r in suite.rows for t in r.tasks)
     assert suite.episodes == 100 and suite.episode_seed == 10_000
 
 
@@ -91,7 +91,7 @@ def test_print_commands_lists_what_is_missing(tmp_path, capsys):
     assert main([str(SUITE), "--runs", str(tmp_path), "--print-commands"]) == 0
     lines = capsys.readouterr().out.splitlines()
     suite = load_suite(SUITE)
-    assert len(lines) == sum(len(r.tasks) * len(r.seeds) for r in suite.rows)
+    assert len(lines) == sum(len(r.seeds_for(t)) for r in suite.rows for t in r.tasks)
     assert {line.split()[2] for line in lines} == {"baselines.train", "baselines.benchmarl"}
 
 
@@ -213,3 +213,75 @@ def test_headline_puts_each_learned_row_beside_the_expert():
     rows = [line for line in text.splitlines() if line.startswith("| Carry")]
     assert rows[0].startswith("| Carry | expert (residual 0) | - | 100% [90-100] |")
     assert "| p | 0.5 M steps x 3 | 50% [" in rows[1] and "(100/0/50)" in rows[1]
+
+
+PER_TASK_SEEDS = """
+seeds: [0, 1, 2]
+rows:
+  - {id: m, trainer: benchmarl, algorithm: mappo, tasks: [Carry, CarryPhysics, CarryHeavy], budget: 5,
+     seeds: {CarryPhysics: [0, 1, 2, 3, 4]}}
+  - {id: i, trainer: benchmarl, algorithm: ippo, tasks: [Carry, CarryPhysics], budget: 5,
+     seeds: {CarryPhysics: [3, 4.0], default: [7]}}
+  - {id: p, trainer: benchmarl, algorithm: ippo, tasks: [Carry], budget: 5, seeds: [5, 6]}
+"""
+
+
+def test_seeds_may_be_given_per_task_as_budget_is(tmp_path):
+    """``seeds: {TASK: [...], default: [...]}``: the task's own list, else default, else the file's."""
+    (tmp_path / "s.yaml").write_text(PER_TASK_SEEDS)
+    m, i, p = load_suite(tmp_path / "s.yaml").rows
+    assert m.seeds_for("CarryPhysics") == [0, 1, 2, 3, 4]
+    assert m.seeds_for("Carry") == m.seeds_for("CarryHeavy") == [0, 1, 2]
+    assert i.seeds_for("CarryPhysics") == [3, 4] and i.seeds_for("Carry") == [7]
+    assert p.seeds_for("Carry") == [5, 6]
+    from baselines.suite import train_missing
+
+    cmds = train_missing(load_suite(tmp_path / "s.yaml"), tmp_path, python="py", benchmarl_python="bm",
+                         dry_run=True, log=lambda *_: None)
+    assert len(cmds) == 3 + 5 + 3 + 1 + 2 + 2  # m: Carry, CarryPhysics, CarryHeavy; i: Carry, CarryPhysics; p
+    physics = [c[c.index("--seed") + 1] for c in cmds if c[5] == "mappo" and c[3] == "CarryPhysics"]
+    assert physics == ["0", "1", "2", "3", "4"]
+
+
+@pytest.mark.parametrize("seeds, message", [
+    ("{CarryHeavy: [0, 1]}",
+     "rows[0].seeds: 'CarryHeavy' is not one of the row's tasks (Carry, CarryPhysics) nor default"),
+    ("{CarryPhysics: [1, 1]}", "rows[0].seeds[CarryPhysics]: expected a list of distinct whole numbers"),
+    ("{CarryPhysics: []}", "rows[0].seeds[CarryPhysics]: expected a list of distinct whole numbers"),
+    ("{default: 3}", "rows[0].seeds[default]: expected a list of distinct whole numbers, got 3"),
+    ("{CarryPhysics: [0, -1]}", "rows[0].seeds[CarryPhysics]: must be at least 0, got -1"),
+    ("{CarryPhysics: [0, 1.5]}", "rows[0].seeds[CarryPhysics]: must be a whole number, got 1.5"),
+    ("7", "rows[0].seeds: expected a list of distinct whole numbers, got 7"),
+])
+def test_bad_per_task_seeds_are_refused_naming_the_task(tmp_path, seeds, message):
+    path = tmp_path / "suite.yaml"
+    path.write_text(f"rows: [{{id: a, trainer: benchmarl, algorithm: mappo, tasks: [Carry, CarryPhysics], "
+                    f"budget: 5, seeds: {seeds}}}]\n")
+    with pytest.raises(SuiteError, match="suite.yaml") as info:
+        load_suite(path)
+    assert message in str(info.value)
+
+
+def test_the_file_seeds_must_be_a_list_of_distinct_whole_numbers(tmp_path):
+    path = tmp_path / "suite.yaml"
+    path.write_text("seeds: {Carry: [0]}\n")
+    with pytest.raises(SuiteError, match="suite.yaml: seeds: expected a list of distinct whole numbers"):
+        load_suite(path)
+
+
+def test_the_tables_learned_rows_are_the_suites_plan():
+    """Every learned row of docs/benchmark/table.json has the seeds, budget and commands the
+    suite gives it (planned_training, the block the suite writes), so a seed or budget changed
+    in learned.yaml is a row to train and ship again."""
+    from baselines.suite import planned_training
+
+    suite = load_suite(SUITE)
+    table = json.loads((ROOT / "docs" / "benchmark" / "table.json").read_text())
+    learned = [r for r in table["rows"] if r["kind"] == "model" and r.get("training")]
+    assert learned
+    for row in learned:
+        seeds, block = planned_training(suite, row["training"]["id"], row["task"])
+        assert row["seeds"] == seeds, (row["task"], row["policy"])
+        for key in ("id", "trainer", "budget", "budget_unit", "threads", "commands"):
+            assert row["training"][key] == block[key], (row["task"], row["policy"], key)
+        assert len(row["training"]["wall_s_per_seed"]) == len(seeds)

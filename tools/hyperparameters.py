@@ -57,14 +57,18 @@ def rel(path: Path) -> str:
 
 def suite_rows() -> list[dict]:
     """Every (learned row, task) of the suite: trainer, budget, seeds, config or algorithm."""
+    from baselines.suite import load_suite
+
     suite = yaml.safe_load(SUITE.read_text())
+    planned = {r.id: r for r in load_suite(SUITE).rows}  # the seeds as the suite reads them (per task)
     out = []
     for row in suite["rows"]:
         budgets = row["budget"] if isinstance(row["budget"], dict) else {"default": row["budget"]}
         for task in row["tasks"]:
             config = (row.get("configs") or {}).get(task, row.get("config"))
             out.append({"row": row["name"], "id": row["id"], "trainer": row["trainer"], "task": task,
-                        "budget": budgets.get(task, budgets.get("default")), "seeds": row.get("seeds", suite["seeds"]),
+                        "budget": budgets.get(task, budgets.get("default")),
+                        "seeds": planned[row["id"]].seeds_for(task),
                         "config": config, "algorithm": row.get("algorithm")})
     return out
 

@@ -11,6 +11,8 @@
 # (trainer bc and PPO from a BC model, init_from: <bc row id>, are supported; not in this table's budget)
 # budget: SB3 timesteps (one arm's step; 3 per copy step on the 3-arm tasks) or BenchMARL frames
 #         (one copy step of every arm); a mapping gives a budget per task, `default` for the rest.
+# seeds:  the training seeds, the file's `seeds` unless a row has its own: a list, or a mapping
+#         per task as budget ({CarryPhysics: [0, 1, 2, 3, 4]}), `default` (else the file's) for the rest.
 episodes: 100
 episode_seed: 10000
 builtins: [zero, random, expert, expert_absolute]
