@@ -24,6 +24,7 @@ rows:
     config: configs/train/ppo_residual_physics.yaml
     tasks: [CarryPointContact, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
     budget: {CarryPointContact: 1000000, default: 500000}
+    seeds: {CarryPointContact: [0, 1, 2, 3, 4]}
     configs: {CarryPointContact: configs/train/ppo_residual_pointcontact.yaml}
   - id: ppo_scratch
     name: PPO scratch
