@@ -151,15 +151,25 @@ def _training_wall(run_dir: Path) -> float | None:
     return read_run(run_dir).elapsed_s
 
 
-def _run_budget(run_dir: Path) -> int | None:
-    """The budget a run was asked for: BenchMARL's ``result.json`` frames, SB3's ``config.yaml``
-    total_timesteps (None if the run says neither)."""
-    if (run_dir / "result.json").exists():
-        return _load(run_dir / "result.json").get("frames")
+def _budget_refusal(run_dir: Path, meta: dict, budget: int, unit: str) -> str | None:
+    """Why the run was not trained for ``budget``, or None (it was, or it does not say): an SB3
+    run's ``config.yaml`` total_timesteps is the budget; a BenchMARL run trains whole batches,
+    so its frames (``result.json``, else the actor's meta) are at least the budget and less than
+    one batch (``frames_per_batch``) over it."""
+    if (run_dir / "result.json").exists() or (meta.get("benchmarl") or {}).get("frames_per_batch"):
+        frames = _load(run_dir / "result.json").get("frames") if (run_dir / "result.json").exists() else None
+        frames = frames if frames is not None else meta.get("trained_timesteps")
+        batch = (meta.get("benchmarl") or {}).get("frames_per_batch") or 1
+        if frames is not None and not budget <= int(frames) < budget + batch:
+            return (f"{run_dir}: trained {int(frames):,} frames (batches of {batch:,}), "
+                    f"the row's budget is {budget:,} {unit}")
+        return None
     if (run_dir / "config.yaml").exists():
         import yaml
 
-        return (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("total_timesteps")
+        asked = (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("total_timesteps")
+        if asked is not None and int(asked) != budget:
+            return f"{run_dir}: trained for {int(asked):,}, the row's budget is {budget:,} {unit}"
     return None
 
 
@@ -210,10 +220,9 @@ def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE
     seeds, training = plan if plan is not None else (row["seeds"], row["training"])
     if plan is not None and seed not in seeds:
         raise ValueError(f"{run_dir}: seed {seed} is not one of the suite's seeds for {row_id} on {task} ({seeds})")
-    asked = _run_budget(run_dir)
-    if asked is not None and asked != training["budget"]:
-        raise ValueError(f"{run_dir}: trained for {asked:,}, the row's budget is {training['budget']:,} "
-                         f"{training['budget_unit']}")
+    refusal = _budget_refusal(run_dir, meta, training["budget"], training["budget_unit"])
+    if refusal is not None:
+        raise ValueError(refusal)
     policy_dir.mkdir(parents=True, exist_ok=True)
     shipped = policy_dir / f"{run_dir.name}{ext}"
     shutil.copyfile(artefact, shipped)

@@ -239,7 +239,8 @@ def test_ship_refuses_a_seed_or_a_budget_the_suite_does_not_plan(tmp_path):
     suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
     actor = ROOT / row["seed_results"][0]["policy"]
     for seed, frames, message in ((7, row["training"]["budget"], "seed 7 is not one of the suite's seeds"),
-                                  (3, row["training"]["budget"] // 2, "the row's budget is")):
+                                  (3, row["training"]["budget"] // 2, "the row's budget is"),
+                                  (4, 2 * row["training"]["budget"], "the row's budget is")):
         run = tmp_path / f"mappo_CarryPhysics_s{seed}"
         run.mkdir()
         (run / "actor.npz").write_bytes(actor.read_bytes())
