@@ -287,8 +287,13 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
         seeds, planned = plan if plan is not None else (row["seeds"], t)
         recs = [records.get((t["id"], row["task"], s)) for s in seeds]
         if all(r is not None and r["training"]["budget"] == planned["budget"] for r in recs):
+            # a record shipped before records kept their machine: the one the table gave that seed
+            known = dict(zip(row["seeds"], t.get("machine_per_seed") or [t.get("machine")] * len(row["seeds"]),
+                             strict=True))
+            machines = [r["training"].get("machine") or known.get(s, t.get("machine"))
+                        for s, r in zip(seeds, recs, strict=True)]
             training = {**planned, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs],
-                        "machine": _machines(seeds, [r["training"].get("machine") or t.get("machine") for r in recs])}
+                        "machine": _machines(seeds, machines), "machine_per_seed": machines}
             new = learned_row([r["evaluation"] for r in recs], [r["policy"] for r in recs], training)
             rows.append(json.loads(json.dumps(_clean(new))))
             rewritten.append((row["task"], row["policy"]))

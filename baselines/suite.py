@@ -365,15 +365,16 @@ def _training_wall(trainer: str, path: Path) -> float | None:
 def training_block(row: LearnedRow, task: str, runs: Path, *, benchmarl_python: str,
                    walls: list[float | None] | None = None) -> dict:
     """A table row's ``training``: the trainer, budget and unit, wall time per seed (``walls``,
-    else unknown), machine, threads and the commands of every seed (``python`` for the SB3 and
-    bc interpreter, ``benchmarl_python`` for BenchMARL's, run folders under ``runs``)."""
+    else unknown), machine (and per seed: this one), threads and the commands of every seed
+    (``python`` for the SB3 and bc interpreter, ``benchmarl_python`` for BenchMARL's, run
+    folders under ``runs``)."""
     seeds = row.seeds_for(task)
     if walls is not None and len(walls) != len(seeds):
         raise ValueError(f"{row.id} on {task}: {len(walls)} wall time(s) for seeds {seeds}")
     return {"id": row.id, "trainer": row.trainer, "budget": row.budget_for(task),
             "budget_unit": BUDGET_UNIT[row.trainer],
             "wall_s_per_seed": list(walls) if walls is not None else [None] * len(seeds),
-            "machine": machine(), "threads": 1,
+            "machine": machine(), "machine_per_seed": [machine()] * len(seeds), "threads": 1,
             "commands": [" ".join(shlex.quote(c) for c in cmd) for s in seeds
                          for cmd in train_commands(row, task, s, runs, python="python",
                                                    benchmarl_python=benchmarl_python)]}

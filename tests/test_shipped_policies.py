@@ -188,45 +188,56 @@ rows:
 """
 
 
-def _records_dir(tmp_path, row: dict, extra_seeds: list[int]) -> Path:
-    """The row's shipped records, plus copies of its first seed's record as seeds ``extra_seeds``."""
+def _three_seed_row(tmp_path) -> tuple[dict, Path]:
+    """MAPPO on CarryPhysics as a row of seeds 0-2 trained on "machine A" (a table written before
+    records kept their machine), with their records, plus records of seeds 3 and 4 (copies of
+    seed 0's) from "machine B"."""
+    table = _table()
+    (row,) = [r for r in table["rows"]
+              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
+    k = [s["seed"] for s in row["seed_results"]].index
+    keep = [k(0), k(1), k(2)]
+    row = {**row, "seeds": [0, 1, 2], "seed_results": [row["seed_results"][j] for j in keep],
+           "success_per_seed": [row["success_per_seed"][j] for j in keep],
+           "training": {key: v for key, v in row["training"].items() if key != "machine_per_seed"}
+           | {"machine": "machine A"}}
+    table = {**table, "rows": [r for r in table["rows"] if r["task"] == "CarryPhysics" and r["kind"] == "builtin"]
+             + [row]}
+    (tmp_path / "table.json").write_text(json.dumps(table))
     out = tmp_path / "policies"
     out.mkdir()
     first = None
     for rec in row["seed_results"]:
-        src = ROOT / Path(rec["policy"]).with_suffix(".json")
-        data = json.loads(src.read_text())
+        data = json.loads((ROOT / Path(rec["policy"]).with_suffix(".json")).read_text())
+        data["training"].pop("machine", None)
         first = first or data
-        (out / src.name).write_text(json.dumps(data))
-    for s in extra_seeds:
-        data = {**first, "seed": s, "training": {**first["training"], "machine": "another machine"},
+        (out / f"mappo_CarryPhysics_s{rec['seed']}.json").write_text(json.dumps(data))
+    for s in (3, 4):
+        data = {**first, "seed": s, "training": {**first["training"], "machine": "machine B"},
                 "evaluation": {**first["evaluation"], "training_seed": s}}
-        (out / f"{row['training']['id']}_{row['task']}_s{s}.json").write_text(json.dumps(data))
-    return out
+        (out / f"mappo_CarryPhysics_s{s}.json").write_text(json.dumps(data))
+    return row, out
 
 
 def test_rows_take_the_suites_seeds_and_budget_once_every_seed_is_shipped(tmp_path):
     """rows_from_records(suite=...): a row whose suite seeds are all recorded at the suite's
-    budget takes the suite's seeds and commands (the machine of each seed's record); a row whose
-    records are of another budget is not rewritten from them."""
-    table = _table()
-    (row,) = [r for r in table["rows"]
-              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
-    policies = _records_dir(tmp_path, row, [3, 4])
-    (tmp_path / "table.json").write_text(json.dumps(table))
+    budget takes the suite's seeds and commands, and each seed's machine (its record's, else the
+    table's), the same again when rewritten again; a row whose records are of another budget is
+    not rewritten from them."""
+    row, policies = _three_seed_row(tmp_path)
     suite = tmp_path / "suite.yaml"
     suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
-    done = shipped.rows_from_records(tmp_path / "table.json", policies, suite=suite)
-    assert ("CarryPhysics", row["policy"]) in done
-    (new,) = [r for r in json.loads((tmp_path / "table.json").read_text())["rows"]
-              if r["task"] == "CarryPhysics" and r["policy"] == row["policy"]]
-    assert new["seeds"] == [0, 1, 2, 3, 4] and len(new["seed_results"]) == 5
-    assert [c.split("--seed ")[1].split()[0] for c in new["training"]["commands"]] == ["0", "1", "2", "3", "4"]
-    assert new["training"]["commands"][4].endswith("--out runs/benchmark/mappo_CarryPhysics_s4 --quiet")
-    assert new["training"]["machine"] == f"{row['training']['machine']} (seeds 0, 1, 2); another machine (seeds 3, 4)"
-    assert new["success_per_seed"][:3] == row["success_per_seed"]
+    for _ in range(2):
+        done = shipped.rows_from_records(tmp_path / "table.json", policies, suite=suite)
+        assert ("CarryPhysics", row["policy"]) in done
+        (new,) = [r for r in json.loads((tmp_path / "table.json").read_text())["rows"] if r["kind"] == "model"]
+        assert new["seeds"] == [0, 1, 2, 3, 4] and len(new["seed_results"]) == 5
+        assert [c.split("--seed ")[1].split()[0] for c in new["training"]["commands"]] == ["0", "1", "2", "3", "4"]
+        assert new["training"]["commands"][4].endswith("--out runs/benchmark/mappo_CarryPhysics_s4 --quiet")
+        assert new["training"]["machine"] == "machine A (seeds 0, 1, 2); machine B (seeds 3, 4)"
+        assert new["training"]["machine_per_seed"] == ["machine A"] * 3 + ["machine B"] * 2
+        assert new["success_per_seed"][:3] == row["success_per_seed"]
     suite.write_text(PLAN.replace("BUDGET", str(2 * row["training"]["budget"])))
-    (tmp_path / "table.json").write_text(json.dumps(table))
     assert ("CarryPhysics", row["policy"]) not in shipped.rows_from_records(tmp_path / "table.json", policies,
                                                                           suite=suite)
 
