@@ -39,7 +39,7 @@ rows:
     algorithm: mappo
     tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
     budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
-    seeds: {CarryPhysics: [0, 1, 2, 3, 4]}
+    seeds: {CarryPhysics: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
   - id: ippo
     name: IPPO (BenchMARL)
     trainer: benchmarl
