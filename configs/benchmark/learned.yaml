@@ -46,4 +46,4 @@ rows:
     algorithm: ippo
     tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
     budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
-    seeds: {CarryPhysics: [0, 1, 2, 3, 4]}
+    seeds: {CarryPhysics: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
