@@ -651,6 +651,10 @@ def main(argv: list[str] | None = None) -> int:
                          help="copy finished runs' models to policies/, evaluate them, and rewrite the --table rows "
                               "whose seeds are all shipped (needs --row-id)")
     shipped.add_argument("--row-id", help="with --ship: the table row's training id (mappo, ippo, ppo_residual, ...)")
+    shipped.add_argument("--from-records", action="store_true",
+                         help="rewrite the --table rows whose seeds are all shipped, training.json and the learning "
+                              "curves (curves_<Task>.png) from policies/*.json alone: no training, no evaluation "
+                              "(--ship does this after shipping)")
     shipped.add_argument("--suite", default=None, metavar="SUITE.yaml",
                          help="with --ship: the suite file whose seeds, budgets and commands the rows take "
                               "(default configs/benchmark/learned.yaml if it exists; 'none': the table's own)")
@@ -660,7 +664,7 @@ def main(argv: list[str] | None = None) -> int:
     shipped.add_argument("--marl-eval", action="store_true",
                          help="write marl_eval.json, aggregate.md/.json and performance_profiles.png beside --table")
     args = p.parse_args(argv)
-    if args.from_policies or args.ship or args.add_row or args.marl_eval:
+    if args.from_policies or args.ship or args.add_row or args.marl_eval or args.from_records:
         return _shipped_main(args, p)
     if args.render:
         data = json.loads(Path(args.render).read_text())
@@ -706,17 +710,22 @@ def _shipped_main(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
     if not table.is_file():
         p.error(f"--table: {table} does not exist")
     try:
+        if args.ship or args.from_records:
+            suite = args.suite or (str(shipped.SUITE) if shipped.SUITE.is_file() else "none")
+            suite = None if suite == "none" else load_suite(suite)
         if args.ship:
             if not args.row_id:
                 p.error("--ship needs --row-id (the table row's training id, e.g. mappo)")
-            suite = args.suite or (str(shipped.SUITE) if shipped.SUITE.is_file() else "none")
-            suite = None if suite == "none" else load_suite(suite)
             for run in args.ship:
                 record = shipped.ship_run(run, args.row_id, table_path=table, suite=suite)
                 ev = json.loads(record.read_text())["evaluation"]
                 print(f"shipped {run}: {record} (success {100 * ev['success_rate']:.0f}% on the table's episodes)")
             for task, row in shipped.rows_from_records(table, suite=suite):
                 print(f"rewrote {task} / {row} from its shipped seeds")
+        elif args.from_records:
+            for task, row in shipped.rows_from_records(table, suite=suite):
+                print(f"rewrote {task} / {row} from its shipped seeds")
+            print(f"wrote {table.parent / 'training.json'} and the curves_<Task>.png of those rows' tasks")
         if args.add_row:
             if len(args.add_row) < 2:
                 p.error("--add-row NAME POLICY [POLICY ...]: give a name and at least one policy file")

@@ -309,7 +309,37 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
     write_table(rows, out_dir, table_command(table), table.get("seed"))
     (out_dir / "headline.md").write_text(headline(rows))
     write_training_curves(rows, records, out_dir)
+    write_record_curves(rows, records, out_dir)
     return rewritten
+
+
+def write_record_curves(rows: list[dict], records: dict, out_dir: Path) -> list[Path]:
+    """``curves_<Task>.png`` from the shipped records' learning curves (the run folders are not
+    kept in the repository, the records are): per task, every learned row whose seeds are all
+    recorded, each seed's curve as its record has it (SB3: the periodic evaluations' mean success
+    and return; BenchMARL: its training rollouts' mean return), and the expert's success rate on
+    the table's episodes dashed.  Tasks with no such row are left alone."""
+    from .suite import plot_task_curves
+
+    expert = {r["task"]: r["success_rate"] for r in rows if r["kind"] == "builtin" and r["policy"] == "expert"}
+    series: dict[str, list] = {}
+    for row in rows:
+        t = row.get("training")
+        if row["kind"] != "model" or not t:
+            continue
+        recs = [records.get((t["id"], row["task"], s)) for s in row["seeds"]]
+        if any(r is None or not r.get("curve") for r in recs):
+            continue
+        curves = []
+        for rec in recs:
+            c = rec["curve"]
+            ret = np.array([np.mean(v) for v in c["return"]], dtype=float)
+            succ = (np.array([np.mean(v) for v in c["success"]], dtype=float) if c.get("success")
+                    else np.full(len(ret), np.nan))
+            curves.append((np.asarray(c["step_count"], dtype=float), succ, ret))
+        series.setdefault(row["task"], []).append((row["policy"], t["trainer"], curves))
+    return [plot_task_curves(task, s, Path(out_dir) / f"curves_{task}.png", expert.get(task))
+            for task, s in series.items()]
 
 
 def write_training_curves(rows: list[dict], records: dict, out_dir: Path) -> Path:

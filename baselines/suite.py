@@ -559,69 +559,72 @@ def _benchmarl_curve(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | 
 
 def write_seed_curves(suite: Suite, runs: Path, out: Path, expert: dict[str, float] | None = None,
                       log=print) -> list[Path]:
-    """``curves_<Task>.png``: per learned row the mean over seeds and the min-max band of the
-    evaluation success (SB3 runs' periodic deterministic evaluations) and of the episode return
-    (SB3: those evaluations; BenchMARL: its training rollouts), against copy steps; ``expert``
-    (task -> success rate on the table's episodes) dashed."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+    """``curves_<Task>.png`` from the run folders: per learned row the mean over seeds and the
+    min-max band of the evaluation success (SB3 runs' periodic deterministic evaluations) and of
+    the episode return (SB3: those evaluations; BenchMARL: its training rollouts), against copy
+    steps; ``expert`` (task -> success rate on the table's episodes) dashed."""
     from vd_env.tasks import load_task
 
     paths = []
     tasks = [t for t in TASK_NAMES if any(t in r.tasks for r in suite.rows if r.trainer != "bc")]
-    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
     for task in tasks:
         n_arms = load_task(task).scenario.n_arms
-        fig = Figure(figsize=(11, 4.2), dpi=110)
-        FigureCanvasAgg(fig)
-        ax_s, ax_r = fig.subplots(1, 2)
-        for k, row in enumerate(r for r in suite.rows if task in r.tasks and r.trainer != "bc"):
+        series = []
+        for row in (r for r in suite.rows if task in r.tasks and r.trainer != "bc"):
             curves = []
             for seed in row.seeds_for(task):
                 path = run_dir(runs, row, task, seed)
                 c = _sb3_curve(path, n_arms) if row.trainer == "sb3" else _benchmarl_curve(path)
                 if c is not None:
                     curves.append(c)
-            if not curves:
-                continue
-            n = min(len(c[0]) for c in curves)
-            x = curves[0][0][:n]
-            colour = colours[k % len(colours)]
-            label = f"{row.name} ({len(curves)} seeds)"
-            for ax, j, scale in ((ax_s, 1, 100.0), (ax_r, 2, 1.0)):
-                y = np.stack([c[j][:n] for c in curves]) * scale
-                if np.isnan(y).all():
-                    continue
-                ax.plot(
-                    x,
-                    y.mean(axis=0),
-                    "-",
-                    color=colour,
-                    label=label + (" rollouts" if row.trainer == "benchmarl" else ""),
-                )
-                ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=colour, alpha=0.2)
-        if expert and task in expert:
-            ax_s.axhline(100 * expert[task], ls="--", color="k", lw=1.2, label="expert (the table's episodes)")
-        ax_s.set(xlabel="copy steps (every arm's step)", ylabel="success rate (%)", ylim=(-3, 103),
-                 title="evaluation success (deterministic), mean and min-max over seeds")
-        ax_r.set(xlabel="copy steps (every arm's step)", ylabel="mean episode return",
-                 title="episode return (BenchMARL: training rollouts)")
-        from matplotlib.ticker import FuncFormatter
-
-        for ax in (ax_s, ax_r):
-            ax.grid(alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=7, loc="lower right", framealpha=0.85)
-            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1e6:g} M" if v else "0"))
-        fig.suptitle(f"{task}: learning curves", fontsize=11)
-        fig.tight_layout()
-        path = out / f"curves_{task}.png"
-        out.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path)
-        paths.append(path)
-        log(f"wrote {path}")
+            series.append((row.name, row.trainer, curves))
+        paths.append(plot_task_curves(task, series, out / f"curves_{task}.png", (expert or {}).get(task)))
+        log(f"wrote {paths[-1]}")
     return paths
+
+
+def plot_task_curves(task: str, series: list[tuple[str, str, list]], path: Path, expert: float | None = None) -> Path:
+    """One task's ``curves_<Task>.png``: per learned row ``(name, trainer, curves)``, each curve
+    ``(copy steps, success, return)`` arrays of one seed (success NaN where the trainer does not
+    evaluate), the mean over seeds and the min-max band (seeds cut to the shortest); ``expert``
+    (its success rate on the table's episodes) dashed."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
+
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    fig = Figure(figsize=(11, 4.2), dpi=110)
+    FigureCanvasAgg(fig)
+    ax_s, ax_r = fig.subplots(1, 2)
+    for k, (name, trainer, curves) in enumerate(series):
+        if not curves:
+            continue
+        n = min(len(c[0]) for c in curves)
+        x = np.asarray(curves[0][0][:n], dtype=float)
+        colour = colours[k % len(colours)]
+        label = f"{name} ({len(curves)} seeds)"
+        for ax, j, scale in ((ax_s, 1, 100.0), (ax_r, 2, 1.0)):
+            y = np.stack([np.asarray(c[j][:n], dtype=float) for c in curves]) * scale
+            if np.isnan(y).all():
+                continue
+            ax.plot(x, y.mean(axis=0), "-", color=colour, label=label + (" rollouts" if trainer == "benchmarl" else ""))
+            ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=colour, alpha=0.2)
+    if expert is not None:
+        ax_s.axhline(100 * expert, ls="--", color="k", lw=1.2, label="expert (the table's episodes)")
+    ax_s.set(xlabel="copy steps (every arm's step)", ylabel="success rate (%)", ylim=(-3, 103),
+             title="evaluation success (deterministic), mean and min-max over seeds")
+    ax_r.set(xlabel="copy steps (every arm's step)", ylabel="mean episode return",
+             title="episode return (BenchMARL: training rollouts)")
+    for ax in (ax_s, ax_r):
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="lower right", framealpha=0.85)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1e6:g} M" if v else "0"))
+    fig.suptitle(f"{task}: learning curves", fontsize=11)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
 
 
 # ----------------------------------------------------------------------------- CLI

@@ -259,3 +259,42 @@ def test_ship_refuses_a_seed_or_a_budget_the_suite_does_not_plan(tmp_path):
         with pytest.raises(ValueError, match=message):
             shipped.ship_run(run, "mappo", table_path=TABLE, policy_dir=tmp_path / "policies", suite=suite)
     assert not (tmp_path / "policies").exists()
+
+
+def test_the_curves_are_drawn_from_the_shipped_records(tmp_path, monkeypatch):
+    """Rewriting the rows from the records draws each task's learning curves from the records
+    (the run folders are not kept): every seed's curve, the expert's rate dashed; a task whose
+    learned rows lack a recorded seed gets no picture."""
+    from baselines import suite as suite_module
+
+    row, policies = _three_seed_row(tmp_path)
+    drawn = {}
+
+    def plot(task, series, path, expert=None):
+        drawn[task] = (series, path, expert)
+        return path
+
+    monkeypatch.setattr(suite_module, "plot_task_curves", plot)
+    shipped.rows_from_records(tmp_path / "table.json", policies)
+    (series, path, expert) = drawn["CarryPhysics"]
+    assert path == tmp_path / "curves_CarryPhysics.png" and list(drawn) == ["CarryPhysics"]
+    ((name, trainer, curves),) = series
+    assert name == row["policy"] and trainer == "benchmarl" and len(curves) == 3  # the row's seeds 0-2
+    rec = json.loads((policies / "mappo_CarryPhysics_s0.json").read_text())["curve"]
+    steps, success, ret = curves[0]
+    np.testing.assert_array_equal(steps, rec["step_count"])
+    np.testing.assert_allclose(ret, [np.mean(v) for v in rec["return"]])
+    assert np.isnan(success).all()  # BenchMARL's own evaluation is off: returns only
+    table = json.loads((tmp_path / "table.json").read_text())
+    (expert_row,) = [r for r in table["rows"] if r["kind"] == "builtin" and r["policy"] == "expert"]
+    assert expert == expert_row["success_rate"]
+    (policies / "mappo_CarryPhysics_s1.json").unlink()
+    drawn.clear()
+    shipped.rows_from_records(tmp_path / "table.json", policies)
+    assert drawn == {}
+    real = shipped.write_record_curves  # and the real drawing writes a PNG
+    monkeypatch.undo()
+    out = real([r for r in table["rows"]], {(row["training"]["id"], "CarryPhysics", s): json.loads(
+        (ROOT / Path(r["policy"]).with_suffix(".json")).read_text()) for s, r in zip(
+        row["seeds"], row["seed_results"], strict=True)}, tmp_path / "png")
+    assert [p.name for p in out] == ["curves_CarryPhysics.png"] and out[0].stat().st_size > 10_000
