@@ -16,6 +16,12 @@ learned rows made from them alone, without training.
 model that was not kept) and the per-episode ``success`` / ``return`` / ``time_to_target``
 of that model on the row's episodes (``episode_seed + k``).  The aggregate columns are
 :func:`baselines.suite.aggregate_seeds` of the seeds' evaluations, as the suite makes them.
+
+**Plan.** With a suite file (``--suite``, default ``configs/benchmark/learned.yaml``) a row's
+seeds, budget and commands are the suite's (:func:`baselines.suite.planned_training`, the
+block the suite itself writes): a run is shipped only if its seed is one of the row's and it
+was trained for the row's budget, and a row is rewritten once every one of its seeds is shipped
+at that budget (a record of another budget, an older run's, does not count).
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from .benchmark import _clean, evaluate_row, model_spec
 
 POLICY_DIR = Path("policies")
 TABLE = Path("docs/benchmark/table.json")
+SUITE = Path("configs/benchmark/learned.yaml")
 #: the artefact each trainer leaves in its run folder, and its extension when shipped
 ARTEFACTS = (("actor.npz", ".npz"), ("final_model.zip", ".zip"))
 
@@ -144,6 +151,41 @@ def _training_wall(run_dir: Path) -> float | None:
     return read_run(run_dir).elapsed_s
 
 
+def _budget_refusal(run_dir: Path, meta: dict, budget: int, unit: str) -> str | None:
+    """Why the run was not trained for ``budget``, or None (it was, or it does not say): an SB3
+    run's ``config.yaml`` total_timesteps is the budget; a BenchMARL run trains whole batches,
+    so its frames (``result.json``, else the actor's meta) are at least the budget and less than
+    one batch (``frames_per_batch``) over it."""
+    if (run_dir / "result.json").exists() or (meta.get("benchmarl") or {}).get("frames_per_batch"):
+        frames = _load(run_dir / "result.json").get("frames") if (run_dir / "result.json").exists() else None
+        frames = frames if frames is not None else meta.get("trained_timesteps")
+        batch = (meta.get("benchmarl") or {}).get("frames_per_batch") or 1
+        if frames is not None and not budget <= int(frames) < budget + batch:
+            return (f"{run_dir}: trained {int(frames):,} frames (batches of {batch:,}), "
+                    f"the row's budget is {budget:,} {unit}")
+        return None
+    if (run_dir / "config.yaml").exists():
+        import yaml
+
+        asked = (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("total_timesteps")
+        if asked is not None and int(asked) != budget:
+            return f"{run_dir}: trained for {int(asked):,}, the row's budget is {budget:,} {unit}"
+    return None
+
+
+def _plan(suite: Any, row_id: str, task: str) -> tuple[list[int], dict] | None:
+    """The suite's seeds and training block of (row_id, task) (``suite`` a :class:`Suite` or its
+    file), None without a suite; an error if the suite has no such row."""
+    if suite is None:
+        return None
+    from .suite import load_suite, planned_training
+
+    plan = planned_training(suite if hasattr(suite, "rows") else load_suite(suite), row_id, task)
+    if plan is None:
+        raise ValueError(f"the suite has no row {row_id!r} on {task}")
+    return plan
+
+
 def _find_row(table: dict, row_id: str, task: str) -> dict:
     for row in table["rows"]:
         if row["task"] == task and (row.get("training") or {}).get("id") == row_id:
@@ -153,11 +195,16 @@ def _find_row(table: dict, row_id: str, task: str) -> dict:
 
 
 def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE,
-             policy_dir: str | Path = POLICY_DIR) -> Path:
+             policy_dir: str | Path = POLICY_DIR, suite: Any = None) -> Path:
     """Copy a finished run's model to ``policy_dir/<run>.npz|.zip``, evaluate it on its table
     row's episodes and write ``policy_dir/<run>.json`` (training record, curve, evaluation).
-    ``run_dir`` is named ``<row id>_<task>_s<seed>`` (:func:`baselines.suite.run_dir`)."""
+    ``run_dir`` is named ``<row id>_<task>_s<seed>`` (:func:`baselines.suite.run_dir`).  With
+    ``suite`` (a suite file or :class:`baselines.suite.Suite`) the row's seeds, budget and
+    commands are the suite's, and a seed it does not list or a run of another budget is refused;
+    without, the table row's ``training`` block's."""
     from vd_env.tasks import load_task
+
+    from .suite import machine
 
     run_dir, policy_dir = Path(run_dir), Path(policy_dir)
     table = _load(Path(table_path))
@@ -169,30 +216,50 @@ def ship_run(run_dir: str | Path, row_id: str, *, table_path: str | Path = TABLE
         raise ValueError(f"{run_dir}: expected a run folder named {prefix}<seed> (row {row_id!r}, task {task})")
     seed = int(run_dir.name[len(prefix):])
     row = _find_row(table, row_id, task)
+    plan = _plan(suite, row_id, task)
+    seeds, training = plan if plan is not None else (row["seeds"], row["training"])
+    if plan is not None and seed not in seeds:
+        raise ValueError(f"{run_dir}: seed {seed} is not one of the suite's seeds for {row_id} on {task} ({seeds})")
+    refusal = _budget_refusal(run_dir, meta, training["budget"], training["budget_unit"])
+    if refusal is not None:
+        raise ValueError(refusal)
     policy_dir.mkdir(parents=True, exist_ok=True)
     shipped = policy_dir / f"{run_dir.name}{ext}"
     shutil.copyfile(artefact, shipped)
     episodes, episode_seed = table_episodes(table, task)
     evaluation = evaluate_seed(shipped, row["policy"], episodes, episode_seed, seed)
     # this seed's command: its run folder follows "/" (--out runs/...) or "=" (run_name=...)
-    commands = [c for c in row["training"]["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
+    commands = [c for c in training["commands"] if any(f"{sep}{run_dir.name} " in c + " " for sep in "/=")]
     steps = meta.get("trained_timesteps")
     per_copy = 1 if ext == ".npz" or meta.get("team") else load_task(task).scenario.n_arms  # SB3: arm steps
     record = {"policy": shipped.as_posix(), "row_id": row_id, "row": row["policy"], "task": task, "seed": seed,
               "training": {"command": commands[0] if commands else None, "wall_s": _training_wall(run_dir),
                            "trained_timesteps": steps,
                            "trained_copy_steps": None if steps is None else int(steps) // per_copy,
-                           "budget": row["training"]["budget"], "budget_unit": row["training"]["budget_unit"]},
+                           "budget": training["budget"], "budget_unit": training["budget_unit"],
+                           "machine": machine()},
               "curve": run_curve(run_dir, load_task(task).scenario.n_arms), "evaluation": evaluation}
     out = policy_dir / f"{run_dir.name}.json"
     _dump(out, record)
     return out
 
 
+def _machines(seeds: list[int], machines: list[str | None]) -> str | None:
+    """A row's machine: its seeds' (each record's, else the table's), one, or each with its seeds."""
+    names = list(dict.fromkeys(machines))
+    if len(names) == 1:
+        return names[0]
+    return "; ".join(f"{m} (seed{'s' if machines.count(m) > 1 else ''} "
+                     f"{', '.join(str(s) for s, n in zip(seeds, machines, strict=True) if n == m)})" for m in names)
+
+
 def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = POLICY_DIR, *,
-                      out_dir: str | Path | None = None) -> list[tuple[str, str]]:
-    """Rewrite every learned row of the table whose seeds are all shipped (``policy_dir/*.json``)
-    from those records; learned rows with a seed not shipped get ``policy: null`` for it.  Also
+                      out_dir: str | Path | None = None, suite: Any = None) -> list[tuple[str, str]]:
+    """Rewrite every learned row of the table whose seeds are all shipped (``policy_dir/*.json``,
+    each recorded at the row's budget) from those records; learned rows with a seed not shipped
+    get ``policy: null`` for it.  With ``suite`` (a suite file or :class:`baselines.suite.Suite`)
+    a row the suite trains takes the suite's seeds and training block (budget, commands) when
+    it is rewritten; the other rows keep the table's.  Also
     records each shipped seed's training wall time and curve in ``training.json``.  Writes
     ``table.json`` / ``table.md`` / ``headline.md`` / ``training.json`` (in ``out_dir``, default
     the table's folder);
@@ -202,6 +269,10 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
     table_path = Path(table_path)
     out_dir = Path(out_dir) if out_dir is not None else table_path.parent
     table = _load(table_path)
+    from .suite import load_suite, planned_training
+
+    if suite is not None and not hasattr(suite, "rows"):
+        suite = load_suite(suite)
     records = {}
     for path in sorted(Path(policy_dir).glob("*.json")):
         rec = _load(path)
@@ -212,9 +283,17 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
         if row["kind"] != "model" or not t:
             rows.append(row)
             continue
-        recs = [records.get((t["id"], row["task"], s)) for s in row["seeds"]]
-        if all(r is not None for r in recs):
-            training = {**t, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs]}
+        plan = planned_training(suite, t["id"], row["task"]) if suite is not None else None
+        seeds, planned = plan if plan is not None else (row["seeds"], t)
+        recs = [records.get((t["id"], row["task"], s)) for s in seeds]
+        if all(r is not None and r["training"]["budget"] == planned["budget"] for r in recs):
+            # a record shipped before records kept their machine: the one the table gave that seed
+            known = dict(zip(row["seeds"], t.get("machine_per_seed") or [t.get("machine")] * len(row["seeds"]),
+                             strict=True))
+            machines = [r["training"].get("machine") or known.get(s, t.get("machine"))
+                        for s, r in zip(seeds, recs, strict=True)]
+            training = {**planned, "wall_s_per_seed": [r["training"]["wall_s"] for r in recs],
+                        "machine": _machines(seeds, machines), "machine_per_seed": machines}
             new = learned_row([r["evaluation"] for r in recs], [r["policy"] for r in recs], training)
             rows.append(json.loads(json.dumps(_clean(new))))
             rewritten.append((row["task"], row["policy"]))
@@ -230,7 +309,37 @@ def rows_from_records(table_path: str | Path = TABLE, policy_dir: str | Path = P
     write_table(rows, out_dir, table_command(table), table.get("seed"))
     (out_dir / "headline.md").write_text(headline(rows))
     write_training_curves(rows, records, out_dir)
+    write_record_curves(rows, records, out_dir)
     return rewritten
+
+
+def write_record_curves(rows: list[dict], records: dict, out_dir: Path) -> list[Path]:
+    """``curves_<Task>.png`` from the shipped records' learning curves (the run folders are not
+    kept in the repository, the records are): per task, every learned row whose seeds are all
+    recorded, each seed's curve as its record has it (SB3: the periodic evaluations' mean success
+    and return; BenchMARL: its training rollouts' mean return), and the expert's success rate on
+    the table's episodes dashed.  Tasks with no such row are left alone."""
+    from .suite import plot_task_curves
+
+    expert = {r["task"]: r["success_rate"] for r in rows if r["kind"] == "builtin" and r["policy"] == "expert"}
+    series: dict[str, list] = {}
+    for row in rows:
+        t = row.get("training")
+        if row["kind"] != "model" or not t:
+            continue
+        recs = [records.get((t["id"], row["task"], s)) for s in row["seeds"]]
+        if any(r is None or not r.get("curve") for r in recs):
+            continue
+        curves = []
+        for rec in recs:
+            c = rec["curve"]
+            ret = np.array([np.mean(v) for v in c["return"]], dtype=float)
+            succ = (np.array([np.mean(v) for v in c["success"]], dtype=float) if c.get("success")
+                    else np.full(len(ret), np.nan))
+            curves.append((np.asarray(c["step_count"], dtype=float), succ, ret))
+        series.setdefault(row["task"], []).append((row["policy"], t["trainer"], curves))
+    return [plot_task_curves(task, s, Path(out_dir) / f"curves_{task}.png", expert.get(task))
+            for task, s in series.items()]
 
 
 def write_training_curves(rows: list[dict], records: dict, out_dir: Path) -> Path:

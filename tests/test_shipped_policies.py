@@ -177,3 +177,124 @@ def test_the_shipped_marl_eval_file_is_current():
     assert shipped_file == json.loads(json.dumps(data))
     for row in _shipped_rows(_table()):
         assert row["policy"] in shipped_file["vd_env"][row["task"]]
+
+
+# ----------------------------------------------------------------------------- the suite's plan
+PLAN = """
+seeds: [0, 1, 2]
+rows:
+  - {id: mappo, name: "MAPPO (BenchMARL)", trainer: benchmarl, algorithm: mappo, tasks: [CarryPhysics],
+     budget: BUDGET, seeds: {CarryPhysics: [0, 1, 2, 3, 4]}}
+"""
+
+
+def _three_seed_row(tmp_path) -> tuple[dict, Path]:
+    """MAPPO on CarryPhysics as a row of seeds 0-2 trained on "machine A" (a table written before
+    records kept their machine), with their records, plus records of seeds 3 and 4 (copies of
+    seed 0's) from "machine B"."""
+    table = _table()
+    (row,) = [r for r in table["rows"]
+              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
+    k = [s["seed"] for s in row["seed_results"]].index
+    keep = [k(0), k(1), k(2)]
+    row = {**row, "seeds": [0, 1, 2], "seed_results": [row["seed_results"][j] for j in keep],
+           "success_per_seed": [row["success_per_seed"][j] for j in keep],
+           "training": {key: v for key, v in row["training"].items() if key != "machine_per_seed"}
+           | {"machine": "machine A"}}
+    table = {**table, "rows": [r for r in table["rows"] if r["task"] == "CarryPhysics" and r["kind"] == "builtin"]
+             + [row]}
+    (tmp_path / "table.json").write_text(json.dumps(table))
+    out = tmp_path / "policies"
+    out.mkdir()
+    first = None
+    for rec in row["seed_results"]:
+        data = json.loads((ROOT / Path(rec["policy"]).with_suffix(".json")).read_text())
+        data["training"].pop("machine", None)
+        first = first or data
+        (out / f"mappo_CarryPhysics_s{rec['seed']}.json").write_text(json.dumps(data))
+    for s in (3, 4):
+        data = {**first, "seed": s, "training": {**first["training"], "machine": "machine B"},
+                "evaluation": {**first["evaluation"], "training_seed": s}}
+        (out / f"mappo_CarryPhysics_s{s}.json").write_text(json.dumps(data))
+    return row, out
+
+
+def test_rows_take_the_suites_seeds_and_budget_once_every_seed_is_shipped(tmp_path):
+    """rows_from_records(suite=...): a row whose suite seeds are all recorded at the suite's
+    budget takes the suite's seeds and commands, and each seed's machine (its record's, else the
+    table's), the same again when rewritten again; a row whose records are of another budget is
+    not rewritten from them."""
+    row, policies = _three_seed_row(tmp_path)
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
+    for _ in range(2):
+        done = shipped.rows_from_records(tmp_path / "table.json", policies, suite=suite)
+        assert ("CarryPhysics", row["policy"]) in done
+        (new,) = [r for r in json.loads((tmp_path / "table.json").read_text())["rows"] if r["kind"] == "model"]
+        assert new["seeds"] == [0, 1, 2, 3, 4] and len(new["seed_results"]) == 5
+        assert [c.split("--seed ")[1].split()[0] for c in new["training"]["commands"]] == ["0", "1", "2", "3", "4"]
+        assert new["training"]["commands"][4].endswith("--out runs/benchmark/mappo_CarryPhysics_s4 --quiet")
+        assert new["training"]["machine"] == "machine A (seeds 0, 1, 2); machine B (seeds 3, 4)"
+        assert new["training"]["machine_per_seed"] == ["machine A"] * 3 + ["machine B"] * 2
+        assert new["success_per_seed"][:3] == row["success_per_seed"]
+    suite.write_text(PLAN.replace("BUDGET", str(2 * row["training"]["budget"])))
+    assert ("CarryPhysics", row["policy"]) not in shipped.rows_from_records(tmp_path / "table.json", policies,
+                                                                          suite=suite)
+
+
+def test_ship_refuses_a_seed_or_a_budget_the_suite_does_not_plan(tmp_path):
+    table = _table()
+    (row,) = [r for r in table["rows"]
+              if r["task"] == "CarryPhysics" and (r.get("training") or {}).get("id") == "mappo"]
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(PLAN.replace("BUDGET", str(row["training"]["budget"])))
+    actor = ROOT / row["seed_results"][0]["policy"]
+    for seed, frames, message in ((7, row["training"]["budget"], "seed 7 is not one of the suite's seeds"),
+                                  (3, row["training"]["budget"] // 2, "the row's budget is"),
+                                  (4, 2 * row["training"]["budget"], "the row's budget is")):
+        run = tmp_path / f"mappo_CarryPhysics_s{seed}"
+        run.mkdir()
+        (run / "actor.npz").write_bytes(actor.read_bytes())
+        (run / "result.json").write_text(json.dumps({"frames": frames}))
+        with pytest.raises(ValueError, match=message):
+            shipped.ship_run(run, "mappo", table_path=TABLE, policy_dir=tmp_path / "policies", suite=suite)
+    assert not (tmp_path / "policies").exists()
+
+
+def test_the_curves_are_drawn_from_the_shipped_records(tmp_path, monkeypatch):
+    """Rewriting the rows from the records draws each task's learning curves from the records
+    (the run folders are not kept): every seed's curve, the expert's rate dashed; a task whose
+    learned rows lack a recorded seed gets no picture."""
+    from baselines import suite as suite_module
+
+    row, policies = _three_seed_row(tmp_path)
+    drawn = {}
+
+    def plot(task, series, path, expert=None):
+        drawn[task] = (series, path, expert)
+        return path
+
+    monkeypatch.setattr(suite_module, "plot_task_curves", plot)
+    shipped.rows_from_records(tmp_path / "table.json", policies)
+    (series, path, expert) = drawn["CarryPhysics"]
+    assert path == tmp_path / "curves_CarryPhysics.png" and list(drawn) == ["CarryPhysics"]
+    ((name, trainer, curves),) = series
+    assert name == row["policy"] and trainer == "benchmarl" and len(curves) == 3  # the row's seeds 0-2
+    rec = json.loads((policies / "mappo_CarryPhysics_s0.json").read_text())["curve"]
+    steps, success, ret = curves[0]
+    np.testing.assert_array_equal(steps, rec["step_count"])
+    np.testing.assert_allclose(ret, [np.mean(v) for v in rec["return"]])
+    assert np.isnan(success).all()  # BenchMARL's own evaluation is off: returns only
+    table = json.loads((tmp_path / "table.json").read_text())
+    (expert_row,) = [r for r in table["rows"] if r["kind"] == "builtin" and r["policy"] == "expert"]
+    assert expert == expert_row["success_rate"]
+    (policies / "mappo_CarryPhysics_s1.json").unlink()
+    drawn.clear()
+    shipped.rows_from_records(tmp_path / "table.json", policies)
+    assert drawn == {}
+    real = shipped.write_record_curves  # and the real drawing writes a PNG
+    monkeypatch.undo()
+    out = real([r for r in table["rows"]], {(row["training"]["id"], "CarryPhysics", s): json.loads(
+        (ROOT / Path(r["policy"]).with_suffix(".json")).read_text()) for s, r in zip(
+        row["seeds"], row["seed_results"], strict=True)}, tmp_path / "png")
+    assert [p.name for p in out] == ["curves_CarryPhysics.png"] and out[0].stat().st_size > 10_000

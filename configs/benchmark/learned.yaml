@@ -11,6 +11,8 @@
 # (trainer bc and PPO from a BC model, init_from: <bc row id>, are supported; not in this table's budget)
 # budget: SB3 timesteps (one arm's step; 3 per copy step on the 3-arm tasks) or BenchMARL frames
 #         (one copy step of every arm); a mapping gives a budget per task, `default` for the rest.
+# seeds:  the training seeds, the file's `seeds` unless a row has its own: a list, or a mapping
+#         per task as budget ({CarryPhysics: [0, 1, 2, 3, 4]}), `default` (else the file's) for the rest.
 episodes: 100
 episode_seed: 10000
 builtins: [zero, random, expert, expert_absolute]
@@ -22,6 +24,7 @@ rows:
     config: configs/train/ppo_residual_physics.yaml
     tasks: [CarryPointContact, CarryHeavy, CarryFriction, CarryObstacle, CarryDisturbance]
     budget: {CarryPointContact: 1000000, default: 500000}
+    seeds: {CarryPointContact: [0, 1, 2, 3, 4]}
     configs: {CarryPointContact: configs/train/ppo_residual_pointcontact.yaml}
   - id: ppo_scratch
     name: PPO scratch
@@ -34,11 +37,13 @@ rows:
     name: MAPPO (BenchMARL)
     trainer: benchmarl
     algorithm: mappo
-    tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
-    budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
+    tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy, CarryFourArm]
+    budget: {CarryPointContact: 2000000, Carry: 500000, CarryFourArm: 500000, default: 200000}
+    seeds: {CarryPhysics: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
   - id: ippo
     name: IPPO (BenchMARL)
     trainer: benchmarl
     algorithm: ippo
     tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
     budget: {CarryPointContact: 1000000, Carry: 500000, default: 200000}
+    seeds: {CarryPhysics: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
