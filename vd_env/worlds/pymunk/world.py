@@ -83,8 +83,9 @@ Substeps in compiled code
     Chipmunk's C functions through their cffi addresses (:mod:`.native`): read the link
     bodies, compute the tracker's torques, set them, step the space, read the grasps'
     impulses, with no Python call per substep; the same call then measures the copy (the
-    object's pose through pymunk's batch reader, :class:`.native.BodyReader`).  A grasp that breaks returns to Python (its
-    constraints are removed and the event logged) and the call goes on from the next
+    object's pose through pymunk's batch reader, :class:`.native.BodyReader`).  A grasp that
+    breaks returns to Python (its constraints are removed and the event logged) and the call
+    goes on from the next
     substep; while a push acts its force is set from Python before each substep (a
     ``cpVect`` argument is not portable).  There is no second path in the package: the same
     substeps as a Python loop are the tests' oracle (``tests/oracles/pymunk_loop.py``), and the
