@@ -85,9 +85,8 @@ Substeps in compiled code
     impulses, with no Python call per substep; the same call then measures the copy (the
     object's pose through pymunk's batch reader, :class:`.native.BodyReader`).  A grasp that
     breaks returns to Python (its constraints are removed and the event logged) and the call
-    goes on from the next
-    substep; while a push acts its force is set from Python before each substep (a
-    ``cpVect`` argument is not portable).  There is no second path in the package: the same
+    goes on from the next substep; while a push acts its force is set from Python before each
+    substep (a ``cpVect`` argument is not portable).  There is no second path in the package: the same
     substeps as a Python loop are the tests' oracle (``tests/oracles/pymunk_loop.py``), and the
     two give the same trajectories bit for bit (``tests/test_physics_compiled.py``).  A pymunk
     whose internals differ (:func:`.native.available` is False) is refused when the world is
