@@ -14,7 +14,7 @@ from vd_env.env.registration import NAMESPACE, env_id
 from vd_env.resources import config_path
 from vd_env.scenario import load_scenario
 from vd_env.tasks import TASK_NAMES
-from vd_env.tasks.load import LATEST_VERSION, TASK_VERSIONS, VERSIONS, load_task
+from vd_env.tasks.load import LATEST_VERSION, VERSIONS, load_task, task_version_overrides
 
 EXPECTED = {env_id(task, version): (task, version) for task in TASK_NAMES for version in VERSIONS}
 
@@ -48,8 +48,12 @@ def _expected_task_rules(task: str, version: int) -> dict:
     own = load_task(task)  # the YAML, before any version's rules
     rules = {"obstacle_passable": False, "avoidance": False, "scenario": own.scenario.name,
              "collision_free": own.randomise.collision_free}
-    for key, value in TASK_VERSIONS.get(version, {}).get(task, {}).items():
-        rules[key] = load_scenario(config_path(value)).name if key == "scenario" else value
+    for key, value in task_version_overrides(task, version).items():
+        if key == "scenario":
+            value = load_scenario(config_path(value)).name
+        elif key == "avoidance":
+            value = value is not False and value is not None  # True or a mapping of its fields
+        rules[key] = value
     return rules
 
 
@@ -77,7 +81,7 @@ def test_a_task_by_name_is_its_latest_version():
     assert multi_arm_v0.parallel_env(task="Carry").task == multi_arm_v0.parallel_env(task="Carry",
                                                                                      version=LATEST_VERSION).task
     assert env_id("Carry") == f"{NAMESPACE}/Carry-v{LATEST_VERSION}"
-    with pytest.raises(ValueError, match=r"version: must be one of \[0, 1, 2\], got 7"):
+    with pytest.raises(ValueError, match=r"version: must be one of \[0, 1, 2, 3\], got 7"):
         multi_arm_v0.parallel_env(task="Carry", version=7)
 
 
@@ -85,7 +89,8 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
     """v2 is v1 for every task but CarryObstacle (passable posts, an expert that avoids) and
     CarryFourArm (arms 2 and 3 start apart)."""
     for task in TASK_NAMES:
-        v1, v2 = multi_arm_v0.parallel_env(task=task, version=1).task, multi_arm_v0.parallel_env(task=task).task
+        v1 = multi_arm_v0.parallel_env(task=task, version=1).task
+        v2 = multi_arm_v0.parallel_env(task=task, version=2).task
         if task == "CarryObstacle":
             assert v2 != v1 and v2.physics.obstacle.passable and v2.scenario.avoidance is not None
             assert not v1.physics.obstacle.passable and v1.scenario.avoidance is None
@@ -94,3 +99,27 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
             assert v2 == v1.with_overrides(scenario="four_arm_apart")
         else:
             assert v2 == v1, task
+
+
+def test_version_3_changes_carry_alone_and_keeps_version_2s_changes():
+    """v3 is v2 for every task but Carry, whose expert keeps the arms apart in their
+    self-motion (design doc eq. 13.14), so every agent observes the other arms."""
+    for task in TASK_NAMES:
+        v2 = multi_arm_v0.parallel_env(task=task, version=2).task
+        v3 = multi_arm_v0.parallel_env(task=task, version=3).task
+        if task == "Carry":
+            avoid = v3.scenario.avoidance
+            assert v2.scenario.avoidance is None and avoid is not None
+            assert (avoid.arm_null_space, avoid.arm_range, avoid.arm_gain) == (1.0, 0.16, 1000.0)
+            assert v3 == v2.with_overrides(avoidance={"arm_null_space": 1, "arm_range": 0.16, "arm_gain": 1000})
+        else:
+            assert v3 == v2, task
+    v2_env = multi_arm_v0.parallel_env(task="Carry", version=2)
+    v3_env = multi_arm_v0.parallel_env(task="Carry", version=3)
+    try:
+        blocks = (v2_env.observation_space(v2_env.possible_agents[0]).shape[0],
+                  v3_env.observation_space(v3_env.possible_agents[0]).shape[0])
+        assert blocks[1] > blocks[0]  # the other_arms block
+    finally:
+        v2_env.close()
+        v3_env.close()

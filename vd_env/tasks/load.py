@@ -471,26 +471,41 @@ def check_reach(spec: TaskSpec, source: str) -> None:
 
 #: What each version of the tasks changes, as overrides applied before the user's own.
 #: v0: the first release.  v1: a failed episode refunds its progress reward
-#: (``reward.failure_refund = 1``), so tearing a grasp never pays.  v2: as v1, and the changes
-#: of :data:`TASK_VERSIONS` (``CarryObstacle`` and ``CarryFourArm``: every other task's v2 is its v1).
+#: (``reward.failure_refund = 1``), so tearing a grasp never pays.  v2 and v3: as v1, and the
+#: changes of :data:`TASK_VERSIONS` (v2: ``CarryObstacle`` and ``CarryFourArm``; v3: ``Carry``).
 VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_refund": 1.0},
-                                       2: {"failure_refund": 1.0}}
-#: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name).
+                                       2: {"failure_refund": 1.0}, 3: {"failure_refund": 1.0}}
+#: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name);
+#: a version keeps every earlier version's changes (:func:`task_version_overrides`).
 #: v2 ``CarryObstacle``: only posts the arms can go around (``obstacle_passable``: v1 draws one
 #: the arms can only pass through in 98 of the table's 100 episodes, design doc eq. 13.13), and
 #: the expert sees the post and the other arms (``avoidance``, design doc §13; with it every
 #: agent observes the other arms' joints, the ``other_arms`` observation block).  v2
 #: ``CarryFourArm``: arms 2 and 3 start 10 cm apart (``four_arm_apart.yaml``; in
 #: ``four_arm.yaml`` their links cross 0.3-2 cm apart, overlapping in pymunk, which tears arm 2's
-#: grasp within the first second in most of the episodes the expert fails).  ``Carry`` keeps v1's
-#: draws: ``collision_free=True`` takes its expert in pymunk from 92-94% to 100%, but the path
-#: check halves its native vector env's throughput (28,000 against 56,000 env-steps/s at 1024
-#: copies, one loaded core), and Carry is the fast task.
+#: grasp within the first second in most of the episodes the expert fails).
+#: v3 ``Carry``: the expert keeps the arms apart (``avoidance`` with the arms' potential in each
+#: holding arm's self-motion, design doc eqs. 13.7 and 13.14, and the ``other_arms`` block): every
+#: episode its pymunk expert failed under v2 was two arms' links crossing (their virtual paths
+#: came within 0.1-2.8 cm of each other's centre lines; the links are 4 cm thick), 92-96% of 100
+#: in pymunk on three sets of seeds, v3 96-100%.  Its price: ~60% of v2's vector-env throughput.
+#: (``collision_free=True``, the other fix weighed, took the pymunk expert to 100% but halved it.)
 TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
     2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True},
         "CarryFourArm": {"scenario": "four_arm_apart"}},
+    3: {"Carry": {"avoidance": {"arm_null_space": 1.0, "arm_range": 0.16, "arm_gain": 1000.0}}},
 }
 LATEST_VERSION = max(VERSIONS)
+
+
+def task_version_overrides(task: str, version: int) -> dict[str, Any]:
+    """The overrides :data:`TASK_VERSIONS` gives ``task`` at ``version``: every version's
+    changes up to it, a later one's winning (v3's ``CarryObstacle`` is v2's)."""
+    overrides: dict[str, Any] = {}
+    for v in sorted(TASK_VERSIONS):
+        if v <= version:
+            overrides.update(TASK_VERSIONS[v].get(task, {}))
+    return overrides
 
 
 def make_task(task: str | Path | TaskSpec, *, max_cycles: int | None = None, version: int | None = None,
@@ -512,7 +527,7 @@ def make_task(task: str | Path | TaskSpec, *, max_cycles: int | None = None, ver
         raise TypeError(f"task: must be a task name ({', '.join(TASK_NAMES)}), a path to a task YAML or a TaskSpec, "
                         f"got {type(task).__name__}")
     if version is not None:
-        overrides = {**VERSIONS[version], **TASK_VERSIONS.get(version, {}).get(spec.name, {}), **overrides}
+        overrides = {**VERSIONS[version], **task_version_overrides(spec.name, version), **overrides}
     if max_cycles is not None:
         overrides["max_cycles"] = max_cycles
     return spec.with_overrides(**overrides) if overrides else spec

@@ -148,12 +148,12 @@ def run_period(b, space, links, obj, j0, j1, push, push_torque, ref_q, ref_qd, r
                damping, limit, reader_data, count, values, order, state_active, q, qd, task_pose, task_vel, raw,
                holding, load, peak, broke, out_joint, scratch_state, body_torque, rows, scratch):
     """:func:`_run` of copy ``b`` with its scratch bound, then, with ``measure_after``
-    and no grasp broken before ``j1``, the copy measured (:func:`measure_copy`) into the
+    and no grasp broken before ``j1``, the copy measured (:func:`measure`) into the
     world's state arrays: a control period and its measurement in one call."""
     last = _run(fns, space, links, obj, j0, j1, dt, push, push_torque, ref_q, ref_qd, ref_qdd, ref_lam, active,
                 base_angle, offsets, n_joints, link_len, mass, moment, gravity, omega, zeta, damping, limit,
                 cons, inv, holding, load, peak, broke, out_joint, scratch_state, body_torque, rows, scratch)
     if measure_after and last == j1:
-        measure_copy(fns, links, obj, reader_data, count, values, order, base_angle, offsets, n_joints,
-                     state_active[b], h, q[b], qd[b], task_pose[b], task_vel[b], raw[b])
+        measure(b, links, obj, fns, h, base_angle, offsets, n_joints, reader_data, count, values, order,
+                state_active, q, qd, task_pose, task_vel, raw)
     return last
