@@ -475,16 +475,18 @@ def expert_level(run: RunLog) -> dict:
     """The expert's success rate and mean return on ``run``'s evaluation episodes
     (:func:`baselines.callbacks.evaluate_vec` with ``eval_copies == eval_episodes`` plays
     exactly ``evaluate_parallel``'s episodes with the same seed)."""
-    from vd_env.policies import ExpertPolicy
+    from vd_env import multi_arm_v0
 
     from .evaluation import evaluate_parallel
 
     cfg = run.config
     n = int(cfg.get("eval_episodes", 16))
     seed = int(cfg.get("eval_seed", int(cfg.get("seed", 0)) + 1_000_000))
-    task = load_task(run.task)
-    res = evaluate_parallel(ExpertPolicy(task.scenario.max_joints, "residual"), run.task, n, seed,
-                            action_mode="residual", world=run.world, **(cfg.get("task_overrides") or {}))
+    overrides = cfg.get("task_overrides") or {}
+    probe = multi_arm_v0.parallel_env(task=run.task, world=run.world, action_mode="residual", **overrides)
+    expert = make_policy("expert", probe)  # the observation's layout is the env's (other_arms, presence)
+    probe.close()
+    res = evaluate_parallel(expert, run.task, n, seed, action_mode="residual", world=run.world, **overrides)
     s = res.summary()
     return {"success_rate": s["success_rate"], "mean_return": s["mean_return"], "episodes": n, "seed": seed,
             "exact_episodes": int(cfg.get("eval_copies", n) or n) == n}

@@ -113,7 +113,7 @@ def collect(task: str, episodes: int, out: str | Path | None = None, *, seed: in
     env = gymnasium.make(env_id(task), action_mode=action_mode, world=world, **overrides)
     core = env.unwrapped.core
     n, M, D = core.n_agents, core.max_joints, core.obs_size
-    expert = ExpertPolicy(M, action_mode)
+    expert = ExpertPolicy(M, action_mode, core.has_presence, core.other_arms)
     buffers: list = []
     per_agent = {k: [] for k in ("obs", "actions", "next_obs", "rewards", "terminations", "truncations", "episode")}
     seeds, successes, returns = [], [], []

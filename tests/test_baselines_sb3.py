@@ -267,7 +267,8 @@ def test_residual_ppo_at_init_acts_like_expert(init):
     # one episode on the PettingZoo env: final error close to the expert's
     policy = SB3AgentPolicy(model)
     mine = evaluate_parallel(policy, "Carry", 1, seed=7)
-    expert = evaluate_parallel(ExpertPolicy(env.max_joints, "residual"), "Carry", 1, seed=7)
+    expert = evaluate_parallel(ExpertPolicy(env.max_joints, "residual", other_arms=env.core.other_arms), "Carry", 1,
+                               seed=7)
     assert mine.position_errors[0] == pytest.approx(expert.position_errors[0], abs=2e-3)
     assert mine.successes == expert.successes
 
@@ -313,7 +314,7 @@ def test_batched_and_pettingzoo_evaluations_see_the_same_episodes():
     env = MultiArmVecEnv("Carry", 3)
     zero = _ZeroModel(env.max_joints)
     batched = evaluate_vec(zero, env, 3, seed=77)
-    single = evaluate_parallel(ExpertPolicy(env.max_joints), "Carry", 3, seed=77)
+    single = evaluate_parallel(ExpertPolicy(env.max_joints, other_arms=env.core.other_arms), "Carry", 3, seed=77)
     assert batched.lengths == single.lengths
     np.testing.assert_allclose(batched.returns, single.returns, rtol=1e-9)
     np.testing.assert_allclose(batched.position_errors, single.position_errors, rtol=1e-9)

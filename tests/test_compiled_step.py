@@ -187,7 +187,7 @@ def test_the_kernels_tables_are_the_documented_layout():
     for task_name in ("Carry", "CarryHandover"):
         core = MultiArmCore(make_task(task_name), 1)
         core.reset(np.arange(1), [np.random.default_rng(0)])
-        blocks = layout.observation_layout(core.max_joints, core.has_presence)
+        blocks = layout.observation_layout(core.max_joints, core.has_presence, core.other_arms)
         assert core.observations().shape == (1, core.n_agents, sum(size for _, size, _ in blocks))
         oracle = NumpyStepCore(make_task(task_name), 1)
         oracle.reset(np.arange(1), [np.random.default_rng(0)])

@@ -39,7 +39,7 @@ def test_minari_and_npz_round_trip(tmp_path):
     ds = load_minari(res["minari_root"], "Carry", "absolute")
     assert ds.total_episodes == 3
     spec = ds.env_spec
-    assert spec.id == "vd_env/Carry-v2"  # the latest version
+    assert spec.id == "vd_env/Carry-v3"  # the latest version
     assert spec.kwargs["action_mode"] == "absolute" and spec.kwargs["max_cycles"] == 150
     assert spec.kwargs["world"] == "virtual" and ds.storage.metadata["world"] == "virtual"
     demos = load_demos(res["npz"])

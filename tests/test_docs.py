@@ -487,10 +487,21 @@ def test_env_keyword_table_is_complete_and_right():
         if name == "scenario":  # a file's name: the scenario it loads is Carry's
             from vd_env.resources import config_path
             from vd_env.scenario import load_scenario
-            assert load_scenario(config_path(_literal(default))) == carry.scenario, "scenario: not Carry's"
+            loaded = load_scenario(config_path(_literal(default)))
+            import dataclasses
+
+            # the file's; Carry's avoidance is a task version's override (the avoidance row above)
+            assert loaded == dataclasses.replace(carry.scenario, avoidance=loaded.avoidance), "scenario: not Carry's"
             continue
         if name == "obstacle_passable":  # Carry has no post: its default is False
             actual = carry.physics.obstacle is not None and carry.physics.obstacle.passable
+        if name == "avoidance" and isinstance(_literal(default), dict):  # the fields it names, the rest defaults
+            import dataclasses
+
+            from vd_env.scenario import Avoidance
+            assert dataclasses.replace(Avoidance(), **_literal(default)) == actual, \
+                f"avoidance: Carry has {actual!r}, the table says {default}"
+            continue
         assert _literal(default) == actual, f"{name}: Carry has {actual!r}, the table says {default}"
     env = multi_arm_v0.parallel_env(task="Carry", **{name: _literal(d) for name, d in fields.items()})  # all accepted
     env.close()

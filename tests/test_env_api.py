@@ -44,8 +44,8 @@ def test_every_task_registered_in_both_registries():
     import pettingzoo
 
     for task in TASK_NAMES:
-        assert env_id(task) == f"vd_env/{task}-v2"  # the latest version
-        for version in (0, 1, 2):
+        assert env_id(task) == f"vd_env/{task}-v3"  # the latest version
+        for version in (0, 1, 2, 3):
             i = env_id(task, version)
             assert i == f"vd_env/{task}-v{version}"
             assert i in gymnasium.registry

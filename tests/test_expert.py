@@ -96,7 +96,12 @@ def test_expert_batched_and_checked():
     for k, a in enumerate(sorted(obs)):
         assert np.array_equal(out[1, k], expert(obs[a]))
     with pytest.raises(ValueError, match="entries"):
-        expert(np.zeros(batch.shape[-1] + 1))
+        expert(np.zeros(batch.shape[-1] + 2))  # neither a presence flag nor another arm's block
+    # the blocks some tasks append: taken unless pinned (as make_policy pins the env's)
+    assert expert(np.zeros(batch.shape[-1] + 1)).shape == (M,)
+    assert expert(np.zeros(batch.shape[-1] + 2 * M)).shape == (M,)
+    with pytest.raises(ValueError, match=f"must have {batch.shape[-1]} entries"):
+        ExpertPolicy(M, "absolute", presence=False, other_arms=0)(np.zeros(batch.shape[-1] + 1))
     with pytest.raises(ValueError, match="action_mode"):
         ExpertPolicy(M, "torque")
 

@@ -31,7 +31,18 @@ def actor(tmp_path_factory):
     path = tmp_path_factory.mktemp("actor") / "actor.npz"
     meta = {"task": "Carry", "action_mode": "residual", "world": "virtual", "agents": CARRY_AGENTS,
             "algo": "benchmarl-mappo"}
-    return MLPPolicy([np.zeros((8, 41))], [np.zeros(8)], meta).save(path)
+    return MLPPolicy([np.zeros((8, _carry_obs_size()))], [np.zeros(8)], meta).save(path)
+
+
+def _carry_obs_size() -> int:
+    """One Carry agent's observation size (57 from task version 3: the other_arms block)."""
+    from vd_env import multi_arm_v0
+
+    env = multi_arm_v0.parallel_env(task="Carry")
+    try:
+        return int(env.observation_space("arm_0").shape[0])
+    finally:
+        env.close()
 
 
 @pytest.fixture(scope="module")
@@ -177,13 +188,13 @@ def test_a_long_first_call_says_it_compiles(monkeypatch):
 
 
 def test_a_model_that_does_not_fit_the_task_is_refused(actor, tmp_path):
-    """The actor was trained on Carry (3 arms x 4 joints, 41 entries); CarryFourArm has 5 joints."""
+    """The actor was trained on Carry (3 arms x 4 joints, 57 entries: v3's other arms); CarryFourArm has 5."""
     for argv in (
         ["-m", "baselines.evaluation", "CarryFourArm", "--policy", str(actor), "--episodes", "1"],
         ["-m", "vd_env.cli", "render", "CarryFourArm", "--policy", str(actor), "--out", str(tmp_path / "x.png")],
     ):
         result = _run(*argv)
         assert result.returncode == 2, result.stderr
-        assert "the policy takes observations of 41 entries and gives actions of 4 (trained on Carry); " \
+        assert "the policy takes observations of 57 entries and gives actions of 4 (trained on Carry); " \
                "CarryFourArm's are 46 and 5: it cannot act there" in result.stderr
         assert "Traceback" not in result.stderr

@@ -186,7 +186,11 @@ def test_an_exported_actor_is_a_table_model(tmp_path):
     from baselines.benchmark import builtin_spec, evaluate_row, model_spec
 
     rng = np.random.default_rng(2)
-    w = [np.zeros((8, 41))]
+    from vd_env import multi_arm_v0
+
+    probe = multi_arm_v0.parallel_env(task="Carry")
+    w = [np.zeros((8, probe.observation_space("arm_0").shape[0]))]  # 57 from task version 3
+    probe.close()
     meta = {"task": "Carry", "action_mode": "residual", "world": "virtual", "agents": ["arm_0", "arm_1", "arm_2"],
             "algo": "benchmarl-mappo", "trained_timesteps": 123}
     path = MLPPolicy(w, [rng.normal(size=8) * 0], meta).save(tmp_path / "actor.npz")

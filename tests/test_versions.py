@@ -101,13 +101,15 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
             assert v2 == v1, task
 
 
-def test_version_3_changes_carry_alone_and_keeps_version_2s_changes():
-    """v3 is v2 for every task but Carry, whose expert keeps the arms apart in their
-    self-motion (design doc eq. 13.14), so every agent observes the other arms."""
+def test_version_3_keeps_the_arms_apart_in_carry_and_three_variants_and_keeps_version_2s_changes():
+    """v3 is v2 for every task but Carry, CarryJointFailure, CarryLockedJoint and CarryOnTime,
+    whose expert keeps the arms apart in their self-motion (design doc eq. 13.14), so every
+    agent observes the other arms."""
+    apart = {"Carry", "CarryJointFailure", "CarryLockedJoint", "CarryOnTime"}
     for task in TASK_NAMES:
         v2 = multi_arm_v0.parallel_env(task=task, version=2).task
         v3 = multi_arm_v0.parallel_env(task=task, version=3).task
-        if task == "Carry":
+        if task in apart:
             avoid = v3.scenario.avoidance
             assert v2.scenario.avoidance is None and avoid is not None
             assert (avoid.arm_null_space, avoid.arm_range, avoid.arm_gain) == (1.0, 0.16, 1000.0)
@@ -119,7 +121,7 @@ def test_version_3_changes_carry_alone_and_keeps_version_2s_changes():
     try:
         blocks = (v2_env.observation_space(v2_env.possible_agents[0]).shape[0],
                   v3_env.observation_space(v3_env.possible_agents[0]).shape[0])
-        assert blocks[1] > blocks[0]  # the other_arms block
+        assert blocks == (41, 57)  # the other_arms block: 2 other arms x 4 joints x (x, y)
     finally:
         v2_env.close()
         v3_env.close()

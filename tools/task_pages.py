@@ -49,6 +49,7 @@ VERSION_NOTES = {
        "tearing a grasp paid, and PPO from scratch on CarryPhysics tore it in every episode "
        "([reward versions](../benchmark/reward_versions.md))",
     2: "the same as v1 (v2 changed `CarryObstacle` and `CarryFourArm` alone)",
+    3: "the same as v2 (v3 changed `Carry`, `CarryJointFailure`, `CarryLockedJoint` and `CarryOnTime`)",
 }
 #: What a version changed in one task, where it differs from :data:`VERSION_NOTES`
 #: (:data:`vd_env.tasks.load.TASK_VERSIONS`).
@@ -60,6 +61,17 @@ TASK_VERSION_NOTES = {
                           "on the table's episodes (v1 1%)",
     (2, "CarryFourArm"): "arms 2 and 3 start apart (`scenario: four_arm_apart`; in v1 their links overlapped "
                          "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
+    (3, "Carry"): "the expert keeps the arms apart (`avoidance`: the arms' potential, range 0.16 m and gain 1000, "
+                  "acting in each holding arm's self-motion, design doc eqs. 13.7 and 13.14; each agent observes "
+                  "the other arms' joints, the `other_arms` block): every episode v2's expert failed in pymunk was "
+                  "two arms' links crossing; the expert 96% in pymunk on seeds 0+k (v2 92%), 96-100% on six sets "
+                  "of seeds",
+    (3, "CarryJointFailure"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
+                              "other arms' joints): 95/98/100% in pymunk on seeds 0+k, 10000+k, 20000+k (v2 91/92/97%)",
+    (3, "CarryLockedJoint"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
+                             "other arms' joints): 92/94/99% in pymunk on seeds 0+k, 10000+k, 20000+k (v2 90/91/96%)",
+    (3, "CarryOnTime"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
+                        "other arms' joints): 99/98% in pymunk on seeds 0+k, 10000+k (v2 93/94%)",
 }
 
 

@@ -4,8 +4,8 @@
     python tools/task_sizes.py --write docs/guide/spaces.md   # put it in the page
 
 The sizes are read off the envs themselves: the PettingZoo parallel env and the Gymnasium
-env of each task's latest version (``CarryObstacle``'s v0 and v1 lack v2's ``other_arms`` block; every other
-task's versions have the same spaces).  ``tests/test_docs.py``
+env of each task's latest version (``CarryObstacle``'s v0 and v1 lack v2's ``other_arms`` block, ``Carry``'s
+v0-v2 lack v3's; every other task's versions have the same spaces).  ``tests/test_docs.py``
 checks that the page's table is what this prints.
 """
 

@@ -3,7 +3,7 @@
 its docstring tables the spaces, rewards, termination, arguments and version history.
 
     from vd_env import multi_arm_v0
-    env = multi_arm_v0.parallel_env(task="Carry")             # the latest rules: Carry-v2
+    env = multi_arm_v0.parallel_env(task="Carry")             # the latest rules: Carry-v3
     old = multi_arm_v0.parallel_env(task="Carry", version=0)  # the rules of Carry-v0
 
 **Two version numbers, two meanings.**  As in PettingZoo (``pistonball_v6``) the module's
@@ -14,8 +14,8 @@ written against ``multi_arm_v0`` keeps working until a change breaks it, which w
 Gymnasium's and PettingZoo's registry convention) versions a *task's rules*: reward,
 success, termination, anything that changes the numbers a policy gets for the same actions
 (:data:`vd_env.tasks.load.VERSIONS`; ``v1`` refunds a failed episode's progress, ``v2``
-changes two tasks' draws, :data:`vd_env.tasks.load.TASK_VERSIONS`).  So one
-API serves every version of every task: ``multi_arm_v0`` makes ``Carry-v0`` and ``Carry-v1``
+changes two tasks' draws, ``v3`` Carry's expert, :data:`vd_env.tasks.load.TASK_VERSIONS`).  So one
+API serves every version of every task: ``multi_arm_v0`` makes ``Carry-v0`` to ``Carry-v3``
 alike, and a new task rule bumps the ids, not this module.
 """
 

@@ -29,6 +29,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from .env.core import ACTION_MODES, observation_layout
+from .env.layout import observation_size
 
 
 class AgentPolicy(ABC):
@@ -84,34 +85,69 @@ def choose_action_mode(policy: str, requested: str | None = None, model_mode: st
 class ExpertPolicy(AgentPolicy):
     """The paper's planner for every agent; see the module docstring.
 
+    It reads only the observation's ``tau`` and ``active`` blocks, which lead it, so the blocks
+    some tasks append (``other_arms``, ``present``) need not be known: by default it takes any
+    observation of the layout for ``max_joints`` with or without them, and ``presence`` /
+    ``other_arms`` given pin the size exactly (:func:`make_policy` pins the env's).
+
     Args:
         max_joints: the task's ``M`` (the action size).
         action_mode: ``"residual"`` or ``"absolute"``.
         presence: the observations end with the presence flag of a task whose arms leave and
-            join (``env.core.has_presence``; design doc §12).
+            join (``env.core.has_presence``; design doc §12); ``None``: either.
         other_arms: the other arms the observation's ``other_arms`` block holds
-            (``env.core.other_arms``; 0 without it).
+            (``env.core.other_arms``; 0 without it); ``None``: any number.
     """
 
-    def __init__(self, max_joints: int, action_mode: str = "residual", presence: bool = False, other_arms: int = 0):
+    def __init__(self, max_joints: int, action_mode: str = "residual", presence: bool | None = None,
+                 other_arms: int | None = None):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         self.max_joints = int(max_joints)
         self.action_mode = action_mode
+        self.presence = presence
+        self.other_arms = other_arms
         start = 0
-        for name, size, _ in observation_layout(self.max_joints, presence, other_arms):
+        for name, size, _ in observation_layout(self.max_joints, bool(presence), other_arms or 0):
             if name == "tau":
                 self._tau = slice(start, start + size)
             if name == "active":
                 self._active = slice(start, start + size)
             start += size
-        self.obs_size = start
+        self.obs_size = start  # the size with the blocks given (the smallest one when unpinned)
+
+    def _accepts(self, size: int) -> bool:
+        """Whether an observation of ``size`` entries has this expert's layout."""
+        if self.presence is not None and self.other_arms is not None:
+            return size == self.obs_size
+        extra = size - observation_size(self.max_joints, False, 0)
+        flags = (0, 1) if self.presence is None else (int(self.presence),)
+        blocks = 2 * self.max_joints
+        for flag in flags:
+            rest = extra - flag
+            if rest < 0:
+                continue
+            if self.other_arms is None and rest % blocks == 0:
+                return True
+            if self.other_arms is not None and rest == blocks * self.other_arms:
+                return True
+        return False
+
+    def _sizes(self) -> str:
+        """The sizes :meth:`_accepts` takes, in words (for the error)."""
+        if self.presence is not None and self.other_arms is not None:
+            return str(self.obs_size)
+        base = observation_size(self.max_joints, False, 0) + int(bool(self.presence))
+        tail = "" if self.presence is not None else " (plus 1 with the presence flag)"
+        if self.other_arms is not None:
+            return f"{base + 2 * self.max_joints * self.other_arms}{tail}"
+        return f"{base} + {2 * self.max_joints} per other arm observed{tail}"
 
     def action(self, observation: np.ndarray) -> np.ndarray:
         """Action(s) for observation(s) of shape (..., obs_size)."""
         obs = np.asarray(observation, dtype=np.float32)
-        if obs.shape[-1] != self.obs_size:
-            raise ValueError(f"observation must have {self.obs_size} entries, got shape {obs.shape}")
+        if obs.ndim == 0 or not self._accepts(obs.shape[-1]):
+            raise ValueError(f"observation must have {self._sizes()} entries, got shape {obs.shape}")
         if self.action_mode == "residual":
             return np.zeros(obs.shape[:-1] + (self.max_joints,), dtype=np.float32)
         return (obs[..., self._tau] * obs[..., self._active]).astype(np.float32)

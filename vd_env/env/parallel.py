@@ -47,9 +47,10 @@ period (0.05 s, one RK4 step of the planner by default).
 | base_offset     | 2     | arm base - task point / 1 m                                  |
 | obstacle        | 3     | obstacle centre - task point / 0.5 m, and 1 if there is one  |
 | contact         | 4     | one-hot: rigid, point, relative, friction                    |
-| other_arms      | 2M    | only with the scenario's ``avoidance`` (CarryObstacle-v2):   |
-|                 | (n-1) | every other arm's M joint positions after its base (the last |
-|                 |       | its end point) - task point / 0.5 m, 0 at padding            |
+| other_arms      | 2M    | only with the scenario's ``avoidance`` (CarryObstacle-v2,    |
+|                 | (n-1) | Carry-v3): every other arm's M joint positions after its     |
+|                 |       | base (the last its end point) - task point / 0.5 m, 0 at     |
+|                 |       | padding                                                      |
 +-----------------+-------+--------------------------------------------------------------+
 
 **Reward** (shared by all agents): with ``e = |p* - p| / 0.1 m + |phi* - phi| / 0.5 rad``,
@@ -105,6 +106,12 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 
 **Version History** (``version=`` or the id's ``-vN``; a task by name is the latest)
 
+* v3: the expert of ``Carry``, ``CarryJointFailure``, ``CarryLockedJoint`` and ``CarryOnTime``
+  keeps the arms apart (``avoidance`` with the arms' potential, range
+  0.16 m, gain 1000, in each holding arm's self-motion, design doc eqs. 13.7 and 13.14): v2's
+  pymunk failures on Carry were all two arms' links crossing; Carry 96-100% in pymunk against
+  92-96%, 100% in the virtual world; its observation gains the ``other_arms`` block.  Every other task's v3 is
+  its v2 (a version keeps the earlier ones' changes).
 * v2: ``CarryObstacle`` draws only posts the arms can go around (``obstacle_passable``: no loop
   of two arms must pass the post to reach the planned target posture, design doc eq. 13.13;
   v1's post had to be passed through in 98 of the table's 100 episodes) and its expert sees the

@@ -1,6 +1,6 @@
 """Register every task with Gymnasium and PettingZoo.
 
-Ids are ``vd_env/<Task>-v<N>`` (N = 0, 1; see ``vd_env.tasks.load.VERSIONS``) in both registries
+Ids are ``vd_env/<Task>-v<N>`` (N = 0 ... 3; see ``vd_env.tasks.load.VERSIONS``) in both registries
 (see :data:`vd_env.tasks.TASK_NAMES`: every file in ``configs/tasks/``)::
 
     import gymnasium, vd_env

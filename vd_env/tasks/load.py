@@ -472,7 +472,8 @@ def check_reach(spec: TaskSpec, source: str) -> None:
 #: What each version of the tasks changes, as overrides applied before the user's own.
 #: v0: the first release.  v1: a failed episode refunds its progress reward
 #: (``reward.failure_refund = 1``), so tearing a grasp never pays.  v2 and v3: as v1, and the
-#: changes of :data:`TASK_VERSIONS` (v2: ``CarryObstacle`` and ``CarryFourArm``; v3: ``Carry``).
+#: changes of :data:`TASK_VERSIONS` (v2: ``CarryObstacle`` and ``CarryFourArm``; v3: ``Carry`` and
+#: three of its variants).
 VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_refund": 1.0},
                                        2: {"failure_refund": 1.0}, 3: {"failure_refund": 1.0}}
 #: Per version, the tasks it changes beyond :data:`VERSIONS` and how (overrides by task name);
@@ -484,16 +485,21 @@ VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_
 #: ``CarryFourArm``: arms 2 and 3 start 10 cm apart (``four_arm_apart.yaml``; in
 #: ``four_arm.yaml`` their links cross 0.3-2 cm apart, overlapping in pymunk, which tears arm 2's
 #: grasp within the first second in most of the episodes the expert fails).
-#: v3 ``Carry``: the expert keeps the arms apart (``avoidance`` with the arms' potential in each
-#: holding arm's self-motion, design doc eqs. 13.7 and 13.14, and the ``other_arms`` block): every
-#: episode its pymunk expert failed under v2 was two arms' links crossing (their virtual paths
-#: came within 0.1-2.8 cm of each other's centre lines; the links are 4 cm thick), 92-96% of 100
-#: in pymunk on three sets of seeds, v3 96-100%.  Its price: ~60% of v2's vector-env throughput.
-#: (``collision_free=True``, the other fix weighed, took the pymunk expert to 100% but halved it.)
+#: v3 ``Carry``, ``CarryJointFailure``, ``CarryLockedJoint``, ``CarryOnTime``: the expert keeps
+#: the arms apart (:data:`ARMS_APART`: the arms' potential in each holding arm's self-motion,
+#: design doc eqs. 13.7 and 13.14; with it every agent observes the other arms, the
+#: ``other_arms`` block).  Every episode ``Carry``'s pymunk expert failed under v2 was two arms'
+#: links crossing (their virtual paths came within 0.1-2.8 cm of each other's centre lines; the
+#: links are 4 cm thick): 92-96% of 100 in pymunk on three sets of seeds, v3 96-100%
+#: (``CarryJointFailure`` 91-97 -> 95-100, ``CarryLockedJoint`` 90-96 -> 92-99, ``CarryOnTime``
+#: 93-94 -> 98-99).  Its price: ~60% of v2's vector-env throughput on ``Carry``.
+#: (``collision_free=True``, the other fix weighed, took Carry's pymunk expert to 100% but halved it.)
+ARMS_APART: dict[str, float] = {"arm_null_space": 1.0, "arm_range": 0.16, "arm_gain": 1000.0}
 TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
     2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True},
         "CarryFourArm": {"scenario": "four_arm_apart"}},
-    3: {"Carry": {"avoidance": {"arm_null_space": 1.0, "arm_range": 0.16, "arm_gain": 1000.0}}},
+    3: {task: {"avoidance": dict(ARMS_APART)}
+        for task in ("Carry", "CarryJointFailure", "CarryLockedJoint", "CarryOnTime")},
 }
 LATEST_VERSION = max(VERSIONS)
 
