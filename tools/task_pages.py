@@ -63,9 +63,9 @@ TASK_VERSION_NOTES = {
                          "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
     (3, "Carry"): "the expert keeps the arms apart (`avoidance`: the arms' potential, range 0.16 m and gain 1000, "
                   "acting in each holding arm's self-motion, design doc eqs. 13.7 and 13.14; each agent observes "
-                  "the other arms' joints, the `other_arms` block): every episode v2's expert failed in pymunk was "
-                  "two arms' links crossing; the expert 96% in pymunk on seeds 0+k (v2 92%), 96-100% on six sets "
-                  "of seeds",
+                  "the other arms' joints, the `other_arms` block): the episodes v2's expert failed in pymunk were "
+                  "two arms' links crossing (the six traced); the expert 96% in pymunk on seeds 0+k (v2 92%), "
+                  "96-100% on six sets of seeds",
     (3, "CarryJointFailure"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
                               "other arms' joints): 95/98/100% in pymunk on seeds 0+k, 10000+k, 20000+k (v2 91/92/97%)",
     (3, "CarryLockedJoint"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "

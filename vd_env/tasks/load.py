@@ -488,9 +488,9 @@ VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_
 #: v3 ``Carry``, ``CarryJointFailure``, ``CarryLockedJoint``, ``CarryOnTime``: the expert keeps
 #: the arms apart (:data:`ARMS_APART`: the arms' potential in each holding arm's self-motion,
 #: design doc eqs. 13.7 and 13.14; with it every agent observes the other arms, the
-#: ``other_arms`` block).  Every episode ``Carry``'s pymunk expert failed under v2 was two arms'
-#: links crossing (their virtual paths came within 0.1-2.8 cm of each other's centre lines; the
-#: links are 4 cm thick): 92-96% of 100 in pymunk on three sets of seeds, v3 96-100%
+#: ``other_arms`` block).  Each of the six episodes ``Carry``'s pymunk expert failed under v2 on
+#: seeds 10000+k was two arms' links crossing (their virtual paths came within 0.1-2.8 cm of each
+#: other's centre lines; the links are 4 cm thick): 92-96% of 100 in pymunk on three sets of seeds, v3 96-100%
 #: (``CarryJointFailure`` 91-97 -> 95-100, ``CarryLockedJoint`` 90-96 -> 92-99, ``CarryOnTime``
 #: 93-94 -> 98-99).  Its price: ~60% of v2's vector-env throughput on ``Carry``.
 #: (``collision_free=True``, the other fix weighed, took Carry's pymunk expert to 100% but halved it.)
