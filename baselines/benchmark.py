@@ -475,18 +475,16 @@ def expert_level(run: RunLog) -> dict:
     """The expert's success rate and mean return on ``run``'s evaluation episodes
     (:func:`baselines.callbacks.evaluate_vec` with ``eval_copies == eval_episodes`` plays
     exactly ``evaluate_parallel``'s episodes with the same seed)."""
-    from vd_env import multi_arm_v0
+    from vd_env.policies import ExpertPolicy
 
     from .evaluation import evaluate_parallel
 
     cfg = run.config
     n = int(cfg.get("eval_episodes", 16))
     seed = int(cfg.get("eval_seed", int(cfg.get("seed", 0)) + 1_000_000))
-    overrides = cfg.get("task_overrides") or {}
-    probe = multi_arm_v0.parallel_env(task=run.task, world=run.world, action_mode="residual", **overrides)
-    expert = make_policy("expert", probe)  # the observation's layout is the env's (other_arms, presence)
-    probe.close()
-    res = evaluate_parallel(expert, run.task, n, seed, action_mode="residual", world=run.world, **overrides)
+    task = load_task(run.task)  # the expert takes the blocks a task appends (other_arms, present) unpinned
+    res = evaluate_parallel(ExpertPolicy(task.scenario.max_joints, "residual"), run.task, n, seed,
+                            action_mode="residual", world=run.world, **(cfg.get("task_overrides") or {}))
     s = res.summary()
     return {"success_rate": s["success_rate"], "mean_return": s["mean_return"], "episodes": n, "seed": seed,
             "exact_episodes": int(cfg.get("eval_copies", n) or n) == n}

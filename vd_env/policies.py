@@ -28,8 +28,8 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from .env.core import ACTION_MODES, observation_layout
-from .env.layout import observation_size
+from .env.core import ACTION_MODES
+from .env.layout import observation_layout, observation_size
 
 
 class AgentPolicy(ABC):
@@ -118,18 +118,11 @@ class ExpertPolicy(AgentPolicy):
 
     def _accepts(self, size: int) -> bool:
         """Whether an observation of ``size`` entries has this expert's layout."""
-        if self.presence is not None and self.other_arms is not None:
-            return size == self.obs_size
         extra = size - observation_size(self.max_joints, False, 0)
-        flags = (0, 1) if self.presence is None else (int(self.presence),)
-        blocks = 2 * self.max_joints
-        for flag in flags:
+        per_arm = 2 * self.max_joints  # one other arm's block
+        for flag in ((0, 1) if self.presence is None else (int(self.presence),)):
             rest = extra - flag
-            if rest < 0:
-                continue
-            if self.other_arms is None and rest % blocks == 0:
-                return True
-            if self.other_arms is not None and rest == blocks * self.other_arms:
+            if rest >= 0 and (rest % per_arm == 0 if self.other_arms is None else rest == per_arm * self.other_arms):
                 return True
         return False
 
