@@ -160,3 +160,79 @@ def test_arrival_window_validated(window):
     task = load_task("CarryOnTime")
     with pytest.raises((ConfigError, TypeError, ValueError), match="arrival_window"):
         task.with_overrides(arrival_window=window)
+
+
+def _run(where, *, planner_torque, steps=300):
+    """Fig. 5 with arrival time 2 s and its feed-forward acting ``where``: task poses, joint
+    angles and the lambda^i of every step."""
+    planner = Planner(dataclasses.replace(FIG5, arrival_time=2.0, arrival_feedforward=where))
+    state = planner.initial_state()
+    poses, qs, lams = [], [], []
+    for _ in range(steps):
+        lams.append(planner.sense(state).lam[0].copy())
+        planner.step(state, 1, planner_torque=planner_torque)
+        poses.append(state.task_pose[0].copy())
+        qs.append(state.q[0].copy())
+    return np.array(poses), np.array(qs), np.array(lams), planner.diagnostics(state)
+
+
+def test_feedforward_through_the_arms_moves_the_same():
+    """``arrival_feedforward: arms`` (design doc §11) realises F_ff as A^T y^i in each holding arm's
+    torque: with the planner's torques the task point and the arms move as with F_ff on the task
+    point (rounding apart: measured 3e-16 m, 2e-15 rad), while the lambda^i now carry it."""
+    pose_t, q_t, lam_t, _ = _run("task_point", planner_torque=True)
+    pose_a, q_a, lam_a, diag = _run("arms", planner_torque=True)
+    np.testing.assert_allclose(pose_a, pose_t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(q_a, q_t, rtol=0, atol=1e-12)
+    assert np.abs(diag.pose_error[0]).max() <= 1e-6  # arrived (1.8e-10)
+    assert np.abs(lam_a - lam_t).max() > 1e-3  # the feed-forward now flows through the grasps
+
+
+def test_zero_torque_does_not_arrive_when_the_arms_carry_the_feedforward():
+    """Without the planner's torques (absolute mode's zero action) F_ff on the task point still
+    carried the box to its target (within 4.2 mm after 3 s); through the arms nothing moves it."""
+    pose_t, _, _, diag_t = _run("task_point", planner_torque=False)
+    pose_a, _, _, diag_a = _run("arms", planner_torque=False)
+    start = np.asarray(FIG5.task_pose)
+    assert np.hypot(*diag_t.pose_error[0, :2]) < 0.01
+    assert np.abs(pose_a - start).max() < 1e-9  # at rest where it started
+    np.testing.assert_allclose(np.abs(diag_a.pose_error[0]), np.abs(np.subtract(FIG5.target, FIG5.task_pose)),
+                               rtol=0, atol=1e-9)
+
+
+def test_carry_on_time_v3_asks_the_agents_for_the_feedforward():
+    """Task version 3 sets ``arrival_feedforward: arms``: CarryOnTime's zero action in absolute mode
+    no longer arrives (v2's did, in every episode), while the absolute-mode expert (the tau block)
+    still does."""
+    from vd_env.env.core import MultiArmCore
+    from vd_env.policies import ExpertPolicy
+    from vd_env.tasks import make_task
+
+    outcomes = {}
+    for version in (2, 3):
+        task = make_task("CarryOnTime", version=version)
+        assert task.scenario.arrival_feedforward == ("arms" if version == 3 else "task_point")
+        for policy in ("zero", "expert"):
+            core = MultiArmCore(task, 4, action_mode="absolute")
+            core.reset(np.arange(4), [np.random.default_rng(s) for s in range(4)])
+            expert = ExpertPolicy(core.max_joints, "absolute")
+            for _ in range(120):
+                obs = core.observations()
+                act = expert.action(obs) if policy == "expert" else np.zeros(obs.shape[:-1] + (core.max_joints,))
+                core.step(act.astype(float))
+            outcomes[version, policy] = core.success.copy()
+    assert outcomes[2, "zero"].all() and not outcomes[3, "zero"].any()
+    assert outcomes[2, "expert"].all() and outcomes[3, "expert"].all()
+
+
+def test_arrival_feedforward_validated():
+    raw = {"task_point": {"target": [0.1, 0.1, 0.0], "arrival_time": 2.0, "arrival_feedforward": "arms"},
+           "arms": [{"base": [-0.8, 0.0, 0.0], "links": [0.4, 0.4, 0.4], "grasp": [-0.1, 0.0, 0.0],
+                     "q_guess": [0.5, -0.5, -0.5]}]}
+    assert scenario_from_dict(raw, "test.yaml").arrival_feedforward == "arms"
+    raw["task_point"]["arrival_feedforward"] = "object"
+    with pytest.raises(ConfigError, match=r"test.yaml: task_point.arrival_feedforward: must be one of task_point, arms"
+                       ):
+        scenario_from_dict(raw, "test.yaml")
+    with pytest.raises(ConfigError, match="CarryOnTime overrides: arrival_feedforward: must be one of"):
+        load_task("CarryOnTime").with_overrides(arrival_feedforward=1)

@@ -481,7 +481,8 @@ def test_env_keyword_table_is_complete_and_right():
         if group:
             actual = getattr(group, name)
         else:
-            actual = getattr(carry.scenario, name) if name in ("inertia", "avoidance") else getattr(carry, name, None)
+            actual = (getattr(carry.scenario, name) if name in ("inertia", "avoidance", "arrival_feedforward")
+                      else getattr(carry, name, None))
         if name == "collision_free":
             actual = carry.randomise.collision_free
         if name == "scenario":  # a file's name: the scenario it loads is Carry's
@@ -490,8 +491,10 @@ def test_env_keyword_table_is_complete_and_right():
             loaded = load_scenario(config_path(_literal(default)))
             import dataclasses
 
-            # the file's; Carry's avoidance is a task version's override (the avoidance row above)
-            assert loaded == dataclasses.replace(carry.scenario, avoidance=loaded.avoidance), "scenario: not Carry's"
+            # the file's; Carry's avoidance and arrival_feedforward are a task version's overrides (their rows)
+            same = dataclasses.replace(carry.scenario, avoidance=loaded.avoidance,
+                                       arrival_feedforward=loaded.arrival_feedforward)
+            assert loaded == same, "scenario: not Carry's"
             continue
         if name == "obstacle_passable":  # Carry has no post: its default is False
             actual = carry.physics.obstacle is not None and carry.physics.obstacle.passable

@@ -41,13 +41,14 @@ def _task_rules(task_spec) -> dict:
     post = task_spec.physics.obstacle
     return {"obstacle_passable": bool(post is not None and post.passable),
             "avoidance": task_spec.scenario.avoidance is not None, "scenario": task_spec.scenario.name,
-            "collision_free": task_spec.randomise.collision_free}
+            "collision_free": task_spec.randomise.collision_free,
+            "arrival_feedforward": task_spec.scenario.arrival_feedforward}
 
 
 def _expected_task_rules(task: str, version: int) -> dict:
     own = load_task(task)  # the YAML, before any version's rules
     rules = {"obstacle_passable": False, "avoidance": False, "scenario": own.scenario.name,
-             "collision_free": own.randomise.collision_free}
+             "collision_free": own.randomise.collision_free, "arrival_feedforward": "task_point"}
     for key, value in task_version_overrides(task, version).items():
         if key == "scenario":
             value = load_scenario(config_path(value)).name
@@ -104,7 +105,7 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
 def test_version_3_keeps_the_arms_apart_in_carry_and_three_variants_and_keeps_version_2s_changes():
     """v3 is v2 for every task but Carry, CarryJointFailure, CarryLockedJoint and CarryOnTime,
     whose expert keeps the arms apart in their self-motion (design doc eq. 13.14), so every
-    agent observes the other arms."""
+    agent observes the other arms; CarryOnTime's arrival feed-forward acts through the arms."""
     apart = {"Carry", "CarryJointFailure", "CarryLockedJoint", "CarryOnTime"}
     for task in TASK_NAMES:
         v2 = multi_arm_v0.parallel_env(task=task, version=2).task
@@ -113,7 +114,10 @@ def test_version_3_keeps_the_arms_apart_in_carry_and_three_variants_and_keeps_ve
             avoid = v3.scenario.avoidance
             assert v2.scenario.avoidance is None and avoid is not None
             assert (avoid.arm_null_space, avoid.arm_range, avoid.arm_gain) == (1.0, 0.16, 1000.0)
-            assert v3 == v2.with_overrides(avoidance={"arm_null_space": 1, "arm_range": 0.16, "arm_gain": 1000})
+            # CarryOnTime's arrival feed-forward acts through the arms (design doc §11)
+            ff = {"arrival_feedforward": "arms"} if task == "CarryOnTime" else {}
+            assert v3 == v2.with_overrides(avoidance={"arm_null_space": 1, "arm_range": 0.16, "arm_gain": 1000}, **ff)
+            assert v3.scenario.arrival_feedforward == ("arms" if task == "CarryOnTime" else "task_point")
         else:
             assert v3 == v2, task
     v2_env = multi_arm_v0.parallel_env(task="Carry", version=2)

@@ -71,7 +71,10 @@ TASK_VERSION_NOTES = {
     (3, "CarryLockedJoint"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
                              "other arms' joints): 92/94/99% in pymunk on seeds 0+k, 10000+k, 20000+k (v2 90/91/96%)",
     (3, "CarryOnTime"): "the expert keeps the arms apart (`avoidance`, as `Carry`-v3's; each agent observes the "
-                        "other arms' joints): 99/98% in pymunk on seeds 0+k, 10000+k (v2 93/94%)",
+                        "other arms' joints): 99/98% in pymunk on seeds 0+k, 10000+k (v2 93/94%); and the arrival's "
+                        "feed-forward acts through the arms' torques (`arrival_feedforward: arms`, design doc §11): "
+                        "in v2 it pushed the box itself, so the zero action in absolute mode arrived on time in "
+                        "100 of the table's 100 episodes in the virtual world and 93 in pymunk (v3: none)",
 }
 
 
@@ -105,6 +108,8 @@ def _field_value(spec, name: str) -> Any:
         return spec.physics.obstacle is not None and spec.physics.obstacle.passable
     if name == "collision_free":
         return spec.randomise.collision_free
+    if name == "arrival_feedforward":  # where an arrival time's feed-forward acts (design doc §11)
+        return spec.scenario.arrival_feedforward
     if name == "scenario":  # the file it came from: the scenario's name, as configs/ spells files
         return spec.scenario.name.replace("-", "_")
     return getattr(spec, name)

@@ -110,8 +110,10 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
   keeps the arms apart (``avoidance`` with the arms' potential, range
   0.16 m, gain 1000, in each holding arm's self-motion, design doc eqs. 13.7 and 13.14): v2's
   pymunk failures on Carry were two arms' links crossing (the six traced); Carry 96-100% in pymunk against
-  92-96%, 100% in the virtual world; its observation gains the ``other_arms`` block.  Every other task's v3 is
-  its v2 (a version keeps the earlier ones' changes).
+  92-96%, 100% in the virtual world; its observation gains the ``other_arms`` block.  ``CarryOnTime``'s
+  arrival feed-forward acts through the arms' torques (``arrival_feedforward="arms"``, design doc §11): in
+  v2 it pushed the box itself, and the zero action in absolute mode arrived on time.  Every other task's v3
+  is its v2 (a version keeps the earlier ones' changes).
 * v2: ``CarryObstacle`` draws only posts the arms can go around (``obstacle_passable``: no loop
   of two arms must pass the post to reach the planned target posture, design doc eq. 13.13;
   v1's post had to be passed through in 98 of the table's 100 episodes) and its expert sees the

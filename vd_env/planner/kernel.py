@@ -60,11 +60,12 @@ POSES_EIG_MARGIN = 4.0
 #: ``kd``, the damped inverse's ``sing_threshold``, ``sing_damping``, ``free_gain`` (n, 7);
 #: avoidance (design doc §13): ``object_half`` (2,) the box's half sizes, ``avoid`` 0/1,
 #: ``avoid_gain`` (len(AVOID_FIELDS),), ``obstacles`` (rows, MAX_OBSTACLES, 3) discs per copy
-#: (copy ``b`` reads row ``min(b, rows - 1)``; the last row is always empty).
+#: (copy ``b`` reads row ``min(b, rows - 1)``; the last row is always empty); ``ff_arms`` 1 where
+#: an arrival time's feed-forward acts through the holding arms' torques, 0 on the task point (§11).
 PlannerParams = namedtuple("PlannerParams", (
     "n_joints", "links", "base", "gain_k", "gain_b", "contact", "grasp", "rel_start", "rel_end", "rel_t0",
     "rel_duration", "rel_profile", "inertia", "law", "kp", "kd", "sing_threshold", "sing_damping", "home", "free_gain",
-    "object_half", "avoid", "avoid_gain", "obstacles"))
+    "object_half", "avoid", "avoid_gain", "obstacles", "ff_arms"))
 
 TWO_PI = 2.0 * math.pi
 #: Task-point speed (m/s, rad/s) below which a planned path counts as at rest (:func:`rollout_periods`).
@@ -283,6 +284,22 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
             xr0, xr1, xr2 = start[0] + sr * d0, start[1] + sr * d1, start[2] + sr * d2
             vr0, vr1, vr2, ar0, ar1, ar2 = srd * d0, srd * d1, srd * d2, srdd * d0, srdd * d1, srdd * d2
             ff = 1.0 if t_branch < arrival else 0.0
+    # with ``ff_arms`` the feed-forward acts through the holding arms' torques instead: each arm's
+    # tau^i gets A^T y^i (below), whose sum moves the task point as F_ff would (§11), and the
+    # task point's own equation gets none; mc* is each holding arm's share of M_c Xddot_r
+    ffa = 0.0
+    mc0 = mc1 = mc2 = 0.0
+    if ff > 0.0 and P.ff_arms != 0:
+        ff = 0.0
+        holding_ff = 0
+        for i in range(n):
+            if contact[i] != RELATIVE and mode[i] == COUPLED:
+                holding_ff += 1
+        if holding_ff > 0:
+            ffa = 1.0
+            mc0 = inertia[0] * ar0 / holding_ff
+            mc1 = inertia[1] * ar1 / holding_ff
+            mc2 = inertia[2] * ar2 / holding_ff
     if avoiding:  # eq. 13.11: the reference goes round the obstacles (a no-op without a detour margin)
         xr0, xr1 = detour_reference(X, xr0, xr1, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
     e0 = xr0 - X[0]
@@ -497,6 +514,33 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
                 at0 += Jx[i, k] * dtk
                 at1 += Jy[i, k] * dtk
                 at2 += a * dtk
+            if ffa > 0.0 and fm == COUPLED:
+                # F_ff through this arm (§11, ff_arms): tau^i += A^T y,
+                # y = W (G^T Xddot_r + c0^i) + G^+ M_c Xddot_r / n_h, c0^i = Gdot^T Xdot_c - H Jdot qdot;
+                # A A^T W = I away from singular postures, so the reduce below receives this arm's
+                # G W G^T Xddot_r + G W c0^i + M_c Xddot_r / n_h of F_ff, and qddot is unchanged
+                z0 = ar0 - ry * ar2 - w * w * rx - jdx
+                z1 = ar1 + rx * ar2 - w * w * ry - jdy
+                y0 = w00 * z0 + w01 * z1 + w02 * ar2
+                y1 = w01 * z0 + w11 * z1 + w12 * ar2
+                y2 = w02 * z0 + w12 * z1 + w22 * ar2
+                if kind == RIGID:  # G^+ = S^-1
+                    y0 += mc0
+                    y1 += mc1
+                    y2 += mc2 + ry * mc0 - rx * mc1
+                else:  # a point contact: G^+ = (G^T G)^-1 G^T (its G G^+ is a projection: exact no more)
+                    g0 = mc0 - ry * mc2
+                    g1 = mc1 + rx * mc2
+                    dg = 1.0 + rx * rx + ry * ry
+                    y0 += ((1.0 + rx * rx) * g0 + rx * ry * g1) / dg
+                    y1 += (rx * ry * g0 + (1.0 + ry * ry) * g1) / dg
+                for k in range(mi):
+                    a = active[i, k]
+                    dtk = planner_weight * (Jx[i, k] * y0 + Jy[i, k] * y1 + a * y2) * a
+                    tau[i, k] += dtk
+                    at0 += Jx[i, k] * dtk
+                    at1 += Jy[i, k] * dtk
+                    at2 += a * dtk
         # --- c^i: everything in lambda^i = W (S^T Xddot_c + c^i) except the S^T Xddot_c --
         # Gdot^T Xdot_c and the relative-motion terms of eq. 19, Baumgarte, -H Jdot qdot, -A tau
         ep2 = _wrap(xd2 - th)

@@ -304,6 +304,7 @@ class Planner:
             0 if avoid is None else 1,
             np.zeros(len(AVOID_FIELDS)) if avoid is None else np.array(avoid.as_array(), dtype=float),
             np.zeros((1, MAX_OBSTACLES, 3)),  # rows for the copies come with initial_state (set_obstacles)
+            1 if sc.arrival_feedforward == "arms" else 0,
         )
 
     def _workspace(self, batch: int) -> tuple:

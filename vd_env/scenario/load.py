@@ -31,6 +31,7 @@ Schema (angles in radians, lengths in metres)::
       arrival_time: 4.0            # s, optional: reach the target at this time along a
                                    # minimum-jerk reference (design doc §11); positive, finite,
                                    # may exceed duration; absent = the paper's dynamics
+      arrival_feedforward: arms    # optional: task_point (default) or arms (design doc §11)
     object: {size: [0.2, 0.2]}     # box centred on the task point
     stabilisation: {kp: 400, kd: 40}             # Baumgarte gains (optional)
     singularity: {threshold: 0.02, damping: 0.02} # damped inverse (optional)
@@ -70,6 +71,7 @@ from ..kinematics import IKError, grasp_from_posture, solve_ik
 from ..validation import MAX_LENGTH, MAX_PARAMETER, MIN_PARAMETER, MIN_STEP, choice, number, seconds, whole
 from ..yamlio import brief, key_name, read_yaml
 from .spec import (
+    ARRIVAL_FEEDFORWARD,
     CONTACT_DOF,
     CONTACT_TYPES,
     PROFILES,
@@ -98,7 +100,7 @@ _MAX_EXPR = 64
 _TOP_KEYS = {"name", "duration", "dt", "task_point", "object", "arms", "stabilisation", "singularity", "description",
              "avoidance"}
 _AVOID_KEYS = {f.name for f in dataclasses.fields(Avoidance)}
-_TASK_KEYS = {"pose", "target", "inertia", "arrival_time"}
+_TASK_KEYS = {"pose", "target", "inertia", "arrival_time", "arrival_feedforward"}
 _OBJECT_KEYS = {"size"}
 _ARM_KEYS = {"name", "base", "links", "contact", "grasp", "q_guess", "q0", "fixed_joints", "K", "B", "relative_motion",
              "start", "home"}
@@ -395,6 +397,8 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
     arrival = task.get("arrival_time")
     if arrival is not None:  # at least dt and at most MAX_SECONDS: check_times, below
         arrival = _positive(ctx, "task_point.arrival_time", arrival)
+    feedforward = choice(task.get("arrival_feedforward", "task_point"), ctx.where("task_point.arrival_feedforward"),
+                         ARRIVAL_FEEDFORWARD, error=ConfigError)
     obj = _mapping(ctx, "object", raw.get("object"), _OBJECT_KEYS)
     width, height = _length(ctx, "object.size", obj.get("size", [0.2, 0.2]), 2, positive=True)
     stab_raw = _mapping(ctx, "stabilisation", raw.get("stabilisation"), {"kp", "kd"})
@@ -437,6 +441,7 @@ def scenario_from_dict(raw: Any, source: str = "<config>") -> Scenario:
         stabilisation=stab,
         singularity=sing,
         arrival_time=arrival,
+        arrival_feedforward=feedforward,
         avoidance=avoidance_from_raw(ctx, raw.get("avoidance")),
     )
     check_times(scenario, dt, "dt", source, error=ConfigError)

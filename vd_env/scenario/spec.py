@@ -25,6 +25,10 @@ CONTACT_DOF = {"rigid": 3, "point": 2, "relative": 3}
 ProfileType = Literal["bang-bang", "quintic"]
 PROFILES: tuple[ProfileType, ...] = ("bang-bang", "quintic")
 
+#: Where the arrival's feed-forward acts (design doc §11; :attr:`Scenario.arrival_feedforward`).
+ArrivalFeedforward = Literal["task_point", "arms"]
+ARRIVAL_FEEDFORWARD: tuple[ArrivalFeedforward, ...] = ("task_point", "arms")
+
 
 @dataclass(frozen=True)
 class RelativeMotion:
@@ -191,6 +195,13 @@ class Scenario:
         arrival_time: ``T`` (s): the task point reaches its target at ``T`` along a minimum-jerk
             reference with feed-forward (design doc §11, ``task_point.arrival_time``); ``None``
             = the paper's autonomous dynamics.
+        arrival_feedforward: where the arrival's feed-forward ``F_ff`` acts (design doc §11):
+            ``"task_point"`` on the task point itself (as released in 0.1.0), so that it is no
+            arm's torque and moves the object even when the arms' torques are all zero; or
+            ``"arms"``, realised through the holding arms' torques as the target spring is
+            (eq. 22), so that it is part of every ``tau^i`` and absolute-mode actions must supply
+            it.  The task point's motion is the same either way (to rounding, for rigid grasps).
+            ``CarryOnTime``'s task version 3 sets ``"arms"`` (``vd_env.tasks.load.TASK_VERSIONS``).
         avoidance: obstacles and the other arms as virtual forces (:class:`Avoidance`, design
             doc §13, YAML ``avoidance:``); ``None`` = the paper's planner, bit for bit.
     """
@@ -207,6 +218,7 @@ class Scenario:
     singularity: Singularity = field(default_factory=Singularity)
     inertia_auto: bool = False
     arrival_time: float | None = None
+    arrival_feedforward: ArrivalFeedforward = "task_point"
     avoidance: Avoidance | None = None
 
     @property

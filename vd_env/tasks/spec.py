@@ -18,6 +18,7 @@ import numpy as np
 
 from ..planner import LAWS
 from ..scenario import ConfigError, Scenario, check_times, stable_dt
+from ..scenario.spec import ARRIVAL_FEEDFORWARD
 from ..scenario.tuning import tune_inertia
 from ..validation import (
     MAX_CONTROL_PERIOD,
@@ -25,6 +26,7 @@ from ..validation import (
     MAX_SECONDS,
     MIN_PARAMETER,
     MIN_STEP,
+    choice,
     flag,
     number,
     seconds,
@@ -192,7 +194,8 @@ class TaskSpec:
         Every field of :class:`Timing`, :class:`Success`, :class:`Reward`,
         :class:`ActionScale`, ``law``, ``inertia`` (the planner's ``M_c``: three positive
         numbers, or ``"auto"`` for :func:`~vd_env.scenario.tuning.tune_inertia`), ``avoidance``,
-        ``obstacle_passable`` (:attr:`ObstacleSpec.passable`), ``collision_free``
+        ``obstacle_passable`` (:attr:`ObstacleSpec.passable`), ``arrival_feedforward``
+        (:attr:`~vd_env.scenario.Scenario.arrival_feedforward`), ``collision_free``
         (:attr:`Randomise.collision_free`) and ``scenario`` (a scenario
         file's name in ``configs/`` or a path, or a :class:`~vd_env.scenario.Scenario`; applied
         first) may be overridden by name.
@@ -222,6 +225,10 @@ class TaskSpec:
             from ..scenario.load import _Ctx, avoidance_from_raw  # noqa: PLC0415 (kept local: one override)
             top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), avoidance=avoidance_from_raw(
                 _Ctx(f"{self.name} overrides"), top.pop("avoidance")))
+        if "arrival_feedforward" in top:  # where the arrival's feed-forward acts (design doc §11)
+            where = choice(top.pop("arrival_feedforward"), f"{self.name} overrides: arrival_feedforward",
+                           ARRIVAL_FEEDFORWARD, error=ConfigError)
+            top["scenario"] = dataclasses.replace(top.get("scenario", self.scenario), arrival_feedforward=where)
         if "collision_free" in top:  # draws whose expert path keeps the arms apart (Randomise.collision_free)
             free = flag(top.pop("collision_free"), f"{self.name} overrides: collision_free", error=ConfigError)
             top["randomise"] = dataclasses.replace(self.randomise, collision_free=free)
@@ -239,7 +246,8 @@ class TaskSpec:
 
 
 #: Overrides that are not a field of a :class:`TaskSpec` section (:meth:`TaskSpec.with_overrides`).
-TOP_OVERRIDES = ("law", "inertia", "avoidance", "obstacle_passable", "scenario", "collision_free")
+TOP_OVERRIDES = ("law", "inertia", "avoidance", "obstacle_passable", "scenario", "collision_free",
+                 "arrival_feedforward")
 
 
 def _scenario_override(value: Any, source: str) -> Scenario:
