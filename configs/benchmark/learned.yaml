@@ -38,8 +38,8 @@ rows:
     trainer: benchmarl
     algorithm: mappo
     tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy, CarryFourArm]
-    budget: {CarryPointContact: 2000000, Carry: 500000, CarryFourArm: 500000, CarryPhysics: 2000000, default: 200000}
-    seeds: {CarryPhysics: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
+    budget: {Carry: 500000, CarryFourArm: 500000, default: 2000000}
+    seeds: {CarryPhysics: [0, 1, 2, 3, 4]}
   - id: ippo
     name: IPPO (BenchMARL)
     trainer: benchmarl
