@@ -45,5 +45,5 @@ rows:
     trainer: benchmarl
     algorithm: ippo
     tasks: [CarryPointContact, Carry, CarryPhysics, CarryHeavy]
-    budget: {CarryPointContact: 2000000, Carry: 500000, CarryPhysics: 2000000, default: 200000}
-    seeds: {CarryPointContact: [0, 1, 2, 3, 4], CarryHeavy: [0, 1, 2, 3, 4]}
+    budget: {Carry: 500000, default: 2000000}
+    seeds: {CarryPointContact: [0, 1, 2, 3, 4]}
