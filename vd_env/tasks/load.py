@@ -502,8 +502,9 @@ ARMS_APART: dict[str, float] = {"arm_null_space": 1.0, "arm_range": 0.16, "arm_g
 TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
     2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True},
         "CarryFourArm": {"scenario": "four_arm_apart"}},
-    3: {task: {"avoidance": dict(ARMS_APART), **({"arrival_feedforward": "arms"} if task == "CarryOnTime" else {})}
-        for task in ("Carry", "CarryJointFailure", "CarryLockedJoint", "CarryOnTime")},
+    3: {"Carry": {"avoidance": dict(ARMS_APART)}, "CarryJointFailure": {"avoidance": dict(ARMS_APART)},
+        "CarryLockedJoint": {"avoidance": dict(ARMS_APART)},
+        "CarryOnTime": {"avoidance": dict(ARMS_APART), "arrival_feedforward": "arms"}},
 }
 LATEST_VERSION = max(VERSIONS)
 
