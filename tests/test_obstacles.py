@@ -313,3 +313,25 @@ def test_with_avoidance_each_arm_observes_the_other_arms_joints(world):
             np.testing.assert_allclose(block[k, : arm.n_joints], want, atol=1e-6)
             assert not block[k, arm.n_joints:].any()
     assert multi_arm_v0.parallel_env(task="CarryObstacle", version=1).core.obs_size == 5 * M + 21
+
+
+@pytest.mark.parametrize("seed", [10002, 10024])
+def test_the_arms_term_in_full_keeps_the_energy_function_from_rising_on_carry(seed):
+    # eq. 13.10 with the arms' potential (13.7) acting in full: H + U (Planner.diagnostics, not the
+    # info's H) never rises along the expert's episode, on two seeds where the v3 expert's term in
+    # the self-motion (13.14) makes it rise by 2.6% and 4.9% (tools/energy_rise.py)
+    from vd_env import multi_arm_v0
+
+    env = multi_arm_v0.parallel_env(task="Carry", world="virtual",
+                                    avoidance={"arm_null_space": 0, "arm_range": 0.16, "arm_gain": 1000})
+    world = env.core.world
+    env.reset(seed=seed)
+    energy, potential = [world.planner.diagnostics(world.state).energy[0]], []
+    while env.agents:
+        env.step({a: np.zeros(env.action_space(a).shape, np.float32) for a in env.agents})
+        d = world.planner.diagnostics(world.state)
+        energy.append(d.energy[0])
+        potential.append(d.avoidance_energy[0])
+    env.close()
+    assert max(potential) > 0.01 * energy[0]  # the arms come within range of each other
+    assert np.diff(energy).max() <= 1e-9 * energy[0]

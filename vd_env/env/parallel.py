@@ -64,7 +64,8 @@ design doc §11, fixed per task so it needs no observation; 5 mm, 0.01 rad, wind
 **Infos.** ``infos[agent]`` has the same keys, types and shapes at every step, reset included
 (what tensor libraries such as TorchRL need): numbers, never None or lists.
 Shared by every agent: ``position_error``, ``orientation_error``, ``constraint_error``,
-``energy`` (float), ``success``, ``failed``, ``chain_broken``, ``overspeed``,
+``energy`` (float: the planner's ``H``, eq. 28, without the avoidance potential ``U`` that
+:meth:`~vd_env.planner.Planner.diagnostics` adds), ``success``, ``failed``, ``chain_broken``, ``overspeed``,
 ``joint_failed``, ``object_lost`` (bool), ``steps`` (int), ``time_to_target`` (float,
 seconds; ``inf`` until success: not NaN, which Gymnasium's ``check_env`` and PettingZoo's seed
 tests would never find equal to itself), ``min_clearance`` (float, m: the smallest clearance
