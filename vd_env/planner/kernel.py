@@ -193,6 +193,19 @@ def _damped_mu2(lam_min, threshold, damping):
 
 
 @njit(cache=True, inline="always")
+def grasp_pinv(kind, rx, ry, f0, f1, f2):
+    """``G^+ F``: the part of a wrench ``F`` on the task point that one grasp carries, as the
+    end point's wrench (eq. 22's ``G^+``; lever ``r = (rx, ry)`` from the task point).  Rigid:
+    ``S^-1``; a point contact: ``(G^T G)^-1 G^T`` with ``G = S H^T``, no moment (third entry 0)."""
+    if kind == RIGID:
+        return f0, f1, f2 + ry * f0 - rx * f1
+    g0 = f0 - ry * f2
+    g1 = f1 + rx * f2
+    det = 1.0 + rx * rx + ry * ry
+    return ((1.0 + rx * rx) * g0 + rx * ry * g1) / det, (rx * ry * g0 + (1.0 + ry * ry) * g1) / det, 0.0
+
+
+@njit(cache=True, inline="always")
 def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
     """Forward kinematics of one arm, its Jacobian rows and ``Jdot qdot`` (design doc §2).
 
@@ -254,6 +267,10 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     n = n_joints.shape[0]
     # avoidance (design doc §13): every arm's -dU/dq^i, and the object's wrench shared by the holding arms
     avoiding = P.avoid != 0
+    holding = 0  # the arms that hold the object: they share its wrenches (eq. 13.4, §11's F_ff)
+    for i in range(n):
+        if contact[i] != RELATIVE and mode[i] == COUPLED:
+            holding += 1
     fo0 = fo1 = fo2 = 0.0
     if avoiding:
         for i in range(n):
@@ -261,10 +278,6 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
         for i in range(n):
             link_torques(i, n, n_joints, links, contact, mode, active[i], P.avoid_gain, obst, pts, avoid_tau[i])
         fo0, fo1, fo2 = object_force(X, V, target, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
-        holding = 0
-        for i in range(n):
-            if contact[i] != RELATIVE and mode[i] == COUPLED:
-                holding += 1
         if holding > 0:  # eq. 13.4: each holding arm carries an equal share
             fo0 /= holding
             fo1 /= holding
@@ -291,15 +304,11 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     mc0 = mc1 = mc2 = 0.0
     if ff > 0.0 and P.ff_arms != 0:
         ff = 0.0
-        holding_ff = 0
-        for i in range(n):
-            if contact[i] != RELATIVE and mode[i] == COUPLED:
-                holding_ff += 1
-        if holding_ff > 0:
+        if holding > 0:
             ffa = 1.0
-            mc0 = inertia[0] * ar0 / holding_ff
-            mc1 = inertia[1] * ar1 / holding_ff
-            mc2 = inertia[2] * ar2 / holding_ff
+            mc0 = inertia[0] * ar0 / holding
+            mc1 = inertia[1] * ar1 / holding
+            mc2 = inertia[2] * ar2 / holding
     if avoiding:  # eq. 13.11: the reference goes round the obstacles (a no-op without a detour margin)
         xr0, xr1 = detour_reference(X, xr0, xr1, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
     e0 = xr0 - X[0]
@@ -389,19 +398,7 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
         sd2 = 0.0
         if kind != RELATIVE:
             if law == LAW_PAPER:
-                v0 = gain_k[i, 0] * e0
-                v1 = gain_k[i, 1] * e1
-                v2 = gain_k[i, 2] * e2
-                if kind == RIGID:  # G^+ = S^-1
-                    u0 = v0
-                    u1 = v1
-                    u2 = v2 + ry * v0 - rx * v1
-                else:  # G^+ = (G^T G)^-1 G^T with G = S H^T (2 columns)
-                    g0 = v0 - ry * v2
-                    g1 = v1 + rx * v2
-                    det = 1.0 + rx * rx + ry * ry
-                    u0 = ((1.0 + rx * rx) * g0 + rx * ry * g1) / det
-                    u1 = (rx * ry * g0 + (1.0 + ry * ry) * g1) / det
+                u0, u1, u2 = grasp_pinv(kind, rx, ry, gain_k[i, 0] * e0, gain_k[i, 1] * e1, gain_k[i, 2] * e2)
             else:
                 # X*^i: the attached point when the task point is at its target
                 sd0 = xr0 + ct * cpx - st * cpy - px
@@ -413,16 +410,10 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
                     u2 = gain_k[i, 2] * sd2
         fm = mode[i]
         if avoiding and kind != RELATIVE and fm == COUPLED:  # eq. 13.4: + A^T G^+ F_o / n_h
-            if kind == RIGID:
-                u0 += fo0
-                u1 += fo1
-                u2 += fo2 + ry * fo0 - rx * fo1
-            else:
-                g0 = fo0 - ry * fo2
-                g1 = fo1 + rx * fo2
-                det = 1.0 + rx * rx + ry * ry
-                u0 += ((1.0 + rx * rx) * g0 + rx * ry * g1) / det
-                u1 += (rx * ry * g0 + (1.0 + ry * ry) * g1) / det
+            h0, h1, h2 = grasp_pinv(kind, rx, ry, fo0, fo1, fo2)
+            u0 += h0
+            u1 += h1
+            u2 += h2
         if fm == APPROACHING:  # design doc §12: J^T (K_a (X_g - X^i) + D_a (Xdot_g - Xdot^i)), X_g its grasp
             u0 = free_gain[i, 0] * (xd0 - px) + free_gain[i, 3] * (vd0 - vx)
             u1 = free_gain[i, 1] * (xd1 - py) + free_gain[i, 4] * (vd1 - vy)
@@ -524,16 +515,11 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
                 y0 = w00 * z0 + w01 * z1 + w02 * ar2
                 y1 = w01 * z0 + w11 * z1 + w12 * ar2
                 y2 = w02 * z0 + w12 * z1 + w22 * ar2
-                if kind == RIGID:  # G^+ = S^-1
-                    y0 += mc0
-                    y1 += mc1
-                    y2 += mc2 + ry * mc0 - rx * mc1
-                else:  # a point contact: G^+ = (G^T G)^-1 G^T (its G G^+ is a projection: exact no more)
-                    g0 = mc0 - ry * mc2
-                    g1 = mc1 + rx * mc2
-                    dg = 1.0 + rx * rx + ry * ry
-                    y0 += ((1.0 + rx * rx) * g0 + rx * ry * g1) / dg
-                    y1 += (rx * ry * g0 + (1.0 + ry * ry) * g1) / dg
+                # a point contact's G G^+ is a projection: exact no more
+                h0, h1, h2 = grasp_pinv(kind, rx, ry, mc0, mc1, mc2)
+                y0 += h0
+                y1 += h1
+                y2 += h2
                 for k in range(mi):
                     a = active[i, k]
                     dtk = planner_weight * (Jx[i, k] * y0 + Jy[i, k] * y1 + a * y2) * a
