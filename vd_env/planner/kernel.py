@@ -267,10 +267,11 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     n = n_joints.shape[0]
     # avoidance (design doc §13): every arm's -dU/dq^i, and the object's wrench shared by the holding arms
     avoiding = P.avoid != 0
-    holding = 0  # the arms that hold the object: they share its wrenches (eq. 13.4, §11's F_ff)
-    for i in range(n):
-        if contact[i] != RELATIVE and mode[i] == COUPLED:
-            holding += 1
+    holding = 0  # the arms that hold the object: they share its wrenches (eq. 13.4, §11's F_ff through the arms)
+    if avoiding or (arrival > 0.0 and P.ff_arms != 0):  # the only users: the paper's step never counts
+        for i in range(n):
+            if contact[i] != RELATIVE and mode[i] == COUPLED:
+                holding += 1
     fo0 = fo1 = fo2 = 0.0
     if avoiding:
         for i in range(n):
