@@ -116,4 +116,4 @@ def test_the_env_kernels_stay_bound_to_the_live_buffers(world):
     np.testing.assert_array_equal(core.observations(), clone.observations())
     if world == "pymunk":
         plan = core.world._planning()
-        assert plan.fixed[3] is core.world.state.q and plan.fixed[20] is core.world.planner._params
+        assert plan.fixed[3] is core.world.state.q and plan.fixed[22] is core.world.planner._params

@@ -335,3 +335,129 @@ def test_the_arms_term_in_full_keeps_the_energy_function_from_rising_on_carry(se
     env.close()
     assert max(potential) > 0.01 * energy[0]  # the arms come within range of each other
     assert np.diff(energy).max() <= 1e-9 * energy[0]
+
+
+# ----------------------------------------------------------------------------- the energy tank (eqs. 13.15-13.18)
+
+def _v3_episode(task, seed, **avoidance):
+    """The v3 expert's episode in the virtual world, per control step: the energy function of
+    ``Planner.diagnostics`` (``H + U + T`` with a tank), ``U``, the tank; and whether it arrived."""
+    from vd_env import multi_arm_v0
+    from vd_env.tasks.load import ARMS_APART
+
+    env = multi_arm_v0.parallel_env(task=task, world="virtual", avoidance={**ARMS_APART, **avoidance})
+    world = env.core.world
+    env.reset(seed=seed)
+    d = world.planner.diagnostics(world.state)
+    energy, potential, tank, success = [d.energy[0]], [d.avoidance_energy[0]], [world.state.tank[0]], False
+    while env.agents:
+        _, _, _, _, infos = env.step({a: np.zeros(env.action_space(a).shape, np.float32) for a in env.agents})
+        d = world.planner.diagnostics(world.state)
+        energy.append(d.energy[0])
+        potential.append(d.avoidance_energy[0])
+        tank.append(world.state.tank[0])
+        success = success or bool(next(iter(infos.values()))["success"])
+    env.close()
+    return np.array(energy), np.array(potential), np.array(tank), success
+
+
+@pytest.mark.parametrize(("task", "seed"), [("Carry", 10024), ("CarryLockedJoint", 10056)])
+def test_with_the_energy_tank_the_v3_expert_never_raises_h_plus_u_plus_t(task, seed):
+    # eq. 13.17 on the two episodes whose H + U the arms' term in the self-motion raises most
+    # (4.9% and 11.5% without the tank, tools/energy_rise.py)
+    from vd_env.planner import TANK_UNFILLED
+    from vd_env.tasks.load import ARMS_APART
+
+    energy, potential, tank, success = _v3_episode(task, seed)
+    assert success
+    assert np.diff(energy).max() <= 1e-12 * energy[0]
+    assert tank[0] == TANK_UNFILLED  # after the reset; the diagnostics count it as its fill (eq. 13.16)
+    fill = ARMS_APART["energy_tank"] / (1.0 + ARMS_APART["energy_tank"]) * energy[0]
+    tank[0] = fill
+    assert tank.min() >= 0.0
+    h_plus_u = energy - tank
+    np.testing.assert_allclose(tank[1], fill, rtol=1e-9)  # filled at the first step, before it paid anything
+    assert tank.min() < 0.9 * fill  # the tank paid ...
+    assert np.diff(h_plus_u).max() > 1e-3 * h_plus_u[0]  # ... for rises of H + U
+    assert potential.max() > 0.01 * h_plus_u[0]  # the arms came within range of each other
+    unchecked, _, _, _ = _v3_episode(task, seed, energy_tank=None)  # no tank: H + U rises
+    assert np.diff(unchecked).max() > 1e-2 * unchecked[0]
+
+
+def test_an_empty_tank_takes_every_rising_step_with_the_arms_term_in_full():
+    # energy_tank 0: from the first step every step the self-motion's term would raise H + U in is
+    # taken again in full (eq. 13.18), which is passive: H + U never rises, and the path is not v3's
+    energy, potential, tank, _ = _v3_episode("Carry", 10024, energy_tank=0.0)
+    assert not tank[1:].any()
+    assert np.diff(energy).max() <= 1e-9 * energy[0]
+    _, v3_potential, _, _ = _v3_episode("Carry", 10024)
+    steps = min(len(potential), len(v3_potential))
+    assert np.abs(potential[:steps] - v3_potential[:steps]).max() > 1e-3 * energy[0]
+
+
+def test_the_tank_does_not_pay_for_the_extra_torques_work():
+    # the agent's torque is a port (eq. 13.17): H + U + T may rise by its work tau . dq, no more,
+    # and the tank pays nothing for it
+    # (Carry-v3's seed 10024, whose arms meet in the first 1.3-1.8 s, with a small random torque)
+    from vd_env import multi_arm_v0
+
+    env = multi_arm_v0.parallel_env(task="Carry", world="virtual")
+    env.reset(seed=10024)
+    p, s = env.core.world.planner, env.core.world.state.copy()
+    env.close()
+    rng = np.random.default_rng(3)
+    energy, tank, paid = p.diagnostics(s).energy[0], None, 0.0
+    for _ in range(40):
+        torque = rng.uniform(-0.5, 0.5, s.q.shape) * s.active
+        q0 = s.q.copy()
+        p.step(s, 1, torque_extra=torque)
+        after = p.diagnostics(s).energy[0]
+        work = float((torque * (s.q - q0)).sum())
+        assert after - energy <= work + 1e-9 * energy  # E never rises by more than the port's work
+        if tank is not None:  # the tank pays the rise of H + U beyond that work, exactly
+            rise = (after - s.tank[0]) - (energy - tank) - work
+            np.testing.assert_allclose(tank - s.tank[0], max(rise, 0.0), atol=1e-9 * energy)
+            paid += tank - s.tank[0]
+        energy, tank = after, s.tank[0]
+    assert s.tank.min() > 0.0 and paid > 0.0
+
+
+def test_the_compiled_avoidance_potential_is_the_numpy_one():
+    from vd_env.planner.kernel import COUPLED
+    from vd_env.planner.obstacles import joint_points, potential_copy
+
+    avoid = Avoidance(arm_range=0.3, link_range=0.2, object_range=0.2)
+    sc = dataclasses.replace(FIG5, avoidance=avoid)
+    p = Planner(sc)
+    P = p._params
+    rng = np.random.default_rng(5)
+    n, M = sc.n_arms, sc.max_joints
+    checked = 0
+    for _ in range(30):
+        pose = np.array(sc.task_pose) + rng.normal(0.0, [0.1, 0.1, 0.3])
+        q = p.initial_state().q[0] + rng.normal(0.0, 0.4, (n, M)) * (P.links > 0)
+        discs = [(pose[0] + rng.normal(0, 0.3), pose[1] + rng.normal(0, 0.3), 0.1)]
+        obst = np.zeros((4, 3))
+        obst[0] = discs[0]
+        pts = np.zeros((n, M + 1, 2))
+        for i in range(n):
+            joint_points(P.base[i], P.links[i], P.n_joints[i], q[i], pts[i])
+        mode = np.full(n, COUPLED)
+        compiled = potential_copy(pose, P.n_joints, P.links, P.contact, mode, P.object_half[0], P.object_half[1],
+                                  P.avoid_gain, obst, pts)
+        want = avoidance_potential(sc, avoid, pose, q, discs)
+        np.testing.assert_allclose(compiled, want, rtol=1e-10, atol=1e-12)
+        checked += want > 0
+    assert checked > 20  # the states came within range
+
+
+def test_a_bad_energy_tank_is_named():
+    raw = {"task_point": {"target": [0.1, 0.1, 0.0]}, "arms": [dict(name="a", base=[-0.8, -0.4, 0.0], links=[0.4] * 4,
+                                                                    contact="rigid", q0=[1.2, -0.6, -0.6, 0.0])]}
+    with pytest.raises(ConfigError, match="avoidance.energy_tank: .*needs arm_null_space > 0"):
+        scenario_from_dict({**raw, "avoidance": {"energy_tank": 1.0}})
+    with pytest.raises(ConfigError, match="avoidance.energy_tank: must be >= 0"):
+        scenario_from_dict({**raw, "avoidance": {"energy_tank": -1.0, "arm_null_space": 1}})
+    tank = scenario_from_dict({**raw, "avoidance": {"energy_tank": 0.5, "arm_null_space": 1}})
+    with pytest.raises(ValueError, match="energy_tank keeps the books of the paper law's H"):
+        Planner(tank, law="contact-spring")

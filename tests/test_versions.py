@@ -104,7 +104,8 @@ def test_version_2_changes_carry_obstacle_and_carry_four_arm_alone():
 
 def test_version_3_keeps_the_arms_apart_in_carry_and_three_variants_and_keeps_version_2s_changes():
     """v3 is v2 for every task but Carry, CarryJointFailure, CarryLockedJoint and CarryOnTime,
-    whose expert keeps the arms apart in their self-motion (design doc eq. 13.14), so every
+    whose expert keeps the arms apart in their self-motion (design doc eq. 13.14, with its energy
+    tank, eqs. 13.15-13.18), so every
     agent observes the other arms; CarryOnTime's arrival feed-forward acts through the arms."""
     apart = {"Carry", "CarryJointFailure", "CarryLockedJoint", "CarryOnTime"}
     for task in TASK_NAMES:
@@ -114,9 +115,11 @@ def test_version_3_keeps_the_arms_apart_in_carry_and_three_variants_and_keeps_ve
             avoid = v3.scenario.avoidance
             assert v2.scenario.avoidance is None and avoid is not None
             assert (avoid.arm_null_space, avoid.arm_range, avoid.arm_gain) == (1.0, 0.16, 1000.0)
+            assert avoid.energy_tank == 2.0  # the term's energy tank (design doc eqs. 13.15-13.18)
             # CarryOnTime's arrival feed-forward acts through the arms (design doc §11)
             ff = {"arrival_feedforward": "arms"} if task == "CarryOnTime" else {}
-            assert v3 == v2.with_overrides(avoidance={"arm_null_space": 1, "arm_range": 0.16, "arm_gain": 1000}, **ff)
+            assert v3 == v2.with_overrides(avoidance={"arm_null_space": 1, "arm_range": 0.16, "arm_gain": 1000,
+                                                      "energy_tank": 2}, **ff)
             assert v3.scenario.arrival_feedforward == ("arms" if task == "CarryOnTime" else "task_point")
         else:
             assert v3 == v2, task

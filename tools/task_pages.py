@@ -62,7 +62,8 @@ TASK_VERSION_NOTES = {
     (2, "CarryFourArm"): "arms 2 and 3 start apart (`scenario: four_arm_apart`; in v1 their links overlapped "
                          "at reset, which pymunk tore apart): the expert 96% in pymunk (v1 55%)",
     (3, "Carry"): "the expert keeps the arms apart (`avoidance`: the arms' potential, range 0.16 m and gain 1000, "
-                  "acting in each holding arm's self-motion, design doc eqs. 13.7 and 13.14; each agent observes "
+                  "acting in each holding arm's self-motion, design doc eqs. 13.7 and 13.14, paid for by an "
+                  "energy tank so that `H + U + T` never rises, eqs. 13.15-13.18; each agent observes "
                   "the other arms' joints, the `other_arms` block): the episodes v2's expert failed in pymunk were "
                   "two arms' links crossing (the six traced); the expert 96% in pymunk on seeds 0+k (v2 92%), "
                   "96-100% on six sets of seeds",

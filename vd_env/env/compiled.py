@@ -85,6 +85,7 @@ class State(NamedTuple):
     mode: np.ndarray  # (B, n) int64 COUPLED / RELEASED / APPROACHING
     start: np.ndarray  # (B, 3) the task pose at reset
     arrival: np.ndarray  # (B,) the arrival time of each copy's target
+    tank: np.ndarray  # (B,) the energy tank (design doc eq. 13.16), J; TANK_UNFILLED after a reset
 
 
 class Sensed(NamedTuple):
@@ -560,8 +561,8 @@ def _advance_copy(b, state, P, cf, ci, ws, sensed, book, out, scratch, mode_befo
     # one call site of the (inlined) integrator: all substeps at once, or one by one while an arm approaches
     calls, per_call = (substeps, 1) if approaching else (1, substeps)
     for _ in range(calls):
-        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, target, active, mode, out.torque, cf[CF_PLANNER_WEIGHT],
-                  state.start, state.arrival, P, project, ws, diag_dummy)
+        _rk4_copy(b, per_call, cf[CF_DT], t, X, V, q, qd, state.tank, target, active, mode, out.torque,
+                  cf[CF_PLANNER_WEIGHT], state.start, state.arrival, P, project, ws, diag_dummy)
         if approaching and _arrived(b, state, P, cf[CF_JOIN_POS], cf[CF_JOIN_ORI], cf[CF_JOIN_SPEED], scratch, arrived):
             for i in range(n):
                 if arrived[i]:

@@ -114,7 +114,7 @@ class CompiledStep:
     def _state(self) -> K.State:
         s = self.core.world.state
         return K.State(t=s.t, task_pose=s.task_pose, task_vel=s.task_vel, q=s.q, qd=s.qd, target=s.target,
-                       active=s.active, mode=s.mode, start=s.start, arrival=s.arrival)
+                       active=s.active, mode=s.mode, start=s.start, arrival=s.arrival, tank=s.tank)
 
     def _book(self) -> K.Episodes:
         c = self.core

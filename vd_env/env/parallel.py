@@ -109,7 +109,8 @@ overridden by keyword, e.g. ``parallel_env(task="Carry", max_cycles=100, residua
 
 * v3: the expert of ``Carry``, ``CarryJointFailure``, ``CarryLockedJoint`` and ``CarryOnTime``
   keeps the arms apart (``avoidance`` with the arms' potential, range
-  0.16 m, gain 1000, in each holding arm's self-motion, design doc eqs. 13.7 and 13.14): v2's
+  0.16 m, gain 1000, in each holding arm's self-motion, design doc eqs. 13.7 and 13.14, paid
+  for by an energy tank, eqs. 13.15-13.18, so that ``H + U + T`` never rises): v2's
   pymunk failures on Carry were two arms' links crossing (the six traced); Carry 96-100% in pymunk against
   92-96%, 100% in the virtual world; its observation gains the ``other_arms`` block.  ``CarryOnTime``'s
   arrival feed-forward acts through the arms' torques (``arrival_feedforward="arms"``, design doc §11): in

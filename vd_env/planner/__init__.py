@@ -5,6 +5,7 @@ from .planner import (
     COUPLED,
     LAWS,
     RELEASED,
+    TANK_UNFILLED,
     Diagnostics,
     Planner,
     PlannerDivergence,
@@ -12,5 +13,5 @@ from .planner import (
     Sensing,
 )
 
-__all__ = ["APPROACHING", "COUPLED", "RELEASED", "LAWS", "Diagnostics", "Planner", "PlannerDivergence", "PlannerState",
-           "Sensing"]
+__all__ = ["APPROACHING", "COUPLED", "RELEASED", "TANK_UNFILLED", "LAWS", "Diagnostics", "Planner", "PlannerDivergence",
+           "PlannerState", "Sensing"]

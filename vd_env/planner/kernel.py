@@ -23,6 +23,9 @@ Conventions (see ``vd_env.planner.planner`` for the packing):
   that straddles T is split there.
 * After each RK4 step (which is split at any profile switch inside it, :func:`next_switch`),
   :func:`project_copy` puts the copy back on its closed chains unless the caller turns it off.
+* With the arms' term in the self-motion and its energy tank (design doc eqs. 13.15-13.18), each
+  step's rise of ``H + U`` (:func:`energy_copy`) beyond the extra torque's work is paid from the
+  copy's tank; a step the tank cannot pay for is taken again with the term in full.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import sym3_cofactors, wrap_angle_compiled
-from .obstacles import detour_reference, joint_points, link_torques, object_force
+from .obstacles import A_AN, A_ET, detour_reference, joint_points, link_torques, object_force, potential_copy
 
 RIGID, POINT, RELATIVE = 0, 1, 2
 LAW_PAPER, LAW_CONTACT_SPRING = 0, 1
@@ -91,10 +94,14 @@ PROJECTION_MAX_STEP = 0.1
 #: The per-copy scratch, as shaped arrays with the batch first (see :func:`make_workspace`): a
 #: copy's blocks are plain slices ``ws[0][b, j]``, never reshapes of one flat row (each reshape
 #: costs a helper call and a reference count per RK4 step).
-WS_NM = 9  # (n, M) blocks: qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, spare
+WS_NM = 11  # (n, M) blocks: qs, qds, acc_q, acc_qd, qdd, tau, Jx, Jy, avoidance, the step's q and qd
 WS_N3 = 4  # (n, 3) blocks: lam (or the projection's cvel), cvec (cpos), lever, spare
-WS_V3 = 5  # (3,) vectors: Xs, Vs, acc_X, acc_V, task_acc
-WS_AVOID = 8  # the (n, M) block of the avoidance torques (the spare one)
+WS_V3 = 7  # (3,) vectors: Xs, Vs, acc_X, acc_V, task_acc, the step's X and V
+WS_AVOID = 8  # the (n, M) block of the avoidance torques
+WS_STEP_Q, WS_STEP_QD, WS_STEP_X, WS_STEP_V = 9, 10, 5, 6  # a step's start, kept for the energy tank's redo
+#: :attr:`~vd_env.planner.PlannerState.tank` of a copy whose energy tank is not filled yet: its
+#: first gated RK4 step fills it with ``energy_tank`` times the energy function (design doc eq. 13.16)
+TANK_UNFILLED = -1.0
 
 
 def make_workspace(batch: int, n_arms: int, max_joints: int) -> tuple:
@@ -246,8 +253,8 @@ def arm_kinematics(base, links, m, active, q, qd, Jx, Jy):
 # a step (12% of an env step at 1024 copies; the same bits).  numba inlines only calls of fewer
 # than ~30 arguments (more compile to a ``*args`` call), hence the packed ``P`` and ``scratch``.
 @njit(cache=True, inline="always", **_REFERENCES)
-def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, scratch,
-                want_diag, diag_arm):
+def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, passive,
+                scratch, want_diag, diag_arm):
     """Accelerations of one copy: the task point's ``Xddot_c`` and every arm's ``qddot``.
 
     Implements eqs. (15)-(23) as corrected in design doc §4, coupled exactly through the
@@ -258,6 +265,8 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     desired end point on the object (3), spring error ``X*^i - X^i`` (3), sigma_min of
     ``H J``, condition number of ``A A^T`` (inf when singular), damping mu^2 used;
     :data:`DIAG_POSES` all but sigma_min and the condition number (the same bits otherwise).
+    ``passive``: the arms' potential acts in full whatever ``arm_null_space`` (the energy tank's
+    fallback, design doc eq. 13.18).
     """
     n_joints, links, base, gain_k, gain_b = P.n_joints, P.links, P.base, P.gain_k, P.gain_b
     contact, grasp, rel_start, rel_end, rel_t0 = P.contact, P.grasp, P.rel_start, P.rel_end, P.rel_t0
@@ -276,8 +285,10 @@ def derivatives(t, t_branch, X, V, q, qd, target, active, mode, tau_extra, plann
     if avoiding:
         for i in range(n):
             joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
+        self_motion = P.avoid_gain[A_AN] > 0.0 and not passive
         for i in range(n):
-            link_torques(i, n, n_joints, links, contact, mode, active[i], P.avoid_gain, obst, pts, avoid_tau[i])
+            link_torques(i, n, n_joints, links, contact, mode, active[i], P.avoid_gain, obst, pts, self_motion,
+                         avoid_tau[i])
         fo0, fo1, fo2 = object_force(X, V, target, P.object_half[0], P.object_half[1], P.avoid_gain, obst)
         if holding > 0:  # eq. 13.4: each holding arm carries an equal share
             fo0 /= holding
@@ -812,8 +823,30 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
     return best
 
 
+@njit(cache=True, inline="always")
+def energy_copy(X, V, q, qd, target, mode, P, obst, pts):
+    """The energy function ``H + U`` of one copy under the paper's law (eqs. 24-28, 13.10), as
+    :meth:`~vd_env.planner.Planner.diagnostics` reports it: the task point's and the arms' kinetic
+    energy, each holding arm's spring ``K^i`` on the task point's error to its target, and the
+    avoidance potential (:func:`~vd_env.planner.obstacles.potential_copy`; ``pts`` is scratch)."""
+    n_joints, contact, gain_k, inertia = P.n_joints, P.contact, P.gain_k, P.inertia
+    n = n_joints.shape[0]
+    e0 = target[0] - X[0]
+    e1 = target[1] - X[1]
+    e2 = _wrap(target[2] - X[2])
+    total = 0.5 * (inertia[0] * V[0] * V[0] + inertia[1] * V[1] * V[1] + inertia[2] * V[2] * V[2])
+    for i in range(n):
+        for k in range(n_joints[i]):
+            total += 0.5 * qd[i, k] * qd[i, k]
+        if contact[i] != RELATIVE and mode[i] == COUPLED:
+            total += 0.5 * (gain_k[i, 0] * e0 * e0 + gain_k[i, 1] * e1 * e1 + gain_k[i, 2] * e2 * e2)
+        joint_points(P.base[i], P.links[i], n_joints[i], q[i], pts[i])
+    return total + potential_copy(X, n_joints, P.links, contact, mode, P.object_half[0], P.object_half[1],
+                                  P.avoid_gain, obst, pts)
+
+
 @njit(cache=True, **_REFERENCES)
-def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start, arrival, P,
               project, ws, diag_dummy):
     n_joints, contact, rel_t0, rel_duration, rel_profile = (P.n_joints, P.contact, P.rel_t0, P.rel_duration,
                                                             P.rel_profile)
@@ -825,6 +858,7 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
     lam, cvec, lever = w_n3[b, 0], w_n3[b, 1], w_n3[b, 2]
     wsym = w_n6[b]
     Xs, Vs, acc_X, acc_V, ta = w_v3[b, 0], w_v3[b, 1], w_v3[b, 2], w_v3[b, 3], w_v3[b, 4]
+    q0, qd0, X0, V0 = w_nm[b, WS_STEP_Q], w_nm[b, WS_STEP_QD], w_v3[b, WS_STEP_X], w_v3[b, WS_STEP_V]
 
     Xb = X[b]
     Vb = V[b]
@@ -840,70 +874,112 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, p
     for i in range(n):
         if contact[i] == RELATIVE:
             has_switches = True
+    # the energy tank (design doc eqs. 13.15-13.18): a step of the arms' term in the self-motion
+    # that would raise H + U by more than the tank holds is taken again with the term in full
+    # (none without the planner's torque: the term is then off)
+    gated = P.avoid != 0 and P.avoid_gain[A_AN] > 0.0 and P.avoid_gain[A_ET] >= 0.0 and planner_weight != 0.0
+    energy = 0.0
+    if gated:
+        energy = energy_copy(Xb, Vb, qb, qdb, tb, modeb, P, obst, pts)
+        if tank[b] < 0.0:  # TANK_UNFILLED: the copy's first step since its reset
+            tank[b] = P.avoid_gain[A_ET] * energy
     for _ in range(n_steps):
         t_start = t[b]
         t_end = t_start + dt
-        t0 = t_start
-        while t0 < t_end:
-            t1 = next_switch(t0, t_end, contact, rel_t0, rel_duration, rel_profile) if has_switches else t_end
-            if t0 + 1e-9 * dt < arrb < t1 - 1e-9 * dt:  # the arrival time ends a substep (§11)
-                t1 = arrb
-            h_step = dt if (t0 == t_start and t1 == t_end) else t1 - t0  # a whole step: exactly dt
+        if gated:
             for j in range(3):
-                acc_X[j] = 0.0
-                acc_V[j] = 0.0
-                Xs[j] = Xb[j]
-                Vs[j] = Vb[j]
+                X0[j] = Xb[j]
+                V0[j] = Vb[j]
             for i in range(n):
                 for k in range(n_joints[i]):
-                    acc_q[i, k] = 0.0
-                    acc_qd[i, k] = 0.0
-                    qs[i, k] = qb[i, k]
-                    qds[i, k] = qdb[i, k]
-            for stage in range(4):
-                h = 0.0 if stage == 0 else (0.5 * h_step if stage < 3 else h_step)
-                weight = 1.0 if (stage == 0 or stage == 3) else 2.0
-                # the middle of the (sub)step picks the profile's piece: no stage sees a switch
-                derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight, startb,
-                            arrb, P, (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta, avoid_tau, pts, obst), DIAG_NONE,
-                            diag_dummy)
-                # accumulate k_stage and form the next stage's state
-                hn = 0.5 * h_step if stage < 2 else h_step
+                    q0[i, k] = qb[i, k]
+                    qd0[i, k] = qdb[i, k]
+        for attempt in range(2):
+            passive = attempt == 1
+            t0 = t_start
+            while t0 < t_end:
+                t1 = next_switch(t0, t_end, contact, rel_t0, rel_duration, rel_profile) if has_switches else t_end
+                if t0 + 1e-9 * dt < arrb < t1 - 1e-9 * dt:  # the arrival time ends a substep (§11)
+                    t1 = arrb
+                h_step = dt if (t0 == t_start and t1 == t_end) else t1 - t0  # a whole step: exactly dt
                 for j in range(3):
-                    acc_X[j] += weight * Vs[j]
-                    acc_V[j] += weight * ta[j]
+                    acc_X[j] = 0.0
+                    acc_V[j] = 0.0
+                    Xs[j] = Xb[j]
+                    Vs[j] = Vb[j]
                 for i in range(n):
                     for k in range(n_joints[i]):
-                        acc_q[i, k] += weight * qds[i, k]
-                        acc_qd[i, k] += weight * qdd[i, k]
-                if stage < 3:
+                        acc_q[i, k] = 0.0
+                        acc_qd[i, k] = 0.0
+                        qs[i, k] = qb[i, k]
+                        qds[i, k] = qdb[i, k]
+                for stage in range(4):
+                    h = 0.0 if stage == 0 else (0.5 * h_step if stage < 3 else h_step)
+                    weight = 1.0 if (stage == 0 or stage == 3) else 2.0
+                    # the middle of the (sub)step picks the profile's piece: no stage sees a switch
+                    derivatives(t0 + h, t0 + 0.5 * h_step, Xs, Vs, qs, qds, tb, actb, modeb, extb, planner_weight,
+                                startb, arrb, P, passive,
+                                (Jx, Jy, wsym, cvec, lever, tau, lam, qdd, ta, avoid_tau, pts, obst), DIAG_NONE,
+                                diag_dummy)
+                    # accumulate k_stage and form the next stage's state
+                    hn = 0.5 * h_step if stage < 2 else h_step
                     for j in range(3):
-                        Xs[j] = Xb[j] + hn * Vs[j]
-                        Vs[j] = Vb[j] + hn * ta[j]
+                        acc_X[j] += weight * Vs[j]
+                        acc_V[j] += weight * ta[j]
                     for i in range(n):
                         for k in range(n_joints[i]):
-                            qs[i, k] = qb[i, k] + hn * qds[i, k]
-                            qds[i, k] = qdb[i, k] + hn * qdd[i, k]
-            sixth = h_step / 6.0
-            for j in range(3):
-                Xb[j] += sixth * acc_X[j]
-                Vb[j] += sixth * acc_V[j]
+                            acc_q[i, k] += weight * qds[i, k]
+                            acc_qd[i, k] += weight * qdd[i, k]
+                    if stage < 3:
+                        for j in range(3):
+                            Xs[j] = Xb[j] + hn * Vs[j]
+                            Vs[j] = Vb[j] + hn * ta[j]
+                        for i in range(n):
+                            for k in range(n_joints[i]):
+                                qs[i, k] = qb[i, k] + hn * qds[i, k]
+                                qds[i, k] = qdb[i, k] + hn * qdd[i, k]
+                sixth = h_step / 6.0
+                for j in range(3):
+                    Xb[j] += sixth * acc_X[j]
+                    Vb[j] += sixth * acc_V[j]
+                for i in range(n):
+                    for k in range(n_joints[i]):
+                        qb[i, k] += sixth * acc_q[i, k]
+                        qdb[i, k] += sixth * acc_qd[i, k]
+                t0 = t1
+            if project:
+                project_copy(t_end, Xb, Vb, qb, qdb, actb, modeb, P, Jx, Jy, wsym, cvec, lam, lever)
+            if not gated:
+                break
+            # eq. 13.17: the tank pays for what the step raised H + U by beyond the extra torque's
+            # work (held over the step, exactly tau . (q_k+1 - q_k)); a step it cannot pay for is
+            # taken again from its start with the arms' term in full (eq. 13.18)
+            after = energy_copy(Xb, Vb, qb, qdb, tb, modeb, P, obst, pts)
+            rise = after - energy
             for i in range(n):
                 for k in range(n_joints[i]):
-                    qb[i, k] += sixth * acc_q[i, k]
-                    qdb[i, k] += sixth * acc_qd[i, k]
-            t0 = t1
+                    rise -= extb[i, k] * actb[i, k] * (qb[i, k] - q0[i, k])
+            if rise <= tank[b] or passive:
+                if rise > 0.0:
+                    tank[b] = max(tank[b] - rise, 0.0)
+                energy = after
+                break
+            for j in range(3):
+                Xb[j] = X0[j]
+                Vb[j] = V0[j]
+            for i in range(n):
+                for k in range(n_joints[i]):
+                    qb[i, k] = q0[i, k]
+                    qdb[i, k] = qd0[i, k]
         t[b] = t_end
-        if project:
-            project_copy(t_end, Xb, Vb, qb, qdb, actb, modeb, P, Jx, Jy, wsym, cvec, lam, lever)
 
 
 # Two entry points over the same per-copy integrator.  They must be distinct top-level
 # functions: numba's on-disk cache keys on the qualified name and source line, so two
 # closures from one factory would share (and overwrite) one cache entry.
 @njit(cache=True)
-def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
-                     project, ws):
+def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start,
+                     arrival, P, project, ws):
     """Advance every copy of the batch by ``n_steps`` classical RK4 steps, in place (one core);
     with ``project`` each step ends with :func:`project_copy`.
 
@@ -912,23 +988,24 @@ def rk4_steps_serial(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extr
     Gymnasium's ``AsyncVectorEnv``)."""
     diag_dummy = np.zeros((1, 1))
     for b in range(X.shape[0]):
-        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
-                  project, ws, diag_dummy)
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start,
+                  arrival, P, project, ws, diag_dummy)
 
 
 @njit(cache=True, parallel=True)
-def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
-                       project, ws):
+def rk4_steps_parallel(n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start,
+                       arrival, P, project, ws):
     """As :func:`rk4_steps_serial`, with the copies spread over all cores."""
     diag_dummy = np.zeros((1, 1))
     for b in prange(X.shape[0]):
-        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P,
-                  project, ws, diag_dummy)
+        _rk4_copy(b, n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start,
+                  arrival, P, project, ws, diag_dummy)
 
 
 @njit(cache=True)
-def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start,
-                    arrival, P, project, ws, rest_from, position_tolerance, orientation_tolerance, path_q, path_pose):
+def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight,
+                    start, arrival, P, project, ws, rest_from, position_tolerance, orientation_tolerance, path_q,
+                    path_pose):
     """Copy 0 over up to ``n_periods`` control periods of ``substeps`` RK4 steps (as
     :func:`rk4_steps_serial`), its joints and pose after period ``k`` written to ``path_q[k]``,
     ``path_pose[k]``; it stops after a period ``k + 1 >= rest_from`` that leaves it at rest (every
@@ -937,8 +1014,8 @@ def rollout_periods(n_periods, substeps, dt, t, X, V, q, qd, target, active, mod
     # np.int64: a literal 0 would make numba compile a second _rk4_copy specialised on it (41 s at install)
     first = np.int64(0)
     for k in range(n_periods):
-        _rk4_copy(first, substeps, dt, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival,
-                  P, project, ws, diag_dummy)
+        _rk4_copy(first, substeps, dt, t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start,
+                  arrival, P, project, ws, diag_dummy)
         path_q[k] = q[0]
         path_pose[k] = X[0]
         if k + 1 < rest_from:
@@ -983,13 +1060,13 @@ def _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_w
     cvec, lever = w_n3[b, 1], w_n3[b, 2]
     wsym = w_n6[b]
     derivatives(t[b], t[b], X[b], V[b], q[b], qd[b], target[b], active[b], mode[b], tau_extra[b], planner_weight,
-                start[b], arrival[b], P,
+                start[b], arrival[b], P, False,
                 (Jx, Jy, wsym, cvec, lever, out_tau[b], out_lam[b], out_qdd[b], out_task_acc[b], avoid_tau, pts, obst),
                 diag_mode, out_diag[b])
 
 
 @njit(cache=True)
-def evaluate_batch(t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
+def evaluate_batch(t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
                    out_task_acc, out_qdd, out_lam, out_tau, out_diag):
     """Evaluate the dynamics of every copy at its current state, with diagnostics (one core)."""
     for b in range(X.shape[0]):
@@ -998,8 +1075,8 @@ def evaluate_batch(t, X, V, q, qd, target, active, mode, tau_extra, planner_weig
 
 
 @njit(cache=True, parallel=True)
-def evaluate_batch_parallel(t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,
-                            out_task_acc, out_qdd, out_lam, out_tau, out_diag):
+def evaluate_batch_parallel(t, X, V, q, qd, tank, target, active, mode, tau_extra, planner_weight, start, arrival, P,
+                            ws, out_task_acc, out_qdd, out_lam, out_tau, out_diag):
     """As :func:`evaluate_batch`, with the copies spread over all cores."""
     for b in prange(X.shape[0]):
         _evaluate_copy(b, t, X, V, q, qd, target, active, mode, tau_extra, planner_weight, start, arrival, P, ws,

@@ -41,8 +41,8 @@ from ..geometry import sym3_cofactors
 MAX_OBSTACLES = 4
 #: Order of :meth:`vd_env.scenario.Avoidance.as_array` in the kernel's parameter record.
 AVOID_FIELDS = ("object_gain", "object_range", "link_gain", "link_range", "arm_gain", "arm_range", "gyro_gain",
-                "gyro_range", "link_radius", "detour_margin", "arm_null_space")
-(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM, A_AN) = range(len(AVOID_FIELDS))
+                "gyro_range", "link_radius", "detour_margin", "arm_null_space", "energy_tank")
+(A_KO, A_DO, A_KL, A_DL, A_KA, A_DA, A_KG, A_DG, A_RL, A_DM, A_AN, A_ET) = range(len(AVOID_FIELDS))
 #: Half a link's thickness (m) in the physics world: the clearances' where a scenario has no avoidance.
 PHYSICAL_LINK_RADIUS = 0.02
 #: = kernel.RELATIVE and kernel.COUPLED (not imported: the kernel imports this module)
@@ -130,12 +130,13 @@ def _push_link(pts, k, xx, xy, ux, uy, f, torque):
 
 
 @njit(cache=True, inline="always")
-def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts, torque):
+def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts, self_motion, torque):
     """Arm ``i``'s avoidance torque ``-dU/dq^i`` into ``torque`` (M,) (zeroed here): its links
     against the obstacle discs ``obst`` (K, 3) and against the links of every other arm but the
     pairs of end links of two holding arms (eq. 13.5).  ``pts`` (n, M + 1, 2) holds every arm's
-    joint positions (:func:`joint_points`).  With ``arm_null_space`` the arms' part acts in the
-    arm's self-motion only (eq. 13.14; a holding arm: ``active`` (M,) its free joints)."""
+    joint positions (:func:`joint_points`).  With ``self_motion`` (``arm_null_space``, unless the
+    energy tank falls back to the full term, eq. 13.18) the arms' part acts in the arm's
+    self-motion only (eq. 13.14; a holding arm: ``active`` (M,) its free joints)."""
     m = n_joints[i]
     for k in range(torque.shape[0]):
         torque[k] = 0.0
@@ -197,7 +198,7 @@ def link_torques(i, n, n_joints, links, contact, mode, active, avoid, obst, pts,
                     continue
                 _push_link(pts[i], k, px, py, (px - ox) / dc, (py - oy) / dc, ka * (da - d), torque)
                 pushed = True
-    if pushed and avoid[A_AN] > 0.0 and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
+    if pushed and self_motion and contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE:
         _self_motion(pts[i], m, active, contact[i] == POINT_CODE, torque)
     if kl > 0.0:
         for k in range(m):
@@ -423,6 +424,60 @@ def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, lin
                         near2 = d2
                         near = math.sqrt(d2)
     return min(best, near - 2.0 * link_radius)
+
+
+@njit(cache=True, inline="always")
+def potential_copy(X, n_joints, links, contact, mode, half_w, half_h, avoid, obst, pts):
+    """``U`` of one copy (eqs. 13.2, 13.5), compiled: the box and every link against the discs
+    ``obst``, every pair of links of different arms once but the end links of two holding arms
+    (as :func:`link_torques` counts them, whose torques are its gradient).  ``pts`` (n, M + 1, 2)
+    must hold every arm's joint positions (:func:`joint_points`).  The energy tank's books
+    (:func:`vd_env.planner.kernel.energy_copy`) need it in every RK4 step; :func:`avoidance_potential`
+    is the numpy one, the same to rounding."""
+    n = n_joints.shape[0]
+    ko, do, kl, dl = avoid[A_KO], avoid[A_DO], avoid[A_KL], avoid[A_DL]
+    ka, da, rl = avoid[A_KA], avoid[A_DA], avoid[A_RL]
+    total = 0.0
+    for o in range(obst.shape[0]):
+        r = obst[o, 2]
+        if r <= 0.0:
+            continue
+        dist, _nx, _ny, _vx, _vy = box_disc(X, half_w, half_h, obst[o, 0], obst[o, 1])
+        d = dist - r
+        if d < do:
+            total += 0.5 * ko * (do - d) ** 2
+        for i in range(n):
+            for k in range(n_joints[i]):
+                d = math.sqrt(_segment_distance2(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1],
+                                                 pts[i, k + 1, 0], pts[i, k + 1, 1])) - r - rl
+                if d < dl:
+                    total += 0.5 * kl * (dl - d) ** 2
+    if ka <= 0.0:
+        return total
+    for i in range(n):
+        held_i = contact[i] != RELATIVE_CODE and mode[i] == COUPLED_CODE
+        for j in range(i + 1, n):
+            held_j = contact[j] != RELATIVE_CODE and mode[j] == COUPLED_CODE
+            for k in range(n_joints[i]):
+                a0x, a0y, a1x, a1y = pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0], pts[i, k + 1, 1]
+                for kk in range(n_joints[j]):
+                    if held_i and held_j and k == n_joints[i] - 1 and kk == n_joints[j] - 1:
+                        continue  # two links held by the object (as link_torques)
+                    b0x, b0y, b1x, b1y = pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1]
+                    # no pair of points is nearer than the midpoints' distance less the half lengths
+                    gx = 0.5 * (b0x + b1x - a0x - a1x)
+                    gy = 0.5 * (b0y + b1y - a0y - a1y)
+                    reach = 0.5 * (links[i, k] + links[j, kk]) + da + 2.0 * rl
+                    if gx * gx + gy * gy >= reach * reach:
+                        continue
+                    d2 = min(min(min(_segment_distance2(a0x, a0y, b0x, b0y, b1x, b1y),
+                                     _segment_distance2(a1x, a1y, b0x, b0y, b1x, b1y)),
+                                 _segment_distance2(b0x, b0y, a0x, a0y, a1x, a1y)),
+                             _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
+                    d = math.sqrt(d2) - 2.0 * rl
+                    if d < da:
+                        total += 0.5 * ka * (da - d) ** 2
+    return total
 
 
 # ---------------------------------------------------------------------------- numpy: U and clearances

@@ -39,14 +39,16 @@ from .obstacles import (
 Law = Literal["paper", "contact-spring"]
 LAWS: tuple[str, ...] = ("paper", "contact-spring")
 #: What every kernel entry point takes first, in order (:meth:`Planner._kernel_args`): the state's
-#: ``t, X, V, q, qd, target, active, mode``, the extra torque, the planner's weight (1 or 0),
+#: ``t, X, V, q, qd, tank, target, active, mode``, the extra torque, the planner's weight (1 or 0),
 #: ``start``, ``arrival``, the parameters and the workspace
 KernelArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                   np.ndarray, float, np.ndarray, np.ndarray, kernel.PlannerParams, tuple]
+                   np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, kernel.PlannerParams, tuple]
 _CONTACT_CODE = {"rigid": kernel.RIGID, "point": kernel.POINT, "relative": kernel.RELATIVE}
 
 #: Coupling states of :attr:`PlannerState.mode` (design doc §12).
 COUPLED, RELEASED, APPROACHING = kernel.COUPLED, kernel.RELEASED, kernel.APPROACHING
+#: :attr:`PlannerState.tank` after a reset: the first step fills the energy tank (design doc eq. 13.16).
+TANK_UNFILLED = kernel.TANK_UNFILLED
 
 
 @dataclass
@@ -68,6 +70,9 @@ class PlannerState:
             the reduce, a joint spring pulls it to its home posture) or :data:`APPROACHING` (2,
             out of the reduce, a task-space spring-damper pulls it to its grasp on the moving
             object; it joins when it arrives, see :meth:`Planner.step`).
+        tank: each copy's energy tank ``T`` (B,), J (design doc eqs. 13.15-13.18): what the arms'
+            term in the self-motion may still raise ``H + U`` by; :data:`TANK_UNFILLED` (-1) after a
+            reset, until the first step fills it.  Used only with ``avoidance.energy_tank``.
     """
 
     t: np.ndarray
@@ -80,6 +85,7 @@ class PlannerState:
     start: np.ndarray
     arrival: np.ndarray
     mode: np.ndarray
+    tank: np.ndarray
 
     @property
     def batch_size(self) -> int:
@@ -105,6 +111,7 @@ class PlannerState:
         self.target[index] = target
         self.active[index] = active
         self.mode[index] = mode
+        self.tank[index] = TANK_UNFILLED
 
     def assign(self, index, other: PlannerState) -> None:
         """Overwrite the copies at ``index`` with those of ``other`` (e.g. on reset)."""
@@ -233,6 +240,12 @@ class Planner:
                 f"{scenario.name!r} (set by its gains and inertia); use dt <= {limit:.3g} s"
             )
         self.projection = bool(projection)
+        avoid = scenario.avoidance
+        #: the energy tank keeps the books of the arms' term in the self-motion (design doc eqs. 13.15-13.18)
+        self.energy_tank = bool(avoid is not None and avoid.arm_null_space > 0 and avoid.energy_tank is not None)
+        if self.energy_tank and self.law != "paper":
+            raise ValueError(f"avoidance.energy_tank keeps the books of the paper law's H, not of law {self.law!r}: "
+                             "use law 'paper' or drop energy_tank")
         self._free_gain = np.concatenate([np.broadcast_to(np.asarray(approach_gain, float), (3,)),
                                           np.broadcast_to(np.asarray(approach_damping, float), (3,)),
                                           [float(retreat_gain)]])
@@ -363,6 +376,7 @@ class Planner:
             arrival=np.full(B, float(sc.arrival_time or 0.0)),
             mode=np.broadcast_to(
                 np.array([RELEASED if a.start == "free" else COUPLED for a in sc.arms], dtype=np.int64), (B, n)).copy(),
+            tank=np.full(B, TANK_UNFILLED),
         )
 
     # ------------------------------------------------------------------ obstacles (design doc §13)
@@ -566,8 +580,8 @@ class Planner:
     def _kernel_args(self, state: PlannerState, torque_extra, planner_torque: bool) -> KernelArgs:
         """The state, torque and parameter arguments every kernel entry point takes, in order."""
         return (
-            state.t, state.task_pose, state.task_vel, state.q, state.qd, state.target, state.active, state.mode,
-            self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, state.start, state.arrival,
+            state.t, state.task_pose, state.task_vel, state.q, state.qd, state.tank, state.target, state.active,
+            state.mode, self._extra(state, torque_extra), 1.0 if planner_torque else 0.0, state.start, state.arrival,
             self._params, self._workspace(state.batch_size),
         )
 
@@ -694,6 +708,8 @@ class Planner:
         avoidance_energy = self.avoidance_energy(state)
         if sc.avoidance is not None:  # design doc §13: H + U is the energy function (eq. 13.10)
             energy = energy + avoidance_energy
+            if self.energy_tank:  # ... and H + U + T with the energy tank (eq. 13.17); a reset copy's is filled so
+                energy = energy + np.where(state.tank < 0.0, sc.avoidance.energy_tank * energy, state.tank)
         end_pose = diag[..., 0:3]
         offset = (diag[..., 3:5] - diag[..., 0:2]) * coupled[..., None]
         constraint_error = np.max(np.hypot(offset[..., 0], offset[..., 1]), axis=1)

@@ -154,6 +154,12 @@ class Avoidance:
         arm_null_space: 1 = the arms' potential (eq. 13.7) acts in each holding arm's self-motion
             only (eq. 13.14: projected off its end point's motion, so it never pushes the object
             nor moves its rest pose), 0 = in full.
+        energy_tank: with ``arm_null_space``, the energy tank's initial fill as a fraction of the
+            energy function ``H + U`` at the episode's first step (design doc eqs. 13.15-13.18):
+            the most the self-motion's term may raise ``H + U`` by over the episode.  A step that
+            would raise it by more than the tank still holds is taken again with the arms' term in
+            full, which is passive, so ``H + U + T`` never rises.  ``None`` = no tank (the term in
+            the self-motion unchecked: ``H + U`` may rise); the paper's law only.
     """
 
     object_gain: float = 3000.0
@@ -167,12 +173,13 @@ class Avoidance:
     link_radius: float = 0.02
     detour_margin: float = 0.03
     arm_null_space: float = 0.0
+    energy_tank: float | None = None
 
     def as_array(self) -> tuple[float, ...]:
-        """The kernel's order (:data:`vd_env.planner.obstacles.AVOID_FIELDS`)."""
+        """The kernel's order (:data:`vd_env.planner.obstacles.AVOID_FIELDS`); no energy tank is -1."""
         return (self.object_gain, self.object_range, self.link_gain, self.link_range, self.arm_gain, self.arm_range,
                 self.gyro_gain, self.gyro_range, self.link_radius, self.detour_margin,
-                self.arm_null_space)
+                self.arm_null_space, -1.0 if self.energy_tank is None else self.energy_tank)
 
 
 @dataclass(frozen=True)

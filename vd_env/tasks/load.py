@@ -492,13 +492,15 @@ VERSIONS: dict[int, dict[str, Any]] = {0: {"failure_refund": 0.0}, 1: {"failure_
 #: seeds 10000+k was two arms' links crossing (their virtual paths came within 0.1-2.8 cm of each
 #: other's centre lines; the links are 4 cm thick): 92-96% of 100 in pymunk on three sets of seeds, v3 96-100%
 #: (``CarryJointFailure`` 91-97 -> 95-100, ``CarryLockedJoint`` 90-96 -> 92-99, ``CarryOnTime``
-#: 93-94 -> 98-99).  Its price: ~60% of v2's vector-env throughput on ``Carry``.
+#: 93-94 -> 98-99).  Its price: ~60% of v2's vector-env throughput on ``Carry``.  The term's energy tank
+#: (``energy_tank``, design doc eqs. 13.15-13.18) makes ``H + U + T`` never rise; with twice the initial
+#: ``H + U`` it never had to refuse a step on the table's seeds (the same paths as without it).
 #: (``collision_free=True``, the other fix weighed, took Carry's pymunk expert to 100% but halved it.)
 #: v3 ``CarryOnTime`` also realises its arrival time's feed-forward through the arms' torques
 #: (``arrival_feedforward: arms``, design doc §11): in v2 it pushed the task point itself, so zero
 #: torques in absolute mode still arrived on time (100% of the table's episodes in the virtual
 #: world, 93% in pymunk) and the task asked nothing of an absolute-mode agent.
-ARMS_APART: dict[str, float] = {"arm_null_space": 1.0, "arm_range": 0.16, "arm_gain": 1000.0}
+ARMS_APART: dict[str, float] = {"arm_null_space": 1.0, "arm_range": 0.16, "arm_gain": 1000.0, "energy_tank": 2.0}
 TASK_VERSIONS: dict[int, dict[str, dict[str, Any]]] = {
     2: {"CarryObstacle": {"obstacle_passable": True, "avoidance": True},
         "CarryFourArm": {"scenario": "four_arm_apart"}},

@@ -28,9 +28,9 @@ PLANNED, APPROACH, NOT_FINITE = 0, 1, 2
 
 @njit(cache=True)
 def plan_period(ref_q, ref_qd, ref_qdd, ref_lam, tau_extra, planner_weight,
-                t, X, V, q, qd, target, active, mode, start, arrival,
+                t, X, V, q, qd, target, active, mode, start, arrival, tank,
                 plan_t, plan_X, plan_V, plan_q, plan_qd, plan_target, plan_active, plan_mode, plan_start, plan_arrival,
-                params, ws, n_steps, planner_dt, knot_q, knot_qd, knot_X, knot_V,
+                plan_tank, params, ws, n_steps, planner_dt, knot_q, knot_qd, knot_X, knot_V,
                 dt, n_sub, share, grasp, squeeze, obj_mass, obj_moment, gravity, feedforward):
     """Plan one control period of every copy from the measured state and write its reference.
 
@@ -39,8 +39,10 @@ def plan_period(ref_q, ref_qd, ref_qdd, ref_lam, tau_extra, planner_weight,
             (:func:`.control.reference_period`).
         tau_extra (B, n, M), planner_weight: the environment's torque and whether the
             planner's ``tau^i`` is added to it (1.0 or 0.0), as :meth:`Planner.step` takes them.
-        t ... arrival: the measured state (:class:`~vd_env.planner.PlannerState`'s fields in order).
-        plan_t ... plan_arrival: the planner's scratch state, overwritten with the measured
+        t ... arrival: the measured state (:class:`~vd_env.planner.PlannerState`'s fields in order);
+            tank: the planner's energy tank (design doc eq. 13.16), not measured: it carries on from
+            the period's plan.
+        plan_t ... plan_tank: the planner's scratch state, overwritten with the measured
             state and then planned over the period.
         params, ws: the planner's parameters and workspace; n_steps, planner_dt: its steps per
             period and its step.
@@ -67,17 +69,19 @@ def plan_period(ref_q, ref_qd, ref_qdd, ref_lam, tau_extra, planner_weight,
     plan_mode[:] = mode
     plan_start[:] = start
     plan_arrival[:] = arrival
+    plan_tank[:] = tank
     knot_q[:, 0] = plan_q
     knot_qd[:, 0] = plan_qd
     knot_X[:, 0] = plan_X
     knot_V[:, 0] = plan_V
     for k in range(n_steps):
-        rk4_steps_serial(1, planner_dt, plan_t, plan_X, plan_V, plan_q, plan_qd, plan_target, plan_active, plan_mode,
-                         tau_extra, planner_weight, plan_start, plan_arrival, params, False, ws)
+        rk4_steps_serial(1, planner_dt, plan_t, plan_X, plan_V, plan_q, plan_qd, plan_tank, plan_target, plan_active,
+                         plan_mode, tau_extra, planner_weight, plan_start, plan_arrival, params, False, ws)
         knot_q[:, k + 1] = plan_q
         knot_qd[:, k + 1] = plan_qd
         knot_X[:, k + 1] = plan_X
         knot_V[:, k + 1] = plan_V
+    tank[:] = plan_tank
     reference_period(knot_q, knot_qd, knot_X, knot_V, planner_dt, dt, n_sub, share, grasp, squeeze,
                      obj_mass, obj_moment, gravity, feedforward, ref_q, ref_qd, ref_qdd, ref_lam)
     return PLANNED

@@ -108,7 +108,7 @@ import pymunk
 
 from ...entry import Bound
 from ...kinematics import joint_positions
-from ...planner import COUPLED, Planner, PlannerState
+from ...planner import COUPLED, TANK_UNFILLED, Planner, PlannerState
 from ...scenario import Scenario
 from ...validation import MAX_PHYSICS_SUBSTEPS
 from ..base import World
@@ -645,6 +645,7 @@ class PymunkWorld(World):
             s.start[b] = task_pose[r]   # the arrival reference's X_0 (design doc §11)
             s.active[b] = active[r]
             s.mode[b] = self._initial_mode
+            s.tank[b] = TANK_UNFILLED
             self.events[b] = []
             self._failed[b] = False
             self.external_wrench[b] = 0.0
@@ -689,6 +690,7 @@ class PymunkWorld(World):
                 self.planner.step(plan, 1, torque_extra=torque, planner_torque=bool(planner_torque))
                 self._knot_q[:, k + 1], self._knot_qd[:, k + 1] = plan.q, plan.qd
                 self._knot_X[:, k + 1], self._knot_V[:, k + 1] = plan.task_pose, plan.task_vel
+            s.tank[:] = plan.tank  # the planner's energy tank carries on from period to period (eq. 13.16)
             control.reference_period(
                 self._knot_q, self._knot_qd, self._knot_X, self._knot_V, self.planner_dt, self.dt, S, share,
                 self._grasp, squeeze, self._obj_mass, self._obj_moment, self._gravity, self.params.feedforward,
@@ -725,12 +727,12 @@ class PymunkWorld(World):
         the planner's weight is a buffer of this world or its planner, bound once (again if the
         planner's parameters were replaced: a larger batch grows their obstacle table)."""
         kernel, params = self._plan_kernel, self.planner._params
-        if kernel is not None and kernel.fixed[20] is params:
+        if kernel is not None and kernel.fixed[22] is params:
             return kernel
         st, pl, B = self.state, self._plan, self.batch_size
         self._plan_kernel = kernel = Bound(plan_period, (
-            st.t, st.task_pose, st.task_vel, st.q, st.qd, st.target, st.active, st.mode, st.start, st.arrival,
-            pl.t, pl.task_pose, pl.task_vel, pl.q, pl.qd, pl.target, pl.active, pl.mode, pl.start, pl.arrival,
+            st.t, st.task_pose, st.task_vel, st.q, st.qd, st.target, st.active, st.mode, st.start, st.arrival, st.tank,
+            pl.t, pl.task_pose, pl.task_vel, pl.q, pl.qd, pl.target, pl.active, pl.mode, pl.start, pl.arrival, pl.tank,
             params, self.planner._workspace(B), self.planner_steps, self.planner_dt, self._knot_q, self._knot_qd,
             self._knot_X, self._knot_V, self.dt, self.substeps, self._share, self._grasp, self._squeeze,
             float(self._obj_mass), float(self._obj_moment), self._gravity, bool(self.params.feedforward)),
