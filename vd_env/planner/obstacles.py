@@ -368,6 +368,16 @@ def _segment_distance2(px, py, ax, ay, bx, by):
 
 
 @njit(cache=True, inline="always")
+def _segments_distance2(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y):
+    """The squared distance of segments ``a`` and ``b`` that do not cross: in the plane their closest
+    pair has an end point of one of them."""
+    return min(min(min(_segment_distance2(a0x, a0y, b0x, b0y, b1x, b1y),
+                       _segment_distance2(a1x, a1y, b0x, b0y, b1x, b1y)),
+                   _segment_distance2(b0x, b0y, a0x, a0y, a1x, a1y)),
+               _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
+
+
+@njit(cache=True, inline="always")
 def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, link_radius, obst, pts):
     """The smallest clearance of one copy (m, surfaces apart): the box and every link against the
     obstacle discs, every pair of links of different arms but two grasping end links (the env's
@@ -416,10 +426,7 @@ def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, lin
                     reach = near + 0.5 * (links[i, k] + links[j, kk])
                     if gx * gx + gy * gy >= reach * reach:
                         continue
-                    d2 = min(min(min(_segment_distance2(a0x, a0y, b0x, b0y, b1x, b1y),
-                                     _segment_distance2(a1x, a1y, b0x, b0y, b1x, b1y)),
-                                 _segment_distance2(b0x, b0y, a0x, a0y, a1x, a1y)),
-                             _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
+                    d2 = _segments_distance2(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y)
                     if d2 < near2:
                         near2 = d2
                         near = math.sqrt(d2)
@@ -470,10 +477,7 @@ def potential_copy(X, n_joints, links, contact, mode, half_w, half_h, avoid, obs
                     reach = 0.5 * (links[i, k] + links[j, kk]) + da + 2.0 * rl
                     if gx * gx + gy * gy >= reach * reach:
                         continue
-                    d2 = min(min(min(_segment_distance2(a0x, a0y, b0x, b0y, b1x, b1y),
-                                     _segment_distance2(a1x, a1y, b0x, b0y, b1x, b1y)),
-                                 _segment_distance2(b0x, b0y, a0x, a0y, a1x, a1y)),
-                             _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
+                    d2 = _segments_distance2(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y)
                     d = math.sqrt(d2) - 2.0 * rl
                     if d < da:
                         total += 0.5 * ka * (da - d) ** 2
