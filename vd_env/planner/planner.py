@@ -145,7 +145,9 @@ class Diagnostics:
             zero third entry for point contacts.
         tau: virtual joint torques ``tau^i`` (B, n, M) (eq. 22/23, plus any extra torque).
         energy: the active law's energy function (B,): the paper's ``H`` (eqs. 24-28) for the
-            paper law, the contact-spring potential plus the same kinetic terms otherwise.
+            paper law, the contact-spring potential plus the same kinetic terms otherwise; with
+            ``avoidance`` plus ``U`` (design doc eq. 13.10), and with its energy tank plus ``T``
+            (eq. 13.15; an unfilled tank counted as its fill).
         paper_energy: the paper's ``H`` whatever the law (B,).
         constraint_error: largest distance (m) between an arm's end point and where the
             object says it should be (B,); position only.
