@@ -824,6 +824,18 @@ def next_switch(t, t_end, contact, rel_t0, rel_duration, rel_profile):
 
 
 @njit(cache=True, inline="always")
+def _copy_state(n_joints, X, V, q, qd, X_to, V_to, q_to, qd_to):
+    """One copy's ``X, V, q, qd`` into ``X_to ... qd_to`` (an arm's joints up to ``n_joints``)."""
+    for j in range(3):
+        X_to[j] = X[j]
+        V_to[j] = V[j]
+    for i in range(n_joints.shape[0]):
+        for k in range(n_joints[i]):
+            q_to[i, k] = q[i, k]
+            qd_to[i, k] = qd[i, k]
+
+
+@njit(cache=True, inline="always")
 def energy_copy(X, V, q, qd, target, mode, P, obst, pts):
     """The energy function ``H + U`` of one copy under the paper's law (eqs. 24-28, 13.10), as
     :meth:`~vd_env.planner.Planner.diagnostics` reports it: the task point's and the arms' kinetic
@@ -887,13 +899,7 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_ex
         t_start = t[b]
         t_end = t_start + dt
         if gated:
-            for j in range(3):
-                X0[j] = Xb[j]
-                V0[j] = Vb[j]
-            for i in range(n):
-                for k in range(n_joints[i]):
-                    q0[i, k] = qb[i, k]
-                    qd0[i, k] = qdb[i, k]
+            _copy_state(n_joints, Xb, Vb, qb, qdb, X0, V0, q0, qd0)
         for attempt in range(2):
             passive = attempt == 1
             t0 = t_start
@@ -964,13 +970,7 @@ def _rk4_copy(b, n_steps, dt, t, X, V, q, qd, tank, target, active, mode, tau_ex
                     tank[b] = max(tank[b] - rise, 0.0)
                 energy = after
                 break
-            for j in range(3):
-                Xb[j] = X0[j]
-                Vb[j] = V0[j]
-            for i in range(n):
-                for k in range(n_joints[i]):
-                    qb[i, k] = q0[i, k]
-                    qdb[i, k] = qd0[i, k]
+            _copy_state(n_joints, X0, V0, q0, qd0, Xb, Vb, qb, qdb)
         t[b] = t_end
 
 

@@ -366,25 +366,20 @@ def avoidance_from_raw(ctx: _Ctx, raw: Any) -> Avoidance | None:
         return Avoidance()
     raw = _mapping(ctx, "avoidance", raw, _AVOID_KEYS)
     values: dict[str, float] = {}
-    tank: float | None = None  # no energy tank
     for key, value in raw.items():
+        if key == "energy_tank" and value is None:  # no tank, as when absent
+            continue
         if key.endswith("_gain") or key in ("detour_margin", "arm_null_space", "energy_tank"):  # 0: off / empty
-            if key == "energy_tank" and value is None:
-                continue
-            number = _number(ctx, f"avoidance.{key}", value)
-            if number < 0:
+            values[key] = _number(ctx, f"avoidance.{key}", value)
+            if values[key] < 0:
                 raise ctx.fail(f"avoidance.{key}", f"must be >= 0, got {value}")
-            if key == "energy_tank":
-                tank = number
-            else:
-                values[key] = number
         else:
             values[key] = _positive(ctx, f"avoidance.{key}", value, MAX_LENGTH)
-    if tank is not None and not values.get("arm_null_space"):
+    if "energy_tank" in values and not values.get("arm_null_space"):
         raise ctx.fail("avoidance.energy_tank", "needs arm_null_space > 0: the tank pays for the arms' term in the "
                        "self-motion, and in full (arm_null_space 0) the term is passive; drop energy_tank or set "
                        "arm_null_space: 1")
-    return Avoidance(**values, energy_tank=tank)
+    return Avoidance(**values)
 
 
 # ----------------------------------------------------------------------------- scenario
