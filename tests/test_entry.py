@@ -53,6 +53,28 @@ def test_an_argument_of_another_type_goes_through_the_dispatcher(x, w):
 
 
 @njit(cache=False)
+def _weighted_sum_packed(*args):
+    return _weighted_sum(*args[:-1], *args[-1].args)
+
+
+def test_a_packed_kernel_reads_the_live_arrays_through_one_record():
+    """With a packed twin the fixed arguments are converted once, into one record that holds the
+    same memory: the result equals the dispatcher's, and a later in-place write is seen."""
+    table = np.arange(1.0, 4.0)[:, None] * np.ones((3, 2))
+    bound = Bound(_weighted_sum, (table, 2.0), ((np.float64, 1), float), _weighted_sum_packed)
+    x = np.array([0.5, -1.0, 3.0])
+    assert bound(x, 1.5) == _weighted_sum(x, 1.5, table, 2.0)
+    assert bound._record is not None and bound._entry is not None
+    table[:, 0] = [4.0, 5.0, 6.0]  # in place, as the core and the world write their buffers
+    assert bound(x, 1.5) == _weighted_sum(x, 1.5, table, 2.0) == pytest.approx(2 * 1.5 * (2.0 - 5.0 + 18.0))
+    clone = pickle.loads(pickle.dumps(bound))
+    assert clone._record is None and clone._entry is None  # process-local: packed again on first use
+    assert clone(x, 1.5) == bound(x, 1.5)
+    clone.fixed[0][:, 0] = 0.0  # the clone's record holds the clone's own arrays
+    assert clone(x, 1.5) == 0.0 and bound(x, 1.5) != 0.0
+
+
+@njit(cache=False)
 def _pick(b, flag, table):
     return table[b] if flag else -table[b]
 

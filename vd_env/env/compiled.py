@@ -733,3 +733,32 @@ def reset_batch(index, state, P, cf, ci, ws, sensed, book, grasps, static, out, 
             book.diverged[b] = True
         _write_infos(b, sensed, book, grasps, out)
     return n_bad
+
+
+# ---------------------------------------------------------------------------- packed twins
+# Each batch kernel above as its entry point calls it (vd_env.entry.Bound): the per-call
+# arguments, then the fixed ones in one vd_env.entry.Packed record (``args[-1].args``),
+# converted from Python as one object instead of some 60-90 arrays.
+@njit(cache=True)
+def step_batch_serial_packed(*args):
+    return step_batch_serial(*args[:-1], *args[-1].args)
+
+
+@njit(cache=True)
+def step_batch_parallel_packed(*args):
+    return step_batch_parallel(*args[:-1], *args[-1].args)
+
+
+@njit(cache=True)
+def act_batch_packed(*args):
+    return act_batch(*args[:-1], *args[-1].args)
+
+
+@njit(cache=True)
+def finish_batch_packed(*args):
+    return finish_batch(*args[:-1], *args[-1].args)
+
+
+@njit(cache=True)
+def reset_batch_packed(*args):
+    return reset_batch(*args[:-1], *args[-1].args)

@@ -102,13 +102,14 @@ class CompiledStep:
         # type dispatch over their ~60-90 arrays cost more than the kernels' work on one copy.
         state, book, p = self._state(), self._book(), self._params
         tables = (p, self.cf, self.ci, self._ws, self.sensed, book, self.grasps, self.static, self.out, self.scratch)
-        self._reset_kernel = Bound(K.reset_batch, (state, *tables), ((np.int64, 1),))
+        self._reset_kernel = Bound(K.reset_batch, (state, *tables), ((np.int64, 1),), K.reset_batch_packed)
         after = (self._mode_before, self.arrived)
-        self._step_kernels = (Bound(K.step_batch_serial, (state, *tables, *after), ((np.float64, 3),)),
-                              Bound(K.step_batch_parallel, (state, *tables, *after), ((np.float64, 3),)))
+        self._step_kernels = (
+            Bound(K.step_batch_serial, (state, *tables, *after), ((np.float64, 3),), K.step_batch_serial_packed),
+            Bound(K.step_batch_parallel, (state, *tables, *after), ((np.float64, 3),), K.step_batch_parallel_packed))
         self._act_kernel = Bound(K.act_batch, (state, p, self.cf, book, self.out, self.scratch, self.effort),
-                                 ((np.float64, 3),))
-        self._finish_kernel = Bound(K.finish_batch, (self.effort, state, *tables), ())
+                                 ((np.float64, 3),), K.act_batch_packed)
+        self._finish_kernel = Bound(K.finish_batch, (self.effort, state, *tables), (), K.finish_batch_packed)
 
     # ------------------------------------------------------------------ kernel calls
     def _state(self) -> K.State:
@@ -224,6 +225,15 @@ class CompiledStep:
         head, tail = self._shared(b)
         rows = self.out.info_arm[b].tolist()
         counts = np.asarray(clipped).tolist()
-        # one dict per agent at every step: built from one list each (the keys are AGENT_INFO_KEYS, in order)
-        return [dict(zip(AGENT_INFO_KEYS, [*head, *row, *tail, count], strict=True))
-                for row, count in zip(rows, counts, strict=True)]
+        # one dict per agent at every step (the keys are AGENT_INFO_KEYS, in order): the first built
+        # from one list, the others copies of it with their own per-arm entries and clip count
+        # (three agents' dicts: 7 us this way, 17 us each built from its own list, here)
+        first = dict(zip(AGENT_INFO_KEYS, [*head, *rows[0], *tail, counts[0]], strict=True))
+        infos = [first]
+        for row, count in zip(rows[1:], counts[1:], strict=True):
+            info = first.copy()
+            keys = PER_ARM_INFO  # the columns of info_arm
+            info[keys[0]], info[keys[1]], info[keys[2]], info[keys[3]] = row
+            info["clipped"] = count
+            infos.append(info)
+        return infos

@@ -157,3 +157,15 @@ def run_period(b, space, links, obj, j0, j1, push, push_torque, ref_q, ref_qd, r
         measure(b, links, obj, fns, h, base_angle, offsets, n_joints, reader_data, count, values, order,
                 state_active, q, qd, task_pose, task_vel, raw)
     return last
+
+
+# The two kernels above with their fixed arguments in one vd_env.entry.Packed record (the last
+# argument), as their entry points call them: converted from Python as one object.
+@njit(cache=True)
+def run_period_packed(*args):
+    return run_period(*args[:-1], *args[-1].args)
+
+
+@njit(cache=True)
+def measure_packed(*args):
+    return measure(*args[:-1], *args[-1].args)

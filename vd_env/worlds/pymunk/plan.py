@@ -85,3 +85,10 @@ def plan_period(ref_q, ref_qd, ref_qdd, ref_lam, tau_extra, planner_weight,
     reference_period(knot_q, knot_qd, knot_X, knot_V, planner_dt, dt, n_sub, share, grasp, squeeze,
                      obj_mass, obj_moment, gravity, feedforward, ref_q, ref_qd, ref_qdd, ref_lam)
     return PLANNED
+
+
+@njit(cache=True)
+def plan_period_packed(*args):
+    """:func:`plan_period` with its fixed arguments in one :class:`vd_env.entry.Packed` record
+    (the last argument), as its entry point calls it."""
+    return plan_period(*args[:-1], *args[-1].args)

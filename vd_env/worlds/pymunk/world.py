@@ -116,7 +116,7 @@ from ..virtual import substeps_for
 from . import control, native, period
 from .grasps import CAT_ALL, CAT_LINK, CAT_OBJECT, GRASP_TYPES, Grasp, friction_load, make_grasp
 from .params import PhysicsParams
-from .plan import APPROACH, NOT_FINITE, plan_period
+from .plan import APPROACH, NOT_FINITE, plan_period, plan_period_packed
 
 if TYPE_CHECKING:
     from ...planner.planner import Law
@@ -736,7 +736,7 @@ class PymunkWorld(World):
             params, self.planner._workspace(B), self.planner_steps, self.planner_dt, self._knot_q, self._knot_qd,
             self._knot_X, self._knot_V, self.dt, self.substeps, self._share, self._grasp, self._squeeze,
             float(self._obj_mass), float(self._obj_moment), self._gravity, bool(self.params.feedforward)),
-            ((np.float64, 4),) * 4 + ((np.float64, 3), float))
+            ((np.float64, 4),) * 4 + ((np.float64, 3), float), plan_period_packed)
         return kernel
 
     def _kernels(self) -> tuple[Bound, Bound]:
@@ -756,8 +756,9 @@ class PymunkWorld(World):
             p.tracking_damping, p.joint_damping, self._limit, *read, *measured, self._g_holding, self._g_load,
             self._g_peak, self._g_broke, self._joint_torque, *self._sub_scratch),
             (int, int, (np.uint64, 1), int, int, int, bool, float, (np.float64, 3), (np.float64, 3), (np.float64, 3),
-             (np.float64, 3), (np.float64, 2), (np.uint64, 2), (np.float64, 2), bool))
-        measure = Bound(period.measure, (fns, h, *arms, *read, *measured), (int, (np.uint64, 1), int))
+             (np.float64, 3), (np.float64, 2), (np.uint64, 2), (np.float64, 2), bool), period.run_period_packed)
+        measure = Bound(period.measure, (fns, h, *arms, *read, *measured), (int, (np.uint64, 1), int),
+                        period.measure_packed)
         self._native = (run, measure)
         self._reader = reader  # its buffers outlive the kernels' views of them
         return self._native
