@@ -613,7 +613,7 @@ class PymunkWorld(World):
                 g.ok = False
                 self.events[b].append({"t": t, "arm": g.arm, "kind": "slip", "load": load, "distance": dist})
         if not cp.lost:
-            px, py = cp.obj.position
+            px, py = self._obj_raw[b, :2].tolist()  # the object's position as measured after the period
             far = True
             for bx, by, reach in self._lost_bases:
                 if math.hypot(px - bx, py - by) <= reach:
@@ -662,7 +662,9 @@ class PymunkWorld(World):
         share[:] = control.SHARE_NONE
         squeeze[:] = 0.0
         modes = s.mode.tolist()
+        all_coupled = True  # nobody can join (the common case)
         for b, (cp, mode) in enumerate(zip(self._built(), modes, strict=True)):
+            all_coupled = all_coupled and mode.count(COUPLED) == len(mode)
             for g in cp.grasps:
                 if not g.ok or mode[g.arm] != COUPLED:  # a free arm only tracks its own motion
                     continue
@@ -674,7 +676,8 @@ class PymunkWorld(World):
                     squeeze[b, g.arm] = (self.params.squeeze * g.normal[0], self.params.squeeze * g.normal[1])
         # fresh arrays every period: a one-copy world records them in its history as they are
         n, M = self.n_arms, self.max_joints
-        self._ref_q, self._ref_qd, self._ref_qdd = (np.empty((B, S, n, M)) for _ in range(3))
+        shape = (B, S, n, M)
+        self._ref_q, self._ref_qd, self._ref_qdd = np.empty(shape), np.empty(shape), np.empty(shape)
         self._ref_lam = np.empty((B, S, n, 3))
         weight = 1.0 if planner_torque else 0.0
         # 1-2. plan from the measured state, keeping every planner step as a knot, and the reference
@@ -697,7 +700,7 @@ class PymunkWorld(World):
                 self._ref_q, self._ref_qd, self._ref_qdd, self._ref_lam,
             )
         # 3. physics substeps, copy by copy
-        if all(m == COUPLED for mode in modes for m in mode):  # nobody can join (the common case)
+        if all_coupled:
             any_joined = [False] * B
         else:
             joined = (plan.mode == COUPLED) & (s.mode != COUPLED)  # the plan's arm arrived: make its grasp (§12)
