@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import subprocess
 import sys
 from collections.abc import Callable
@@ -149,9 +150,25 @@ def _rate(python: str | Path, code: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def machine() -> dict:
+    """What the ratios were measured on: they move between CPUs (the same tree on two machines of
+    this workplace: the physics pair 1.35-1.49 on one, 1.05 on an AVX-512 one; ``docs/speed.md``)."""
+    import llvmlite.binding as llvm  # numba's code generator: the CPU it compiles the kernels for
+
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as info:
+            cpu = next((line.split(":", 1)[1].strip() for line in info if line.startswith("model name")), cpu)
+    except OSError:  # not Linux: platform's name stands (aarch64 Linux has no model name: the same)
+        pass
+    return {"cpu": cpu or platform.machine() or "unknown", "llvm_cpu": llvm.get_host_cpu_name(),
+            "cores": os.cpu_count()}
+
+
 def run_peers_bench(*, quick: bool = False, log: Callable[[str], None] = print) -> dict:
     """Ours and each set-up peer, alternately in one run (one round if ``quick``); JSON-ready
-    (ratios first), under the key ``peers`` of the bench JSON."""
+    (ratios first), under the key ``peers`` of the bench JSON, and the machine they were
+    measured on (:func:`machine`) under ``peers_machine``."""
     rows = []
     log(f"against the field's envs (single-threaded, best of {1 if quick else ROUNDS} alternating rounds of the "
         "best of 3 one-second runs, resets included)")
@@ -172,7 +189,7 @@ def run_peers_bench(*, quick: bool = False, log: Callable[[str], None] = print) 
         rows.append({"peer": name, "ratio": ours / peer, "ours": ours_what, "ours_steps_per_s": ours,
                      "peer_env": peer_what, "peer_steps_per_s": peer})
         log(f"  {ours_what}: {ours:,.0f}/s against {peer_what}: {peer:,.0f}/s -> ratio {ours / peer:.2f}")
-    return {"peers": rows}
+    return {"peers": rows, "peers_machine": machine()}
 
 
 #: The first line of the peers' table.
@@ -187,6 +204,9 @@ def markdown(results: dict) -> str:
     for r in rows:
         lines.append(f"| {r['ratio']:.2f} | {r['ours']} | {r['ours_steps_per_s']:,.0f} | {r['peer_env']} | "
                      f"{r['peer_steps_per_s']:,.0f} |")
+    m = results.get("peers_machine")
+    if m:
+        lines += ["", f"Measured on {m['cpu']} (numba's target {m['llvm_cpu']}), {m['cores']} cores."]
     return "\n".join(lines) + "\n"
 
 

@@ -19,7 +19,7 @@ def test_peers_not_set_up_are_skipped_with_the_command_that_sets_them_up(monkeyp
         monkeypatch.delenv(f"VD_ENV_PEER_{name.upper()}", raising=False)
     lines = []
     results = peers.run_peers_bench(log=lines.append)
-    assert results == {"peers": []} and peers.markdown(results) == ""
+    assert results["peers"] == [] and peers.markdown(results) == ""
     for name, setup in peers.SETUP.items():
         assert any(line.strip().startswith(f"{name}: not set up") and setup in line for line in lines)
 
@@ -72,6 +72,17 @@ def test_the_peers_merge_into_missing_files(tmp_path):
     md = peers.merge({"peers": [ROW]}, tmp_path / "new" / "bench.json")
     assert json.loads((tmp_path / "new" / "bench.json").read_text()) == {"peers": [ROW]}
     assert md.read_text().startswith(peers.MARKER + "\n| ratio |")
+
+
+def test_the_machine_measured_on_is_kept_beside_the_ratios(tmp_path):
+    """Ratios move between CPUs: the run records the machine, and the table says it."""
+    m = peers.machine()
+    assert m["cpu"] and m["llvm_cpu"] and m["cores"] >= 1
+    results = {"peers": [ROW], "peers_machine": m}
+    md = peers.merge(results, tmp_path / "bench.json")
+    assert json.loads((tmp_path / "bench.json").read_text())["peers_machine"] == m
+    assert md.read_text().rstrip().endswith(f"Measured on {m['cpu']} (numba's target {m['llvm_cpu']}), "
+                                            f"{m['cores']} cores.")
 
 
 def test_a_file_that_is_not_a_bench_json_is_refused(tmp_path):
