@@ -300,41 +300,63 @@ def _link_points(bases, links, n_joints, q_path, samples):
     return points
 
 
+@njit(cache=True, inline="always")
+def _box_gap2(a, b):
+    """The squared gap between two boxes (lo_x, hi_x, lo_y, hi_y): no point of one is nearer a
+    point of the other (0 where they overlap)."""
+    gap_x = max(b[0] - a[1], a[0] - b[1], 0.0)
+    gap_y = max(b[2] - a[3], a[2] - b[3], 0.0)
+    return gap_x * gap_x + gap_y * gap_y
+
+
 @njit(cache=True)
 def _path_clearance(bases, links, n_joints, q_path, pose_path, half_w, half_h, samples, half_clearance):
     """:func:`arm_clearance` in one call: the smallest squared distance between points of two
     arms at the same step (its root), and the box's distance to each arm's inner links."""
     points = _link_points(bases, links, n_joints, q_path, samples)
     n, T, S = points.shape[0], points.shape[1], samples.shape[0]
-    # each arm's bounding box at each step: a pair of arms whose boxes are at least the best
-    # distance so far apart cannot come closer (rounding is monotone, so neither can the computed
-    # distances), and is skipped: the same minimum, most pairs never compared point by point
+    M = links.shape[1]
+    # the bounding box of each link's points at each step, and each arm's (the union): a pair of
+    # arms, or of links, whose boxes are at least the best distance so far apart cannot come
+    # closer (rounding is monotone, so neither can the computed distances) and is skipped: the
+    # same minimum, most pairs never compared point by point (the links of two arms that hold
+    # one box are near each other at every step, so the arms' boxes alone skip little)
+    link_box = np.empty((n, T, M, 4))
     box = np.empty((n, T, 4))
     for i in range(n):
         for t in range(T):
-            lo_x = hi_x = points[i, t, 0, 0]
-            lo_y = hi_y = points[i, t, 0, 1]
-            for p in range(1, n_joints[i] * S):
-                x, y = points[i, t, p, 0], points[i, t, p, 1]
-                lo_x, hi_x = min(lo_x, x), max(hi_x, x)
-                lo_y, hi_y = min(lo_y, y), max(hi_y, y)
-            box[i, t, 0], box[i, t, 1], box[i, t, 2], box[i, t, 3] = lo_x, hi_x, lo_y, hi_y
+            for k in range(n_joints[i]):
+                lo_x = hi_x = points[i, t, k * S, 0]
+                lo_y = hi_y = points[i, t, k * S, 1]
+                for p in range(k * S + 1, (k + 1) * S):
+                    x, y = points[i, t, p, 0], points[i, t, p, 1]
+                    lo_x, hi_x = min(lo_x, x), max(hi_x, x)
+                    lo_y, hi_y = min(lo_y, y), max(hi_y, y)
+                link_box[i, t, k, 0], link_box[i, t, k, 1] = lo_x, hi_x
+                link_box[i, t, k, 2], link_box[i, t, k, 3] = lo_y, hi_y
+                if k == 0:
+                    box[i, t, 0], box[i, t, 1], box[i, t, 2], box[i, t, 3] = lo_x, hi_x, lo_y, hi_y
+                else:
+                    box[i, t, 0], box[i, t, 1] = min(box[i, t, 0], lo_x), max(box[i, t, 1], hi_x)
+                    box[i, t, 2], box[i, t, 3] = min(box[i, t, 2], lo_y), max(box[i, t, 3], hi_y)
     best_sq = np.inf
     for i in range(n):
         for j in range(i + 1, n):
             for t in range(T):
-                gap_x = max(box[j, t, 0] - box[i, t, 1], box[i, t, 0] - box[j, t, 1], 0.0)
-                gap_y = max(box[j, t, 2] - box[i, t, 3], box[i, t, 2] - box[j, t, 3], 0.0)
-                if gap_x * gap_x + gap_y * gap_y >= best_sq:
+                if _box_gap2(box[i, t], box[j, t]) >= best_sq:
                     continue
-                for p in range(n_joints[i] * S):
-                    ax, ay = points[i, t, p, 0], points[i, t, p, 1]
-                    for q in range(n_joints[j] * S):
-                        dx = ax - points[j, t, q, 0]
-                        dy = ay - points[j, t, q, 1]
-                        d = dx * dx + dy * dy
-                        if d < best_sq:
-                            best_sq = d
+                for k in range(n_joints[i]):
+                    for kk in range(n_joints[j]):
+                        if _box_gap2(link_box[i, t, k], link_box[j, t, kk]) >= best_sq:
+                            continue
+                        for p in range(k * S, (k + 1) * S):
+                            ax, ay = points[i, t, p, 0], points[i, t, p, 1]
+                            for q in range(kk * S, (kk + 1) * S):
+                                dx = ax - points[j, t, q, 0]
+                                dy = ay - points[j, t, q, 1]
+                                d = dx * dx + dy * dy
+                                if d < best_sq:
+                                    best_sq = d
     best = math.sqrt(best_sq)
     for i in range(n):
         inner = (n_joints[i] - 1) * S  # every link but the grasping end link
