@@ -111,6 +111,7 @@ class PythonLoopWorld(PymunkWorld):
                 prev_a, prev_w = a, w
         o = cp.obj
         pos, vel = o.position, o.velocity
+        self._obj_raw[b] = (pos.x, pos.y, o.angle, vel.x, vel.y, o.angular_velocity)  # as read (the lost test's)
         s.task_pose[b] = (pos.x, pos.y, o.angle)
         s.task_vel[b] = (vel.x, vel.y, o.angular_velocity)
         # pymunk moves positions with the previous step's velocity before it updates the
