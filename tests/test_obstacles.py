@@ -218,6 +218,50 @@ def test_the_compiled_clearance_is_the_numpy_one():
     np.testing.assert_allclose(compiled, numpy, rtol=0, atol=1e-12)
 
 
+def test_the_pruned_clearance_is_the_smallest_of_every_pairs_distance():
+    """The arms' part of the compiled clearance skips pairs of links that cannot be the nearest: its
+    result is exactly the smallest computed distance over every pair (no pruning, the same compiled
+    segment distance), whatever order the pairs are met in, on postures that fold, cross and touch."""
+    from numba import njit
+
+    from vd_env.planner.obstacles import (
+        PHYSICAL_LINK_RADIUS,
+        _both_grasping_ends,
+        _segments_distance2,
+        joint_points,
+        smallest_clearance,
+    )
+
+    @njit
+    def every_pair(q, n_joints, base, links, contact, pts):
+        for i in range(n_joints.shape[0]):
+            joint_points(base[i], links[i], n_joints[i], q[i], pts[i])
+        near2 = np.inf
+        for i in range(n_joints.shape[0]):
+            for j in range(i + 1, n_joints.shape[0]):
+                for k in range(n_joints[i]):
+                    for kk in range(n_joints[j]):
+                        if not _both_grasping_ends(contact[i], contact[j], k, n_joints[i] - 1, kk, n_joints[j] - 1):
+                            near2 = min(near2, _segments_distance2(pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0],
+                                                                   pts[i, k + 1, 1], pts[j, kk, 0], pts[j, kk, 1],
+                                                                   pts[j, kk + 1, 0], pts[j, kk + 1, 1]))
+        return np.sqrt(near2)
+
+    rng = np.random.default_rng(3)
+    no_discs = np.zeros((0, 3))
+    for name in ("paper_fig5", "four_arm", "paper_fig6c"):  # three arms, four, and relative contacts
+        p = Planner(load_scenario(config_path(f"{name}.yaml")))
+        P = p._params
+        pts = np.zeros((p.n_arms, p.max_joints + 1, 2))
+        for spread in (0.05, 0.5, 3.0):
+            for _ in range(300):
+                q = p.initial_state(1).q[0] + rng.normal(0.0, spread, (p.n_arms, p.max_joints))
+                got = smallest_clearance(np.zeros(3), q, P.n_joints, P.base, P.links, P.contact, 0.1, 0.1,
+                                         PHYSICAL_LINK_RADIUS, no_discs, pts)
+                # the box is far off (its half sizes apply only to discs): the arms' part alone
+                assert got == every_pair(q, P.n_joints, P.base, P.links, P.contact, pts) - 2 * PHYSICAL_LINK_RADIUS
+
+
 def test_avoidance_on_with_nothing_near_gives_the_papers_bits():
     runs = []
     for avoid in (None, Avoidance(arm_range=0.01)):
