@@ -221,12 +221,12 @@ def test_the_compiled_clearance_is_the_numpy_one():
 def test_the_pruned_clearance_is_the_smallest_of_every_pairs_distance():
     """The arms' part of the compiled clearance skips pairs of links that cannot be the nearest: its
     result is exactly the smallest computed distance over every pair (no pruning, the same compiled
-    segment distance), whatever order the pairs are met in, on postures that fold, cross and touch."""
+    segment distance), on postures that fold, cross and touch."""
     from numba import njit
 
     from vd_env.planner.obstacles import (
         PHYSICAL_LINK_RADIUS,
-        _both_grasping_ends,
+        RELATIVE_CODE,
         _segments_distance2,
         joint_points,
         smallest_clearance,
@@ -241,7 +241,8 @@ def test_the_pruned_clearance_is_the_smallest_of_every_pairs_distance():
             for j in range(i + 1, n_joints.shape[0]):
                 for k in range(n_joints[i]):
                     for kk in range(n_joints[j]):
-                        if not _both_grasping_ends(contact[i], contact[j], k, n_joints[i] - 1, kk, n_joints[j] - 1):
+                        if not (contact[i] != RELATIVE_CODE and contact[j] != RELATIVE_CODE
+                                and k == n_joints[i] - 1 and kk == n_joints[j] - 1):
                             near2 = min(near2, _segments_distance2(pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0],
                                                                    pts[i, k + 1, 1], pts[j, kk, 0], pts[j, kk, 1],
                                                                    pts[j, kk + 1, 0], pts[j, kk + 1, 1]))

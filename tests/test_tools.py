@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib.util
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -34,3 +36,19 @@ def test_the_physics_step_split_adds_up_to_the_step_and_names_the_worlds_kernels
 def test_the_physics_step_split_refuses_a_time_that_is_not_positive():
     with pytest.raises(ValueError, match="seconds must be positive, got 0"):
         _tool("physics_step_split").split(seconds=0)
+
+
+def test_ab_revisions_runs_each_revision_from_its_own_worktree_and_reads_the_last_number():
+    ab = _tool("ab_revisions")
+    assert ab.last_number("steps: 1,234.5 a second, 3 rounds\n45,600 env-steps/s\n") == 45600.0
+    with pytest.raises(ValueError, match="printed no number"):
+        ab.last_number("nothing here")
+    # each worktree's own vd_env is imported: "a" prints 1, "b" prints 2
+    probe = [sys.executable, "-c", "import vd_env; print(1.0 if '/a/' in vd_env.__file__ else 2.0)"]
+    lines = []
+    r = ab.compare("HEAD", "HEAD", probe, rounds=2, repo=ROOT, log=lines.append)
+    assert r["a"] == [1.0, 1.0] and r["b"] == [2.0, 2.0] and r["median_ratio"] == 2.0 and len(lines) == 2
+    worktrees = subprocess.run(["git", "-C", str(ROOT), "worktree", "list"], capture_output=True, text=True).stdout
+    assert "ab_revisions_" not in worktrees  # removed again
+    with pytest.raises(ValueError, match="rounds must be at least 1"):
+        ab.compare("HEAD", "HEAD", probe, rounds=0, repo=ROOT)

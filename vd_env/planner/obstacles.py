@@ -377,19 +377,6 @@ def _segments_distance2(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y):
                _segment_distance2(b1x, b1y, a0x, a0y, a1x, a1y))
 
 
-#: How far (m) beyond the nearest distance so far a pair's lower bound must be for
-#: :func:`smallest_clearance` to skip the pair: far more than rounding moves a distance.
-PRUNE_SLACK = 1e-9
-
-
-@njit(cache=True, inline="always")
-def _both_grasping_ends(contact_i, contact_j, k, k_end, kk, kk_end):
-    """Whether links ``k`` and ``kk`` of two arms with contacts ``contact_i``, ``contact_j`` are both
-    grasping end links (the last, ``k_end`` and ``kk_end``, of arms that are not relative).  Scalars
-    only: an array argument would be reference-counted at every call (3x the clearance's time)."""
-    return contact_i != RELATIVE_CODE and contact_j != RELATIVE_CODE and k == k_end and kk == kk_end
-
-
 @njit(cache=True, inline="always")
 def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, link_radius, obst, pts):
     """The smallest clearance of one copy (m, surfaces apart): the box and every link against the
@@ -423,53 +410,23 @@ def smallest_clearance(X, q, n_joints, base, links, contact, half_w, half_h, lin
                 near2 = min(near2, _segment_distance2(obst[o, 0], obst[o, 1], pts[i, k, 0], pts[i, k, 1],
                                                       pts[i, k + 1, 0], pts[i, k + 1, 1]))
         best = min(best, math.sqrt(near2) - r - link_radius)
-    # the pairs of links of different arms that count, in two passes: the pair whose midpoints are
-    # nearest is measured first, so that the pruning in the second pass starts near the smallest
-    # distance (Carry's three arms: ~4 of their 45 pairs measured, ~20 pruning from infinity; the
-    # clearance was ~20% of a vector-env step); a pair is skipped when a lower bound of its distance,
-    # its midpoints' distance less the half lengths or its end points' boxes' gap, is at least
-    # PRUNE_SLACK beyond the nearest so far: rounding cannot then make it the nearest, so the result
-    # is the smallest of every pair's computed distance whatever the order
-    first_i = first_j = first_k = first_kk = -1
-    first_g2 = math.inf
-    for i in range(n):
-        for j in range(i + 1, n):
-            for k in range(n_joints[i]):
-                for kk in range(n_joints[j]):
-                    if _both_grasping_ends(contact[i], contact[j], k, n_joints[i] - 1, kk, n_joints[j] - 1):
-                        continue
-                    gx = 0.5 * (pts[j, kk, 0] + pts[j, kk + 1, 0] - pts[i, k, 0] - pts[i, k + 1, 0])
-                    gy = 0.5 * (pts[j, kk, 1] + pts[j, kk + 1, 1] - pts[i, k, 1] - pts[i, k + 1, 1])
-                    if gx * gx + gy * gy < first_g2:
-                        first_g2 = gx * gx + gy * gy
-                        first_i, first_j, first_k, first_kk = i, j, k, kk
     near2 = math.inf
     near = math.inf
-    if first_i >= 0:
-        i, j, k, kk = first_i, first_j, first_k, first_kk
-        near2 = _segments_distance2(pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0], pts[i, k + 1, 1],
-                                    pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1])
-        near = math.sqrt(near2)
     for i in range(n):
         for j in range(i + 1, n):
             for k in range(n_joints[i]):
                 a0x, a0y, a1x, a1y = pts[i, k, 0], pts[i, k, 1], pts[i, k + 1, 0], pts[i, k + 1, 1]
                 for kk in range(n_joints[j]):
-                    if _both_grasping_ends(contact[i], contact[j], k, n_joints[i] - 1, kk, n_joints[j] - 1):
+                    if (contact[i] != RELATIVE_CODE and contact[j] != RELATIVE_CODE and k == n_joints[i] - 1
+                            and kk == n_joints[j] - 1):
                         continue  # two grasping end links: their gap is the grasps'
-                    if i == first_i and j == first_j and k == first_k and kk == first_kk:
-                        continue  # measured above
                     b0x, b0y, b1x, b1y = pts[j, kk, 0], pts[j, kk, 1], pts[j, kk + 1, 0], pts[j, kk + 1, 1]
-                    # no pair of points is nearer than the midpoints' distance less the half lengths
+                    # no pair of points is nearer than the midpoints' distance less the half lengths:
+                    # a pair that cannot come nearer than ``near`` is skipped
                     gx = 0.5 * (b0x + b1x - a0x - a1x)
                     gy = 0.5 * (b0y + b1y - a0y - a1y)
-                    reach = near + PRUNE_SLACK + 0.5 * (links[i, k] + links[j, kk])
+                    reach = near + 0.5 * (links[i, k] + links[j, kk])
                     if gx * gx + gy * gy >= reach * reach:
-                        continue
-                    # nor nearer than the gap between the boxes of their end points
-                    ox = max(min(b0x, b1x) - max(a0x, a1x), min(a0x, a1x) - max(b0x, b1x), 0.0)
-                    oy = max(min(b0y, b1y) - max(a0y, a1y), min(a0y, a1y) - max(b0y, b1y), 0.0)
-                    if ox * ox + oy * oy >= (near + PRUNE_SLACK) * (near + PRUNE_SLACK):
                         continue
                     d2 = _segments_distance2(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y)
                     if d2 < near2:

@@ -1,0 +1,118 @@
+"""Time one benchmark command in two revisions of the code, in rounds, and print their ratio.
+
+    python tools/ab_revisions.py HEAD~1 HEAD -- python /tmp/my_bench.py
+    python tools/ab_revisions.py main my-branch --rounds 6 --together -- python /tmp/my_bench.py
+
+The command must print its figure (higher is better, e.g. steps/s) as the last number of its
+output; it runs in each worktree's root (so a script's path must be absolute) (a peer's interpreter then comes from
+``VD_ENV_PEER_<NAME>``, as ``.venvs/`` is not in a worktree). Each revision is checked out in its
+own git worktree (under a temporary folder, removed at the end), so each has its own numba cache
+beside its sources: the first, untimed run of each compiles. Each round then runs the command
+once per revision with that worktree first on ``PYTHONPATH`` (``import vd_env`` takes the
+worktree's) and ``NUMBA_NUM_THREADS=1``, in alternating order; with ``--together`` both run at
+once, each pinned to its own core (the cores swapped every round), so that both see the same
+moment of the machine.
+
+Why: this shared machine's speed drifts by 25% and more within minutes (12-24: VMAS, gym-pusht and
+our envs all 1.27x faster an hour apart), so two figures taken a few minutes apart compare the
+machine, not the code; only ratios taken round by round do (docs/speed.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+_NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?(?:[eE][-+]?\d+)?")
+
+
+def last_number(text: str) -> float:
+    """The last number in ``text`` (thousands separators allowed), or a ValueError naming the output."""
+    found = _NUMBER.findall(text)
+    if not found:
+        tail = text.strip()[-200:]
+        raise ValueError(f"the command printed no number (its output ends: {tail!r})")
+    return float(found[-1].replace(",", ""))
+
+
+def _run(command: list[str], tree: Path, core: int | None) -> float:
+    path = os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env = {**os.environ, "PYTHONPATH": path, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    pin = (lambda: os.sched_setaffinity(0, {core})) if core is not None else None  # type: ignore[attr-defined]
+    out = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, preexec_fn=pin)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed in {tree} (exit {out.returncode}): "
+                           f"{out.stderr.strip()[-300:]}")
+    return last_number(out.stdout)
+
+
+def compare(rev_a: str, rev_b: str, command: list[str], *, rounds: int = 4, together: bool = False,
+            repo: Path | None = None, log=print) -> dict:
+    """Figures of ``command`` in ``rev_a`` and ``rev_b``, ``rounds`` rounds after one untimed run
+    each; returns them and the per-round ratios b / a with their median."""
+    if rounds < 1:
+        raise ValueError(f"rounds must be at least 1, got {rounds}")
+    if not command:
+        raise ValueError("no command given: put it after --, e.g. -- python bench.py")
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if together and len(cores) < 2:
+        raise ValueError("--together needs two cores to pin the two runs to; run without it")
+    repo = Path(repo or Path(__file__).resolve().parents[1])
+    with tempfile.TemporaryDirectory(prefix="ab_revisions_") as tmp:
+        trees = [Path(tmp) / "a", Path(tmp) / "b"]
+        try:
+            for rev, tree in zip((rev_a, rev_b), trees, strict=True):
+                subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "-q", str(tree), rev],
+                               check=True, capture_output=True, text=True)
+            for tree in trees:  # untimed: fills each worktree's numba cache
+                _run(command, tree, None)
+            a, b = [], []
+            for r in range(rounds):
+                if together:
+                    first, second = (cores[0], cores[1]) if r % 2 == 0 else (cores[1], cores[0])
+                    with ThreadPoolExecutor(2) as pool:
+                        fa = pool.submit(_run, command, trees[0], first)
+                        fb = pool.submit(_run, command, trees[1], second)
+                        a.append(fa.result())
+                        b.append(fb.result())
+                else:
+                    order = (0, 1) if r % 2 == 0 else (1, 0)
+                    got = {k: _run(command, trees[k], None) for k in order}
+                    a.append(got[0])
+                    b.append(got[1])
+                log(f"round {r + 1}: {rev_a} {a[-1]:,.6g}  {rev_b} {b[-1]:,.6g}  ratio {b[-1] / a[-1]:.3f}")
+        finally:
+            for tree in trees:
+                subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(tree)],
+                               capture_output=True, text=True)
+    ratios = [y / x for x, y in zip(a, b, strict=True)]
+    return {"a": a, "b": b, "ratios": ratios, "median_ratio": statistics.median(ratios)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if "--" not in argv:
+        print("ab_revisions: put the command after --, e.g. HEAD~1 HEAD -- python bench.py", file=sys.stderr)
+        return 2
+    cut = argv.index("--")
+    parser = argparse.ArgumentParser(prog="python tools/ab_revisions.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("rev_a")
+    parser.add_argument("rev_b")
+    parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--together", action="store_true", help="run both at once, each pinned to its own core")
+    args = parser.parse_args(argv[:cut])
+    r = compare(args.rev_a, args.rev_b, argv[cut + 1:], rounds=args.rounds, together=args.together)
+    print(f"{args.rev_b} / {args.rev_a}: median {r['median_ratio']:.3f} over {len(r['ratios'])} rounds "
+          f"(from {min(r['ratios']):.3f} to {max(r['ratios']):.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
