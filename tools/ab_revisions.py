@@ -98,16 +98,16 @@ def compare(rev_a: str, rev_b: str, command: list[str], *, rounds: int = 4, toge
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if "--" not in argv:
-        print("ab_revisions: put the command after --, e.g. HEAD~1 HEAD -- python bench.py", file=sys.stderr)
-        return 2
-    cut = argv.index("--")
-    parser = argparse.ArgumentParser(prog="python tools/ab_revisions.py", description=__doc__.split("\n\n")[0])
+    cut = argv.index("--") if "--" in argv else len(argv)
+    parser = argparse.ArgumentParser(prog="python tools/ab_revisions.py", description=__doc__.split("\n\n")[0],
+                                     usage="%(prog)s REV_A REV_B [--rounds N] [--together] -- COMMAND ...")
     parser.add_argument("rev_a")
     parser.add_argument("rev_b")
     parser.add_argument("--rounds", type=int, default=4)
     parser.add_argument("--together", action="store_true", help="run both at once, each pinned to its own core")
     args = parser.parse_args(argv[:cut])
+    if cut >= len(argv) - 1:
+        parser.error("put the command after --, e.g. HEAD~1 HEAD -- python /tmp/my_bench.py")
     r = compare(args.rev_a, args.rev_b, argv[cut + 1:], rounds=args.rounds, together=args.together)
     print(f"{args.rev_b} / {args.rev_a}: median {r['median_ratio']:.3f} over {len(r['ratios'])} rounds "
           f"(from {min(r['ratios']):.3f} to {max(r['ratios']):.3f})")
