@@ -232,8 +232,7 @@ class CompiledStep:
         infos = [first]
         for row, count in zip(rows[1:], counts[1:], strict=True):
             info = first.copy()
-            keys = PER_ARM_INFO  # the columns of info_arm
-            info[keys[0]], info[keys[1]], info[keys[2]], info[keys[3]] = row
+            info.update(zip(PER_ARM_INFO, row, strict=True))  # the columns of info_arm
             info["clipped"] = count
             infos.append(info)
         return infos
