@@ -399,9 +399,12 @@ def _observe_copy(b, sensed, ci, cf, static, coupled, obs):
         row = obs[b, i]
         f = 1.0 if (not presence or coupled[b, i]) else 0.0
         for k in range(M):
-            ex = exists[i, k]
-            row[k] = (math.sin(snap_q[b, i, k]) if ex else 0.0) * f
-            row[M + k] = (math.cos(snap_q[b, i, k]) if ex else 0.0) * f
+            sq = cq = 0.0
+            if exists[i, k]:  # side by side, one sincos call
+                sq = math.sin(snap_q[b, i, k])
+                cq = math.cos(snap_q[b, i, k])
+            row[k] = sq * f
+            row[M + k] = cq * f
             row[2 * M + k] = snap_qd[b, i, k] / QD_SCALE * f
             row[3 * M + k] = snap_active[b, i, k] * f
             row[4 * M + k] = tau[b, i, k] / abs_scale * f
