@@ -52,3 +52,20 @@ def test_ab_revisions_runs_each_revision_from_its_own_worktree_and_reads_the_las
     assert "ab_revisions_" not in worktrees  # removed again
     with pytest.raises(ValueError, match="rounds must be at least 1"):
         ab.compare("HEAD", "HEAD", probe, rounds=0, repo=ROOT)
+
+
+def test_the_dt_sweep_applies_each_solver_iteration_count_and_times_its_steps(capsys):
+    sweep = _tool("physics_dt_sweep")
+    rows = sweep.sweep("CarryPhysics", (1 / 200,), 1, iterations=(None, 7))
+    assert [r["iterations"] for r in rows] == [20, 7]  # None: the task's own
+    assert all(r["dt"] == 1 / 200 and r["step_us"] > 0.0 and r["gap_max"] >= r["gap_median"] for r in rows)
+    line = sweep.table(rows).splitlines()[3]
+    assert line.startswith("| CarryPhysics | 1/200 | 7 | ")
+
+
+@pytest.mark.parametrize("value, message", [("x", "expected whole numbers such as 20,10, got 'x'"),
+                                            ("20,0", "every count must be from 1 to 1000, got '20,0'")])
+def test_the_dt_sweep_refuses_iterations_that_are_not_counts(value, message, capsys):
+    with pytest.raises(SystemExit):
+        _tool("physics_dt_sweep").main(["--iterations", value])
+    assert f"--iterations: {message}" in capsys.readouterr().err
