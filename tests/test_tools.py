@@ -54,7 +54,7 @@ def test_ab_revisions_runs_each_revision_from_its_own_worktree_and_reads_the_las
         ab.compare("HEAD", "HEAD", probe, rounds=0, repo=ROOT)
 
 
-def test_the_dt_sweep_applies_each_solver_iteration_count_and_times_its_steps(capsys):
+def test_the_dt_sweep_applies_each_solver_iteration_count_and_times_its_steps():
     sweep = _tool("physics_dt_sweep")
     rows = sweep.sweep("CarryPhysics", (1 / 200,), 1, iterations=(None, 7))
     assert [r["iterations"] for r in rows] == [20, 7]  # None: the task's own

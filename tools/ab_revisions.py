@@ -30,6 +30,8 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from vd_env.validation import whole_arg
+
 _NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?(?:[eE][-+]?\d+)?")
 
 
@@ -103,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                                      usage="%(prog)s REV_A REV_B [--rounds N] [--together] -- COMMAND ...")
     parser.add_argument("rev_a")
     parser.add_argument("rev_b")
-    parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--rounds", type=whole_arg("--rounds", minimum=1), default=4)
     parser.add_argument("--together", action="store_true", help="run both at once, each pinned to its own core")
     args = parser.parse_args(argv[:cut])
     if cut >= len(argv) - 1:
