@@ -54,6 +54,30 @@ def test_ab_revisions_runs_each_revision_from_its_own_worktree_and_reads_the_las
         ab.compare("HEAD", "HEAD", probe, rounds=0, repo=ROOT)
 
 
+def test_ab_revisions_bursts_keep_one_server_per_worktree_and_drop_the_first_figure():
+    ab = _tool("ab_revisions")
+    # each worktree's own vd_env answers every request: "a" 1, 2, 3 ... (the first dropped), "b" twice that
+    server = [sys.executable, "-c", "import sys, vd_env\nk = 1.0 if '/a/' in vd_env.__file__ else 2.0\n"
+              "for n, _ in enumerate(sys.stdin): print(f'{k * n:.1f} steps/s', flush=True)"]
+    lines = []
+    r = ab.compare_bursts("HEAD", "HEAD", server, bursts=3, repo=ROOT, log=lines.append)
+    assert r["a"] == [1.0, 2.0, 3.0] and r["b"] == [2.0, 4.0, 6.0]
+    assert r["median_ratio"] == 2.0 and r["quartiles"] == (2.0, 2.0) and len(lines) == 3
+    worktrees = subprocess.run(["git", "-C", str(ROOT), "worktree", "list"], capture_output=True, text=True).stdout
+    assert "ab_revisions_" not in worktrees  # removed again
+    quits = [sys.executable, "-c", "import sys; sys.stdin.readline(); print(1.0, flush=True); sys.exit('gone')"]
+    with pytest.raises(RuntimeError, match="stopped answering .exit 1.: gone"):
+        ab.compare_bursts("HEAD", "HEAD", quits, bursts=2, repo=ROOT)
+    with pytest.raises(ValueError, match="bursts must be at least 1"):
+        ab.compare_bursts("HEAD", "HEAD", server, bursts=0, repo=ROOT)
+
+
+def test_ab_revisions_bursts_and_together_exclude_each_other(capsys):
+    with pytest.raises(SystemExit):
+        _tool("ab_revisions").main(["HEAD", "HEAD", "--bursts", "5", "--together", "--", "python", "x.py"])
+    assert "not allowed with argument" in capsys.readouterr().err
+
+
 def test_the_dt_sweep_applies_each_solver_iteration_count_and_times_its_steps():
     sweep = _tool("physics_dt_sweep")
     rows = sweep.sweep("CarryPhysics", (1 / 200,), 1, iterations=(None, 7))
