@@ -61,9 +61,20 @@ def last_number(text: str) -> float:
     return float(found[-1].replace(",", ""))
 
 
+def _pinning(core: int | None):
+    """A child's ``preexec_fn`` that pins it to ``core`` (None: no pinning)."""
+    return (lambda: os.sched_setaffinity(0, {core})) if core is not None else None  # type: ignore[attr-defined]
+
+
+def _in_turn(r: int, ask) -> tuple[float, float]:
+    """Round ``r``'s figures of revisions a and b, ``ask(0)`` and ``ask(1)``, asked a first in even rounds."""
+    got = {k: ask(k) for k in ((0, 1) if r % 2 == 0 else (1, 0))}
+    return got[0], got[1]
+
+
 def _run(command: list[str], tree: Path, core: int | None) -> float:
-    pin = (lambda: os.sched_setaffinity(0, {core})) if core is not None else None  # type: ignore[attr-defined]
-    out = subprocess.run(command, cwd=tree, env=_environment(tree), capture_output=True, text=True, preexec_fn=pin)
+    out = subprocess.run(command, cwd=tree, env=_environment(tree), capture_output=True, text=True,
+                         preexec_fn=_pinning(core))
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed in {tree} (exit {out.returncode}): "
                            f"{out.stderr.strip()[-300:]}")
@@ -103,11 +114,11 @@ class _BurstServer:
     """``command`` running in ``tree``, pinned to ``core``: one figure for each request."""
 
     def __init__(self, command: list[str], tree: Path, core: int | None):
-        pin = (lambda: os.sched_setaffinity(0, {core})) if core is not None else None  # type: ignore[attr-defined]
         self.where = f"{' '.join(command)} in {tree}"
         self.errors = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: a chatty server never blocks on it
         self.process = subprocess.Popen(command, cwd=tree, env=_environment(tree), stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, stderr=self.errors, text=True, preexec_fn=pin)
+                                        stdout=subprocess.PIPE, stderr=self.errors, text=True,
+                                        preexec_fn=_pinning(core))
 
     def burst(self) -> float:
         stdin, stdout = self.process.stdin, self.process.stdout
@@ -152,16 +163,17 @@ def compare_bursts(rev_a: str, rev_b: str, command: list[str], *, bursts: int = 
     core = cores[-1] if cores else None
     repo = Path(repo or Path(__file__).resolve().parents[1])
     with _worktrees(repo, (rev_a, rev_b)) as trees:
-        servers = [_BurstServer(command, tree, core) for tree in trees]
+        servers: list[_BurstServer] = []
         try:
+            for tree in trees:
+                servers.append(_BurstServer(command, tree, core))
             for server in servers:  # dropped: the first pays for imports and compiles
                 server.burst()
             a, b = [], []
             for r in range(bursts):
-                order = (0, 1) if r % 2 == 0 else (1, 0)
-                got = {k: servers[k].burst() for k in order}
-                a.append(got[0])
-                b.append(got[1])
+                got_a, got_b = _in_turn(r, lambda k: servers[k].burst())
+                a.append(got_a)
+                b.append(got_b)
                 log(f"burst {r + 1}: {rev_a} {a[-1]:,.6g}  {rev_b} {b[-1]:,.6g}  ratio {b[-1] / a[-1]:.3f}")
         finally:
             for server in servers:
@@ -194,10 +206,9 @@ def compare(rev_a: str, rev_b: str, command: list[str], *, rounds: int = 4, toge
                     a.append(fa.result())
                     b.append(fb.result())
             else:
-                order = (0, 1) if r % 2 == 0 else (1, 0)
-                got = {k: _run(command, trees[k], None) for k in order}
-                a.append(got[0])
-                b.append(got[1])
+                got_a, got_b = _in_turn(r, lambda k: _run(command, trees[k], None))
+                a.append(got_a)
+                b.append(got_b)
             log(f"round {r + 1}: {rev_a} {a[-1]:,.6g}  {rev_b} {b[-1]:,.6g}  ratio {b[-1] / a[-1]:.3f}")
     return _summary(a, b)
 
