@@ -97,6 +97,25 @@ def _worktrees(repo: Path, revs: tuple[str, str]):
                                capture_output=True, text=True)
 
 
+def _checked(count: int, name: str, command: list[str], example: str) -> None:
+    """The arguments both modes share: a count of at least 1 and a command."""
+    if count < 1:
+        raise ValueError(f"{name} must be at least 1, got {count}")
+    if not command:
+        raise ValueError(f"no command given: put it after --, e.g. -- python {example}")
+
+
+def _alternating(count: int, pair, word: str, revs: tuple[str, str], log) -> dict:
+    """``count`` rounds of ``pair(r)`` -> (a's figure, b's figure), each logged, and their summary."""
+    a, b = [], []
+    for r in range(count):
+        got_a, got_b = pair(r)
+        a.append(got_a)
+        b.append(got_b)
+        log(f"{word} {r + 1}: {revs[0]} {got_a:,.6g}  {revs[1]} {got_b:,.6g}  ratio {got_b / got_a:.3f}")
+    return _summary(a, b)
+
+
 def _summary(a: list[float], b: list[float]) -> dict:
     ratios = [y / x for x, y in zip(a, b, strict=True)]
     ordered = sorted(ratios)
@@ -155,10 +174,7 @@ def compare_bursts(rev_a: str, rev_b: str, command: list[str], *, bursts: int = 
     """Figures of a burst server ``command`` (module docstring) in ``rev_a`` and ``rev_b``: both
     kept running on one core, asked in turn for ``bursts`` rounds after one dropped burst each;
     returns them, the per-round ratios b / a, their median and quartiles."""
-    if bursts < 1:
-        raise ValueError(f"bursts must be at least 1, got {bursts}")
-    if not command:
-        raise ValueError("no command given: put it after --, e.g. -- python burst_server.py")
+    _checked(bursts, "bursts", command, "burst_server.py")
     cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     core = cores[-1] if cores else None
     repo = Path(repo or Path(__file__).resolve().parents[1])
@@ -169,26 +185,18 @@ def compare_bursts(rev_a: str, rev_b: str, command: list[str], *, bursts: int = 
                 servers.append(_BurstServer(command, tree, core))
             for server in servers:  # dropped: the first pays for imports and compiles
                 server.burst()
-            a, b = [], []
-            for r in range(bursts):
-                got_a, got_b = _in_turn(r, lambda k: servers[k].burst())
-                a.append(got_a)
-                b.append(got_b)
-                log(f"burst {r + 1}: {rev_a} {a[-1]:,.6g}  {rev_b} {b[-1]:,.6g}  ratio {b[-1] / a[-1]:.3f}")
+            return _alternating(bursts, lambda r: _in_turn(r, lambda k: servers[k].burst()), "burst",
+                                (rev_a, rev_b), log)
         finally:
             for server in servers:
                 server.close()
-    return _summary(a, b)
 
 
 def compare(rev_a: str, rev_b: str, command: list[str], *, rounds: int = 4, together: bool = False,
             repo: Path | None = None, log=print) -> dict:
     """Figures of ``command`` in ``rev_a`` and ``rev_b``, ``rounds`` rounds after one untimed run
     each; returns them, the per-round ratios b / a, their median and quartiles."""
-    if rounds < 1:
-        raise ValueError(f"rounds must be at least 1, got {rounds}")
-    if not command:
-        raise ValueError("no command given: put it after --, e.g. -- python bench.py")
+    _checked(rounds, "rounds", command, "bench.py")
     cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     if together and len(cores) < 2:
         raise ValueError("--together needs two cores to pin the two runs to; run without it")
@@ -196,21 +204,18 @@ def compare(rev_a: str, rev_b: str, command: list[str], *, rounds: int = 4, toge
     with _worktrees(repo, (rev_a, rev_b)) as trees:
         for tree in trees:  # untimed: fills each worktree's numba cache
             _run(command, tree, None)
-        a, b = [], []
-        for r in range(rounds):
-            if together:
-                first, second = (cores[0], cores[1]) if r % 2 == 0 else (cores[1], cores[0])
-                with ThreadPoolExecutor(2) as pool:
-                    fa = pool.submit(_run, command, trees[0], first)
-                    fb = pool.submit(_run, command, trees[1], second)
-                    a.append(fa.result())
-                    b.append(fb.result())
-            else:
-                got_a, got_b = _in_turn(r, lambda k: _run(command, trees[k], None))
-                a.append(got_a)
-                b.append(got_b)
-            log(f"round {r + 1}: {rev_a} {a[-1]:,.6g}  {rev_b} {b[-1]:,.6g}  ratio {b[-1] / a[-1]:.3f}")
-    return _summary(a, b)
+
+        def at_once(r: int) -> tuple[float, float]:  # each on its own core, the cores swapped every round
+            first, second = (cores[0], cores[1]) if r % 2 == 0 else (cores[1], cores[0])
+            with ThreadPoolExecutor(2) as pool:
+                fa = pool.submit(_run, command, trees[0], first)
+                fb = pool.submit(_run, command, trees[1], second)
+                return fa.result(), fb.result()
+
+        def in_turn(r: int) -> tuple[float, float]:
+            return _in_turn(r, lambda k: _run(command, trees[k], None))
+
+        return _alternating(rounds, at_once if together else in_turn, "round", (rev_a, rev_b), log)
 
 
 def main(argv: list[str] | None = None) -> int:
